@@ -1,0 +1,219 @@
+"""Parameters of the seat isolator, as frozen dataclasses in SI units.
+
+Every default cites the paper (Palomares et al., Actuators 2020, 9(4), 126;
+"§3" is its Section 3) or says "chosen:" and why. Pressures are absolute, in Pa.
+
+The air-spring curve
+--------------------
+The paper models a Firestone W02-358-7010 air spring with measured effective
+area and volume curves (its ref. [28]) that it does not publish. We use::
+
+    A_s(z) = A_s0 (1 + a1 z + a2 z^2),      V_s(z) = V_s0 + integral_0^z A_s dz,
+
+a smooth form that is exact for a rigid piston of slowly varying area.
+The free constants are pinned by the paper's own numbers (§3):
+
+* ``A_s0`` by the levelling pressure: 75 kg rides at P_s0 = 3.77 bar abs
+  with the PLAs horizontal, so A_s0 = m g / (P_s0 - P_a);
+* ``V_s0`` and ``a1`` by the optimum: at 75 kg the tangency of Eq 14 must
+  fall at P0 = 5.93 bar abs and z_s = 5.39 mm
+  (:func:`nss_gym.isolator.calibrate_air_spring` solves the two equations);
+* ``a2`` and ``n_s`` are chosen (below): the optimum alone cannot fix them.
+
+What the calibration implies, and where it contradicts the paper: at z_s = 0
+the NSS stiffness is 2 A (P0 - P_a) / L0 = 10.29 kN/m at P0 = 5.93 bar, so a
+stable optimum needs k_s(0) >= 10.29 kN/m, i.e. an air-spring natural
+frequency sqrt(k_s(0)/m)/(2 pi) >= 1.86 Hz at 75 kg -- not the "about 1.7 Hz"
+the paper quotes for this spring. We keep the pressures (they are the paper's
+numbers that the rest of it is built on) and accept the higher frequency:
+the calibrated spring has k_s(0) = 10.70 kN/m, f_n = 1.90 Hz at 75 kg
+(``python -m nss_gym.optimum`` prints it per mass).
+
+Note on the PLA area: the paper gives a 50 mm piston "(A = 1800 mm^2)", but
+pi (25 mm)^2 = 1963 mm^2. We keep A = 1800 mm^2, the effective area that the
+paper's optimum is computed with (with 1963 mm^2 the Eq 15 seed and the
+optimum pressure would fall by 8%).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+BAR = 1.0e5  # Pa per bar
+
+
+def _require(cond: bool, msg: str) -> None:
+    if not cond:
+        raise ValueError(msg)
+
+
+def _check_finite_positive(obj) -> None:
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        if isinstance(v, float | int) and not isinstance(v, bool):
+            _require(math.isfinite(v), f"{type(obj).__name__}.{f.name} must be finite, got {v}")
+
+
+@dataclass(frozen=True)
+class AirSpringParams:
+    """Air spring of Eq 2 (Firestone W02-358-7010 in the paper)."""
+
+    #: A_s0 [m^2], effective area at z_s = 0. Calibrated: 75 kg -> P_s0 = 3.77 bar abs (§3).
+    area_m2: float = 2.667992200961277e-3
+    #: a1 [1/m] in A_s = A_s0 (1 + a1 z + a2 z^2). Calibrated with V_s0 so that the
+    #: 75 kg optimum is P0 = 5.93 bar abs at z_s = 5.39 mm (§3, Fig 4a).
+    area_slope_per_m: float = 1.5487373794080332
+    #: a2 [1/m^2]. Chosen: 0 (a linear area curve), the simplest form the two
+    #: optimum conditions can pin; a later dynamic calibration may refit it.
+    area_curvature_per_m2: float = 0.0
+    #: V_s0 [m^3], volume at z_s = 0 (bellows plus any fittings). Calibrated with a1.
+    volume_m3: float = 3.1507480819609407e-4
+    #: n_s [-], polytropic index. Chosen: 1.4 (adiabatic air): at the 1-3 Hz of seat
+    #: motion the bellows has no time to exchange heat.
+    polytropic_index: float = 1.4
+    #: eps_s [N/m], structural damping constant of Eq 2 (force eps_s/(2 pi f) z_s_dot).
+    #: Not given in the paper. Chosen: 1.0 kN/m, a loss factor eps_s / k_s(0) ~ 0.09,
+    #: typical of a fabric-reinforced rubber bellows (0.05-0.15).
+    structural_damping_n_per_m: float = 1000.0
+
+    def __post_init__(self) -> None:
+        _check_finite_positive(self)
+        _require(self.area_m2 > 0, f"area_m2 must be > 0, got {self.area_m2}")
+        _require(self.volume_m3 > 0, f"volume_m3 must be > 0, got {self.volume_m3}")
+        _require(
+            1.0 <= self.polytropic_index <= 1.4,
+            f"polytropic_index must be within [1.0, 1.4] (isothermal..adiabatic air), got {self.polytropic_index}",
+        )
+        _require(
+            self.structural_damping_n_per_m >= 0,
+            f"structural_damping_n_per_m must be >= 0, got {self.structural_damping_n_per_m}",
+        )
+
+
+@dataclass(frozen=True)
+class PLAParams:
+    """Pneumatic linear actuator of Eq 4 (Norgren RA/192050/MX/40, ISO 15552, §3)."""
+
+    #: A [m^2], effective piston area of the rear chamber: 1800 mm^2 (§3).
+    piston_area_m2: float = 1.8e-3
+    #: Rod diameter [m]: 20 mm (§3). Descriptive: the pressurised rear (cap-side)
+    #: chamber acts on the full piston area A, so the rod does not enter Eq 4.
+    rod_diameter_m: float = 0.020
+    #: Stroke [m]: 40 mm (§3). The piston position d_0 + d must stay within it.
+    stroke_m: float = 0.040
+    #: d_0 [m], initial displacement from the fully contracted position: 10 mm (§3).
+    initial_displacement_m: float = 0.010
+    #: n [-], polytropic index of the rear chamber. Chosen: 1.4 (adiabatic), as n_s.
+    polytropic_index: float = 1.4
+    #: eps_1 [N/m], structural damping of Eq 4 (force eps_1/(2 pi f) d_dot). Not given
+    #: in the paper. Chosen: 500 N/m (~50 N s/m viscous at 1.7 Hz, a seal-drag order).
+    structural_damping_n_per_m: float = 500.0
+    #: eps_2 [m^2], Coulomb friction parameter of Eq 4 (force eps_2 (P0 - P_a)). Not
+    #: given in the paper. Chosen: 3% of A, the usual seal friction of an ISO 15552
+    #: cylinder as a fraction of its theoretical force.
+    friction_area_m2: float = 5.4e-5
+    #: Smoothing velocity of sgn(d_dot) [m/s] (tanh(d_dot / v)). Chosen: 1 mm/s,
+    #: small against the ~10 mm/s rod speeds of seat motion, smooth enough for a
+    #: 1 kHz explicit integrator.
+    friction_smoothing_m_s: float = 1.0e-3
+
+    def __post_init__(self) -> None:
+        _check_finite_positive(self)
+        for name in ("piston_area_m2", "stroke_m", "initial_displacement_m", "friction_smoothing_m_s"):
+            _require(getattr(self, name) > 0, f"{name} must be > 0, got {getattr(self, name)}")
+        _require(
+            self.initial_displacement_m < self.stroke_m,
+            f"initial_displacement_m must be within (0, stroke_m={self.stroke_m}), got {self.initial_displacement_m}",
+        )
+        _require(
+            1.0 <= self.polytropic_index <= 1.4,
+            f"polytropic_index must be within [1.0, 1.4], got {self.polytropic_index}",
+        )
+        for name in ("structural_damping_n_per_m", "friction_area_m2"):
+            _require(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class NSSGeometry:
+    """Placement of the two opposed PLAs (Fig 2)."""
+
+    #: L0 [m], distance between each PLA's ball joints when horizontal: 172 mm (§3),
+    #: which includes d_0.
+    joint_distance_m: float = 0.172
+
+    def __post_init__(self) -> None:
+        _check_finite_positive(self)
+        _require(self.joint_distance_m > 0, f"joint_distance_m must be > 0, got {self.joint_distance_m}")
+
+
+@dataclass(frozen=True)
+class EndStopParams:
+    """Seat travel limits, modelled as a stiff, damped, push-only contact.
+
+    The paper gives no travel limit. Its Figs 4-5 span z_s = +-40 mm and Fig 5's
+    unstable case settles "at z_s = 40 mm", so that is the limit. Note that the
+    PLA stroke (40 mm) is *not* what limits it: at z_s = 40 mm the piston has moved
+    only d = 4.6 mm (Eq 5).
+    """
+
+    #: Travel limit [m], symmetric: +-40 mm (chosen: the range of the paper's Figs 4-5).
+    travel_limit_m: float = 0.040
+    #: Contact stiffness [N/m]. Chosen: 200 kN/m, a rubber bump stop (~20x the seat's
+    #: air spring) whose contact is still resolved by a 1 kHz step.
+    stiffness_n_per_m: float = 2.0e5
+    #: Contact damping [N s/m]. Chosen: 1 kN s/m, a damping ratio ~0.1 of the
+    #: contact at 75 kg.
+    damping_n_s_per_m: float = 1.0e3
+
+    def __post_init__(self) -> None:
+        _check_finite_positive(self)
+        for f in fields(self):
+            _require(getattr(self, f.name) > 0, f"{f.name} must be > 0, got {getattr(self, f.name)}")
+
+
+@dataclass(frozen=True)
+class IsolatorParams:
+    """The whole seat isolator: air spring, two PLAs, geometry, end stops, environment."""
+
+    air_spring: AirSpringParams = field(default_factory=AirSpringParams)
+    pla: PLAParams = field(default_factory=PLAParams)
+    geometry: NSSGeometry = field(default_factory=NSSGeometry)
+    end_stop: EndStopParams = field(default_factory=EndStopParams)
+    #: P_a [Pa], ambient pressure. Chosen: the standard atmosphere, 1.01325 bar.
+    ambient_pressure_pa: float = 101_325.0
+    #: g [m/s^2]. Chosen: standard gravity.
+    gravity_m_s2: float = 9.80665
+    #: f [Hz] of the structural-damping terms eps/(2 pi f) of Eqs 2 and 4. The paper
+    #: calls it "the excitation frequency"; a time-domain model needs one value.
+    #: Chosen: 1.7 Hz, the natural frequency the paper quotes for this air spring (§3),
+    #: where the seat's response -- and so the damping that matters -- lies.
+    damping_frequency_hz: float = 1.7
+    #: Passenger masses [kg] the model supports: (min, max). Chosen: 40-150 kg, an
+    #: adult population; over it the levelling pressure stays <= 6.6 bar abs and the
+    #: optimum PLA pressure within ``max_pla_pressure_pa``.
+    mass_range_kg: tuple[float, float] = (40.0, 150.0)
+    #: Highest PLA pressure [Pa abs] the model accepts. Chosen: 11 bar abs (10 bar
+    #: gauge), the rated pressure of ISO 15552 cylinders.
+    max_pla_pressure_pa: float = 11.0e5
+
+    def __post_init__(self) -> None:
+        _check_finite_positive(self)
+        _require(self.ambient_pressure_pa > 0, f"ambient_pressure_pa must be > 0, got {self.ambient_pressure_pa}")
+        _require(self.gravity_m_s2 > 0, f"gravity_m_s2 must be > 0, got {self.gravity_m_s2}")
+        _require(self.damping_frequency_hz > 0, f"damping_frequency_hz must be > 0, got {self.damping_frequency_hz}")
+        lo, hi = self.mass_range_kg
+        _require(0 < lo < hi and math.isfinite(hi), f"mass_range_kg must be 0 < min < max, got {self.mass_range_kg}")
+        _require(
+            self.max_pla_pressure_pa > self.ambient_pressure_pa,
+            f"max_pla_pressure_pa must exceed ambient_pressure_pa, got {self.max_pla_pressure_pa}",
+        )
+        # The piston must stay inside its stroke over the whole seat travel (Eq 5).
+        lim = self.end_stop.travel_limit_m
+        l0 = self.geometry.joint_distance_m
+        d_max = math.hypot(l0, lim) - l0
+        _require(
+            self.pla.initial_displacement_m + d_max <= self.pla.stroke_m,
+            f"PLA leaves its stroke: d_0 + d(travel limit) = "
+            f"{(self.pla.initial_displacement_m + d_max) * 1e3:.1f} mm > stroke {self.pla.stroke_m * 1e3:.1f} mm",
+        )
