@@ -1,0 +1,42 @@
+import dataclasses
+
+import pytest
+
+from nss_gym.params import AirSpringParams, EndStopParams, IsolatorParams, NSSGeometry, PLAParams
+
+
+def test_paper_values_are_the_defaults():
+    p = IsolatorParams()
+    assert p.pla.piston_area_m2 == pytest.approx(1800e-6)  # §3: A = 1800 mm^2
+    assert p.pla.rod_diameter_m == pytest.approx(0.020)  # §3
+    assert p.pla.stroke_m == pytest.approx(0.040)  # §3
+    assert p.pla.initial_displacement_m == pytest.approx(0.010)  # §3: d0
+    assert p.geometry.joint_distance_m == pytest.approx(0.172)  # §3: L0
+
+
+def test_params_are_frozen():
+    p = IsolatorParams()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        p.ambient_pressure_pa = 1.0
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: AirSpringParams(volume_m3=0.0),
+        lambda: AirSpringParams(area_m2=-1e-3),
+        lambda: AirSpringParams(polytropic_index=1.6),
+        lambda: AirSpringParams(structural_damping_n_per_m=float("nan")),
+        lambda: PLAParams(initial_displacement_m=0.05),
+        lambda: PLAParams(friction_smoothing_m_s=0.0),
+        lambda: NSSGeometry(joint_distance_m=0.0),
+        lambda: EndStopParams(travel_limit_m=-0.01),
+        lambda: IsolatorParams(mass_range_kg=(90.0, 60.0)),
+        lambda: IsolatorParams(damping_frequency_hz=0.0),
+        # a 150 mm travel would pull the piston out of its 40 mm stroke (Eq 5)
+        lambda: IsolatorParams(end_stop=EndStopParams(travel_limit_m=0.15)),
+    ],
+)
+def test_unphysical_params_raise(make):
+    with pytest.raises(ValueError):
+        make()
