@@ -217,3 +217,83 @@ class IsolatorParams:
             f"PLA leaves its stroke: d_0 + d(travel limit) = "
             f"{(self.pla.initial_displacement_m + d_max) * 1e3:.1f} mm > stroke {self.pla.stroke_m * 1e3:.1f} mm",
         )
+
+
+# --- the car (Table 1) and the seat's place in it -----------------------------------
+@dataclass(frozen=True)
+class CarParams:
+    """The 7-DOF full car of Eqs 6-8, Table 1 of the paper."""
+
+    #: Sprung mass m [kg] (Table 1, "M").
+    body_mass_kg: float = 1472.0
+    #: Unsprung mass m_t at each corner [kg] (Table 1).
+    wheel_mass_kg: float = 40.0
+    #: Roll inertia I_phi [kg m^2] (Table 1).
+    roll_inertia_kg_m2: float = 453.0
+    #: Pitch inertia I_theta [kg m^2] (Table 1).
+    pitch_inertia_kg_m2: float = 2568.0
+    #: Suspension stiffness K per corner [N/m] (Table 1).
+    suspension_stiffness_n_per_m: float = 35_000.0
+    #: Suspension damping C per corner [N s/m] (Table 1).
+    suspension_damping_n_s_per_m: float = 2000.0
+    #: Tyre stiffness K_t [N/m] (Table 1: 200 kN/m).
+    tyre_stiffness_n_per_m: float = 200_000.0
+    #: Tyre damping C_t [N s/m] (Table 1).
+    tyre_damping_n_s_per_m: float = 180.0
+    #: Front sway-bar torsional stiffness K_Rf [N m/rad] (Table 1).
+    front_sway_bar_n_m_per_rad: float = 10_000.0
+    #: Rear sway-bar torsional stiffness K_Rr [N m/rad] (Table 1).
+    rear_sway_bar_n_m_per_rad: float = 12_000.0
+    #: Track width T [m] (Table 1).
+    track_m: float = 1.5
+    #: Centre of mass to front axle W_f [m] (Table 1).
+    front_axle_m: float = 1.087
+    #: Centre of mass to rear axle W_r [m] (Table 1; W = W_f + W_r = 2.559 m).
+    rear_axle_m: float = 1.472
+
+    @property
+    def wheelbase_m(self) -> float:
+        return self.front_axle_m + self.rear_axle_m
+
+    def __post_init__(self) -> None:
+        _check_finite_positive(self)
+        for f in fields(self):
+            _require(getattr(self, f.name) > 0, f"{f.name} must be > 0, got {getattr(self, f.name)}")
+
+
+@dataclass(frozen=True)
+class SeatMount:
+    """Position r_b of the seat base on the cabin floor relative to the car's centre of mass (Eq 9).
+
+    Axes: x forward, y to the left, z up. With Eqs 8-9 as printed, positive pitch
+    theta lowers the front (z_front = z - W_f theta) and positive roll phi raises
+    the left side (z_left = z + (T/2) phi), so z_b = z - r_bx theta + r_by phi.
+    The paper gives no position. Chosen: a left-hand-drive driver's seat, 0.2 m
+    ahead of the centre of mass and 0.37 m to the left (half the seat-rail spacing
+    of a typical cabin from the centreline); r_bz does not enter the vertical model.
+    """
+
+    #: r_bx [m], forward of the centre of mass.
+    x_m: float = 0.20
+    #: r_by [m], to the left of the centre of mass.
+    y_m: float = 0.37
+    #: r_bz [m], above the centre of mass (not used by Eqs 7-9).
+    z_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check_finite_positive(self)
+
+
+@dataclass(frozen=True)
+class ConventionalSeatParams:
+    """The optimised passive seat the paper compares against (§4): linear K, C."""
+
+    #: K [N/m] (§4: "in the vicinity of K = 5 kN/m").
+    stiffness_n_per_m: float = 5000.0
+    #: C [N s/m] (§4: "C = 1 kNs/m").
+    damping_n_s_per_m: float = 1000.0
+
+    def __post_init__(self) -> None:
+        _check_finite_positive(self)
+        for f in fields(self):
+            _require(getattr(self, f.name) > 0, f"{f.name} must be > 0, got {getattr(self, f.name)}")
