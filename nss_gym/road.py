@@ -1,0 +1,193 @@
+"""Road excitation: ISO 8608 random profiles by the Sayers procedure (Eq 16) and the speed bump (Eq 17).
+
+Units: distance in m, wavenumber n in cycles/m, displacement PSD G_d in
+m^2/(cycles/m) = m^3, one-sided, as in ISO 8608.
+
+ISO 8608 and Eq 16
+------------------
+ISO 8608 classes the displacement PSD as G_d(n) = G_d(n0) (n/n0)^-w with
+n0 = 0.1 cycles/m, waviness w = 2, and G_d(n0) = 16e-6 m^3 for class A,
+quadrupling per class (B 64e-6, C 256e-6, D 1024e-6 ... H 262144e-6); each
+class spans a factor 2 either side of that geometric mean. Sayers' model
+(Eq 16) is G(n) = S_e + S_s/(2 pi n)^2 + S_a/(2 pi n)^4: white elevation,
+slope and acceleration noises, the second integrated once and the third twice.
+For waviness 2 the slope term alone matches: S_s = (2 pi n0)^2 G_d(n0),
+S_e = S_a = 0. A ``scale`` factor (within ISO's [0.5, 2] band) and nonzero
+S_e, S_a are left to the calibration (:mod:`nss_gym.calibrate`).
+
+Discretisation and drift
+------------------------
+The profile is made on a grid of spacing dx (= speed / plant rate): white
+noises of variance S/(2 dx) (a one-sided PSD S), integrated by leaky
+integrators y[k+1] = a y[k] + dx u[k] with a = exp(-2 pi n_c dx). The leak
+keeps the random walk from drifting without bound; its corner
+n_c = 0.005 cycles/m (200 m wavelength, 0.1-0.17 Hz at the paper's speeds) is
+below ISO 8608's lowest band (0.011 cycles/m) and far below the car's modes,
+and lowers the PSD by < 1% above 0.05 cycles/m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+N0 = 0.1  #: ISO 8608 reference wavenumber [cycles/m]
+CLASSES = "ABCDEFGH"
+#: ISO 8608 G_d(n0) class means [m^3].
+GD_N0 = {c: 16e-6 * 4.0**i for i, c in enumerate(CLASSES)}
+#: Travelling speeds of the paper's road study, §4.1 [km/h].
+PAPER_SPEEDS_KMH = {"A": 120.0, "B": 100.0, "C": 90.0, "D": 70.0}
+DRIFT_CUTOFF = 0.005  #: leaky-integrator corner [cycles/m]
+#: Speed bump of §4.2, Eq 17.
+BUMP_HEIGHT_M = 0.070
+BUMP_LENGTH_M = 1.500
+BUMP_FORMS = ("literal", "full-length")
+
+
+def check_class(road_class: str) -> str:
+    if not isinstance(road_class, str) or road_class.upper() not in CLASSES:
+        raise ValueError(f"road_class must be one of {', '.join(CLASSES)} (ISO 8608), got {road_class!r}")
+    return road_class.upper()
+
+
+def check_speed(speed_kmh: float) -> float:
+    v = float(speed_kmh)
+    if not (np.isfinite(v) and 1.0 <= v <= 200.0):
+        raise ValueError(f"speed_kmh must be within [1, 200] km/h, got {speed_kmh!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class SayersConstants:
+    """Constants of Eq 16. S_e [m^3], S_s [m], S_a [1/m] (one-sided, per cycles/m)."""
+
+    elevation: float = 0.0
+    slope: float = 0.0
+    acceleration: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("elevation", "slope", "acceleration"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"SayersConstants.{name} must be finite and >= 0, got {v}")
+
+
+def iso8608_constants(road_class: str, scale: float = 1.0) -> SayersConstants:
+    """Waviness-2 Sayers constants of an ISO 8608 class: S_s = (2 pi n0)^2 G_d(n0) * scale."""
+    c = check_class(road_class)
+    if not (np.isfinite(scale) and 0.5 <= scale <= 2.0):
+        raise ValueError(f"scale must be within [0.5, 2] (ISO 8608's band around a class mean), got {scale}")
+    return SayersConstants(slope=(2.0 * np.pi * N0) ** 2 * GD_N0[c] * scale)
+
+
+def sayers_psd(n, c: SayersConstants):
+    """Eq 16: one-sided displacement PSD G_d(n) [m^3] at wavenumbers ``n`` [cycles/m]."""
+    w = 2.0 * np.pi * np.asarray(n, dtype=float)
+    return c.elevation + c.slope / w**2 + c.acceleration / w**4
+
+
+def _leaky_integral(u: np.ndarray, dx: float) -> np.ndarray:
+    """y[k+1] = a y[k] + dx u[k] along the last axis, y[0] = 0 (a = exp(-2 pi n_c dx))."""
+    from scipy.signal import lfilter
+
+    a = np.exp(-2.0 * np.pi * DRIFT_CUTOFF * dx)
+    y = lfilter([0.0, dx], [1.0, -a], u, axis=-1)
+    return y
+
+
+def generate_profile(n_samples: int, dx: float, c: SayersConstants, rng: np.random.Generator, n_tracks: int = 1):
+    """Random elevation profile(s) [m], shape (n_tracks, n_samples), spacing ``dx`` [m] (Eq 16)."""
+    if n_samples < 2 or not (np.isfinite(dx) and dx > 0):
+        raise ValueError(f"need n_samples >= 2 and dx > 0, got {n_samples}, {dx}")
+    shape = (n_tracks, n_samples)
+    z = np.zeros(shape)
+    if c.elevation > 0:
+        z += rng.standard_normal(shape) * np.sqrt(c.elevation / (2 * dx))
+    if c.slope > 0:
+        z += _leaky_integral(rng.standard_normal(shape) * np.sqrt(c.slope / (2 * dx)), dx)
+    if c.acceleration > 0:
+        u = rng.standard_normal(shape) * np.sqrt(c.acceleration / (2 * dx))
+        z += _leaky_integral(_leaky_integral(u, dx), dx)
+    return z
+
+
+def wheel_inputs_from_tracks(tracks: np.ndarray, dx: float, n_steps: int, wheelbase_m: float) -> np.ndarray:
+    """Four wheel inputs (n_steps, 4) [m], order fl, fr, rl, rr, from left/right tracks sampled at ``dx``.
+
+    The front axle is ``wheelbase_m`` ahead: at step k the front wheels are at
+    x = k dx + W and the rear at x = k dx, so the rear sees the front profile
+    delayed by W / v (linear interpolation for a fractional shift).
+    """
+    x = np.arange(n_steps) * dx
+    grid = np.arange(tracks.shape[-1]) * dx
+    if grid[-1] < x[-1] + wheelbase_m:
+        raise ValueError("tracks too short for n_steps plus the wheelbase")
+    left, right = tracks[0], tracks[1]
+    return np.stack(
+        [
+            np.interp(x + wheelbase_m, grid, left),
+            np.interp(x + wheelbase_m, grid, right),
+            np.interp(x, grid, left),
+            np.interp(x, grid, right),
+        ],
+        axis=-1,
+    )
+
+
+def random_road(
+    road_class: str,
+    speed_kmh: float,
+    duration_s: float,
+    fs_hz: float,
+    wheelbase_m: float,
+    rng: np.random.Generator,
+    *,
+    constants: SayersConstants | None = None,
+    track_correlation: float = 0.0,
+) -> np.ndarray:
+    """Wheel inputs (n, 4) [m] at ``fs_hz`` for an ISO 8608 road driven at ``speed_kmh``.
+
+    ``track_correlation`` in [0, 1]: 0 gives independent left and right tracks
+    (the default), 1 identical ones; between, right = rho left + sqrt(1 - rho^2) other.
+    """
+    check_class(road_class)
+    v = check_speed(speed_kmh) / 3.6
+    if not (0.0 <= track_correlation <= 1.0):
+        raise ValueError(f"track_correlation must be within [0, 1], got {track_correlation}")
+    c = constants if constants is not None else iso8608_constants(road_class)
+    dx = v / fs_hz
+    n_steps = round(duration_s * fs_hz) + 1
+    n_track = n_steps + int(np.ceil(wheelbase_m / dx)) + 2
+    tracks = generate_profile(n_track, dx, c, rng, n_tracks=2)
+    rho = track_correlation
+    tracks[1] = rho * tracks[0] + np.sqrt(1.0 - rho * rho) * tracks[1]
+    return wheel_inputs_from_tracks(tracks, dx, n_steps, wheelbase_m)
+
+
+def bump_elevation(x, height_m: float = BUMP_HEIGHT_M, length_m: float = BUMP_LENGTH_M, form: str = "literal"):
+    """Eq 17 as a function of the distance x [m] past the bump's start.
+
+    ``literal``: z_0 = H sin^2(2 pi x / L) over its first hump, 0 <= x <= L/2 (what
+    Eq 17 says, with v t = x); ``full-length``: H sin^2(pi x / L) over 0 <= x <= L,
+    a bump of the stated length L.
+    """
+    x = np.asarray(x, dtype=float)
+    if form == "literal":
+        span, k = length_m / 2.0, 2.0 * np.pi / length_m
+    elif form == "full-length":
+        span, k = length_m, np.pi / length_m
+    else:
+        raise ValueError(f"form must be one of {BUMP_FORMS}, got {form!r}")
+    return np.where((x >= 0) & (x <= span), height_m * np.sin(k * x) ** 2, 0.0)
+
+
+def bump_road(
+    speed_kmh: float, duration_s: float, fs_hz: float, wheelbase_m: float, *, lead_s: float = 0.5, form: str = "literal"
+) -> np.ndarray:
+    """Wheel inputs (n, 4) [m]: both front wheels meet the bump at ``lead_s``, the rear W/v later."""
+    v = check_speed(speed_kmh) / 3.6
+    t = np.arange(round(duration_s * fs_hz) + 1) / fs_hz
+    front = bump_elevation(v * (t - lead_s), form=form)
+    rear = bump_elevation(v * (t - lead_s) - wheelbase_m, form=form)
+    return np.stack([front, front, rear, rear], axis=-1)

@@ -1,0 +1,71 @@
+import itertools
+
+import numpy as np
+import pytest
+from scipy.signal import welch
+
+from nss_gym import road
+
+
+@pytest.mark.parametrize("road_class", ["A", "D"])
+def test_welch_psd_matches_the_iso_class_within_10pct(road_class):
+    c = road.iso8608_constants(road_class)
+    dx = 0.025
+    z = road.generate_profile(200_000, dx, c, np.random.default_rng(7), n_tracks=8)
+    f, p = welch(z, fs=1 / dx, nperseg=2**13, axis=-1)
+    p = p.mean(axis=0)
+    edges = np.geomspace(0.05, 2.0, 11)  # ten bands over ISO 8608's range that matters here
+    for lo, hi in itertools.pairwise(edges):
+        band = (f >= lo) & (f < hi)
+        ratio = p[band].mean() / road.sayers_psd(f[band], c).mean()
+        assert abs(ratio - 1) < 0.10, (lo, hi, ratio)
+
+
+def test_class_constants_follow_iso8608():
+    assert road.GD_N0["A"] == pytest.approx(16e-6) and road.GD_N0["D"] == pytest.approx(1024e-6)
+    c = road.iso8608_constants("C")
+    assert c.slope == pytest.approx((2 * np.pi * 0.1) ** 2 * 256e-6)
+    assert road.sayers_psd(0.1, c) == pytest.approx(256e-6)
+    assert road.sayers_psd(0.2, c) == pytest.approx(256e-6 / 4)  # waviness 2
+
+
+def test_rear_wheels_see_the_front_profile_delayed():
+    fs, v_kmh, w = 1000.0, 72.0, 2.5  # 20 m/s: the delay is 125 samples exactly
+    z = road.random_road("B", v_kmh, 2.0, fs, w, np.random.default_rng(3))
+    lag = round(w / (v_kmh / 3.6) * fs)
+    np.testing.assert_allclose(z[lag:, 2], z[:-lag, 0], atol=1e-12)
+    np.testing.assert_allclose(z[lag:, 3], z[:-lag, 1], atol=1e-12)
+    assert np.corrcoef(z[:, 0], z[:, 1])[0, 1] < 0.9  # independent tracks by default
+
+
+def test_correlated_tracks_option():
+    z = road.random_road("B", 72.0, 2.0, 1000.0, 2.5, np.random.default_rng(3), track_correlation=1.0)
+    np.testing.assert_allclose(z[:, 0], z[:, 1])
+
+
+def test_bump_forms():
+    h, length = road.BUMP_HEIGHT_M, road.BUMP_LENGTH_M
+    assert road.bump_elevation(length / 4) == pytest.approx(h)  # literal Eq 17: a hump of length L/2
+    assert road.bump_elevation(length * 0.6) == 0.0
+    assert road.bump_elevation(length / 2, form="full-length") == pytest.approx(h)
+    assert road.bump_elevation(length * 0.6, form="full-length") > 0
+    assert road.bump_elevation(-0.1) == 0.0
+    z = road.bump_road(36.0, 2.0, 1000.0, 2.5)
+    first = np.argmax(z[:, 0] > 0)
+    first_rear = np.argmax(z[:, 2] > 0)
+    assert (first_rear - first) == pytest.approx(250, abs=1)  # W / v = 2.5 m / 10 m/s
+
+
+@pytest.mark.parametrize("bad", ["I", "a1", 3, None])
+def test_bad_class_raises(bad):
+    with pytest.raises(ValueError, match="A, B, C, D, E, F, G, H"):
+        road.iso8608_constants(bad)
+
+
+def test_bad_speed_and_scale_raise():
+    with pytest.raises(ValueError, match=r"\[1, 200\] km/h"):
+        road.random_road("A", 0.0, 1.0, 1000.0, 2.5, np.random.default_rng(0))
+    with pytest.raises(ValueError, match=r"\[0.5, 2\]"):
+        road.iso8608_constants("A", scale=3.0)
+    with pytest.raises(ValueError, match="form"):
+        road.bump_elevation(0.1, form="square")
