@@ -1,0 +1,285 @@
+"""The batched plant: N independent cars, each with its own seat, passenger, road and PLA pressure.
+
+State of each plant (16 values, SI): ``x = [q (7), z_p, q' (7), z_p']`` with
+``q`` the car coordinates of :mod:`nss_gym.vehicle` and ``z_p`` the seat's
+absolute displacement from static equilibrium (the 8th DOF of Eq 7). The seat
+travel is ``z_s = z_p - z_b`` with z_b from Eq 9.
+
+The seat force on the seat (upwards) is, per plant,
+
+* NSS seat: ``-F_r(z_s, z_s')`` of Eq 11 (air spring + two PLAs, with damping
+  and friction), at the plant's PLA pressure, with the air spring levelled for
+  its passenger (the car's static equilibrium includes the passenger's weight);
+* conventional seat: ``-(K z_s + C z_s')`` (§4: K = 5 kN/m, C = 1 kN s/m);
+
+plus, on both, the end stops of :func:`nss_gym.isolator.end_stop_force`.
+
+Integration: classical RK4 at a fixed step (``fs_hz * substeps``; default
+1 kHz). The road is sampled at ``fs_hz`` and taken as piecewise linear in time
+between samples, so the wheel-input velocity is constant over a sample. The
+step is one array call over all plants: no per-plant Python loops.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .isolator import check_mass, end_stop_force, levelling_pressure_pa, restoring_force
+from .params import CarParams, ConventionalSeatParams, IsolatorParams, SeatMount
+from .vehicle import N_DOF, CarModel, build_car
+
+N_STATE = 2 * (N_DOF + 1)
+SEAT = N_DOF  # index of z_p
+VEL = N_DOF + 1  # offset of the velocities
+
+#: Observation vector layout of one plant (SI units), shared by the env and the agents.
+OBS_FIELDS = (
+    ("zs_m", "seat travel z_s (LVDT) [m]"),
+    ("zs_dot_m_s", "seat travel rate [m/s]"),
+    ("seat_acc_m_s2", "seat acceleration z_p'' [m/s^2]"),
+    ("floor_acc_m_s2", "cabin-floor acceleration z_b'' at the seat [m/s^2]"),
+    ("pla_pressure_pa", "PLA pressure [Pa abs]"),
+    ("ps0_pa", "air-spring levelled pressure P_s0 [Pa abs]"),
+)
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Everything fixed across the plants of a batch."""
+
+    isolator: IsolatorParams = field(default_factory=IsolatorParams)
+    car: CarParams = field(default_factory=CarParams)
+    mount: SeatMount = field(default_factory=SeatMount)
+    conventional: ConventionalSeatParams = field(default_factory=ConventionalSeatParams)
+    #: Road sample / output rate [Hz]. Chosen: 1 kHz, 10x the 100 Hz Wk band limit.
+    fs_hz: float = 1000.0
+    #: RK4 steps per road sample (the step is 1 / (fs_hz * substeps)).
+    substeps: int = 1
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.fs_hz) and self.fs_hz >= 250.0):
+            raise ValueError(f"fs_hz must be >= 250 Hz, got {self.fs_hz}")
+        if not (isinstance(self.substeps, int) and 1 <= self.substeps <= 64):
+            raise ValueError(f"substeps must be an integer within [1, 64], got {self.substeps!r}")
+
+    @property
+    def dt_s(self) -> float:
+        return 1.0 / self.fs_hz
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Per-plant configuration, arrays of shape (N,)."""
+
+    mass_kg: np.ndarray
+    nss: np.ndarray  #: True: NSS seat; False: conventional seat
+    ps0_pa: np.ndarray  #: levelled air-spring pressure [Pa abs] (NSS seats; informative for the others)
+
+    @property
+    def n(self) -> int:
+        return int(self.mass_kg.shape[0])
+
+
+def make_batch(mass_kg, nss, params: PlantParams) -> Batch:
+    """Validate masses [kg] and seat kinds (bool, broadcast) and level each air spring."""
+    m = np.atleast_1d(np.asarray(mass_kg, dtype=float))
+    for v in m:
+        check_mass(v, params.isolator)
+    kinds = np.broadcast_to(np.asarray(nss, dtype=bool), m.shape).copy()
+    ps0 = np.array([levelling_pressure_pa(v, params.isolator) for v in m])
+    return Batch(mass_kg=m, nss=kinds, ps0_pa=ps0)
+
+
+@dataclass(frozen=True)
+class Plant:
+    """A batch with its assembled car (what :func:`step` needs)."""
+
+    params: PlantParams
+    batch: Batch
+    car: CarModel
+
+
+def make_plant(mass_kg, nss, params: PlantParams | None = None) -> Plant:
+    p = params or PlantParams()
+    return Plant(params=p, batch=make_batch(mass_kg, nss, p), car=build_car(p.car, p.mount))
+
+
+def seat_travel(x: np.ndarray, car: CarModel) -> tuple[np.ndarray, np.ndarray]:
+    """z_s = z_p - z_b and its rate [m, m/s] (Eq 9)."""
+    jb = car.seat_row
+    return x[:, SEAT] - x[:, :N_DOF] @ jb, x[:, VEL + SEAT] - x[:, VEL : VEL + N_DOF] @ jb
+
+
+def seat_force(zs, zs_dot, p0_pa, plant: Plant) -> np.ndarray:
+    """Force of the seat suspension on the seat [N], upwards, per plant (NSS or conventional, + end stops)."""
+    b, iso, conv = plant.batch, plant.params.isolator, plant.params.conventional
+    f_nss = -restoring_force(zs, zs_dot, p0_pa, b.ps0_pa, b.mass_kg, iso)
+    f_conv = -(conv.stiffness_n_per_m * zs + conv.damping_n_s_per_m * zs_dot)
+    return np.where(b.nss, f_nss, f_conv) + end_stop_force(zs, zs_dot, iso.end_stop)
+
+
+def derivatives(x, z0, z0_dot, p0_pa, plant: Plant):
+    """dx/dt (N x 16) and the seat force (N,) for states ``x`` and wheel inputs (N x 4) [m, m/s]."""
+    car = plant.car
+    zs, zs_dot = seat_travel(x, car)
+    f = seat_force(zs, zs_dot, p0_pa, plant)
+    xdot = np.empty_like(x)
+    xdot[:, :VEL] = x[:, VEL:]
+    car_state = np.concatenate([x[:, :N_DOF], x[:, VEL : VEL + N_DOF]], axis=1)
+    acc = car_state @ car.a[N_DOF:].T + z0 @ car.b_disp[N_DOF:].T + z0_dot @ car.b_vel[N_DOF:].T
+    xdot[:, VEL : VEL + N_DOF] = acc + f[:, None] * car.b_seat[None, N_DOF:]
+    xdot[:, VEL + SEAT] = f / plant.batch.mass_kg
+    return xdot, f
+
+
+def outputs(x, xdot, p0_pa, plant: Plant) -> dict:
+    """Observables of each plant at state ``x`` with derivative ``xdot`` (see :data:`OBS_FIELDS`)."""
+    zs, zs_dot = seat_travel(x, plant.car)
+    lim = plant.params.isolator.end_stop.travel_limit_m
+    return {
+        "zs_m": zs,
+        "zs_dot_m_s": zs_dot,
+        "seat_acc_m_s2": xdot[:, VEL + SEAT],
+        "floor_acc_m_s2": xdot[:, VEL : VEL + N_DOF] @ plant.car.seat_row,
+        "pla_pressure_pa": np.broadcast_to(np.asarray(p0_pa, dtype=float), zs.shape),
+        "ps0_pa": plant.batch.ps0_pa,
+        "end_stop": np.abs(zs) > lim,
+    }
+
+
+def step(x, z0_k, z0_k1, p0_pa, plant: Plant):
+    """Advance all plants by one road sample (1 / fs_hz) with RK4, the road linear in between.
+
+    Returns (x_next, xdot at x) -- the derivative at the start is the first RK4
+    stage, so observables at ``x`` cost nothing extra.
+    """
+    n_sub = plant.params.substeps
+    h = plant.params.dt_s / n_sub
+    z0_dot = (z0_k1 - z0_k) / plant.params.dt_s
+    xdot0 = None
+    for j in range(n_sub):
+        za = z0_k + (z0_k1 - z0_k) * (j / n_sub)
+        zm = z0_k + (z0_k1 - z0_k) * ((j + 0.5) / n_sub)
+        zb = z0_k + (z0_k1 - z0_k) * ((j + 1.0) / n_sub)
+        k1, _ = derivatives(x, za, z0_dot, p0_pa, plant)
+        if xdot0 is None:
+            xdot0 = k1
+        k2, _ = derivatives(x + 0.5 * h * k1, zm, z0_dot, p0_pa, plant)
+        k3, _ = derivatives(x + 0.5 * h * k2, zm, z0_dot, p0_pa, plant)
+        k4, _ = derivatives(x + h * k3, zb, z0_dot, p0_pa, plant)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x, xdot0
+
+
+def initial_state(n: int) -> np.ndarray:
+    """Static equilibrium on a level road: all zeros (coordinates are measured from it)."""
+    return np.zeros((n, N_STATE))
+
+
+def observation_array(out: dict) -> np.ndarray:
+    """The observation dict of :func:`outputs` as an (N x 6) float array in :data:`OBS_FIELDS` order."""
+    return np.stack([np.asarray(out[name], dtype=float) for name, _ in OBS_FIELDS], axis=1)
+
+
+RECORD = ("zs_m", "zs_dot_m_s", "seat_acc_m_s2", "floor_acc_m_s2", "end_stop")
+
+
+def simulate(
+    road: np.ndarray,
+    p0_pa,
+    plant: Plant,
+    *,
+    road_index: np.ndarray | None = None,
+    controller=None,
+    control_every: int = 20,
+    x0: np.ndarray | None = None,
+    progress=None,
+) -> dict:
+    """Run all plants over their roads and return the recorded observables (N x T) and ``t_s`` (T,).
+
+    ``road``: wheel inputs (T, 4) shared by all plants, or (R, T, 4) with
+    ``road_index`` (N,) choosing each plant's road (default: plant i takes road i).
+    ``p0_pa``: PLA pressure [Pa abs], scalar or (N,), held constant unless a
+    ``controller`` is given: it is called every ``control_every`` samples with
+    the observation dict of :func:`outputs` and returns the new pressures (N,).
+    ``progress``, if given, is called with the number of samples done since its last call.
+    """
+    n = plant.batch.n
+    road = np.asarray(road, dtype=float)
+    if road.ndim == 2:
+        road = road[None]
+        road_index = np.zeros(n, dtype=int)
+    if road_index is None:
+        road_index = np.arange(n)
+    road_index = np.asarray(road_index, dtype=int)
+    if road.ndim != 3 or road.shape[-1] != 4 or road_index.shape != (n,) or road_index.max() >= road.shape[0]:
+        raise ValueError(f"road must be (T, 4) or (R, T, 4) with a road_index of {n} plants, got {road.shape}")
+    p0 = np.array(np.broadcast_to(np.asarray(p0_pa, dtype=float), (n,)))
+    x = initial_state(n) if x0 is None else np.array(x0, dtype=float)
+    n_t = road.shape[1]
+    rec = {k: np.empty((n, n_t), dtype=bool if k == "end_stop" else float) for k in RECORD}
+    rec["pla_pressure_pa"] = np.empty((n, n_t))
+    z_next = road[road_index, 0]
+    for k in range(n_t):
+        z_k = z_next
+        if k + 1 < n_t:
+            z_next = road[road_index, k + 1]
+            x_next, xdot = step(x, z_k, z_next, p0, plant)
+        else:
+            xdot, _ = derivatives(x, z_k, (z_k - road[road_index, k - 1]) * plant.params.fs_hz, p0, plant)
+            x_next = x
+        out = outputs(x, xdot, p0, plant)
+        for key in RECORD:
+            rec[key][:, k] = out[key]
+        rec["pla_pressure_pa"][:, k] = p0
+        if controller is not None and (k + 1) % control_every == 0:
+            p0 = np.asarray(controller(out), dtype=float).reshape(n)
+        x = x_next
+        if progress is not None and (k + 1) % 1000 == 0:
+            progress(1000)
+    if progress is not None and n_t % 1000:
+        progress(n_t % 1000)
+    rec["t_s"] = np.arange(n_t) / plant.params.fs_hz
+    rec["x_final"] = x
+    return rec
+
+
+def simulate_reference(road: np.ndarray, p0_pa, plant: Plant, *, rtol: float = 1e-9, atol: float = 1e-12) -> dict:
+    """The same plant integrated by ``scipy.integrate.solve_ivp`` (DOP853) at tight tolerance.
+
+    A check on the fixed-step core, not a production path. The road (N x T x 4)
+    is the same piecewise-linear input. Integrated one road sample at a time so
+    the input's kinks fall on step boundaries. Records the seat acceleration and
+    travel at the samples.
+    """
+    from scipy.integrate import solve_ivp
+
+    n = plant.batch.n
+    road = np.asarray(road, dtype=float)
+    if road.ndim == 2:
+        road = np.broadcast_to(road, (n, *road.shape))
+    p0 = np.broadcast_to(np.asarray(p0_pa, dtype=float), (n,))
+    fs = plant.params.fs_hz
+    x = initial_state(n)
+    n_t = road.shape[1]
+    acc = np.empty((n, n_t))
+    zs = np.empty((n, n_t))
+    for k in range(n_t):
+        k1 = min(k + 1, n_t - 1)
+        z0_dot = (road[:, k1] - road[:, k1 - 1]) * fs
+
+        def rhs(t, y, k=k, z0_dot=z0_dot):
+            z0 = road[:, k] + z0_dot * t
+            return derivatives(y.reshape(n, N_STATE), z0, z0_dot, p0, plant)[0].ravel()
+
+        xdot, _ = derivatives(x, road[:, k], z0_dot, p0, plant)
+        acc[:, k] = xdot[:, VEL + SEAT]
+        zs[:, k] = seat_travel(x, plant.car)[0]
+        if k + 1 < n_t:
+            sol = solve_ivp(rhs, (0.0, 1.0 / fs), x.ravel(), method="DOP853", rtol=rtol, atol=atol)
+            if not sol.success:
+                raise RuntimeError(f"solve_ivp failed at sample {k}: {sol.message}")
+            x = sol.y[:, -1].reshape(n, N_STATE)
+    return {"seat_acc_m_s2": acc, "zs_m": zs, "t_s": np.arange(n_t) / fs}

@@ -1,0 +1,89 @@
+"""The batched core: equilibrium, independence of plants, step convergence, agreement with solve_ivp."""
+
+import numpy as np
+import pytest
+
+from nss_gym import comfort, optimum_pressure, road, sim
+from nss_gym.params import BAR
+
+
+def d_class_road(duration_s, seed=0, fs=1000.0):
+    return road.random_road("D", 70.0, duration_s, fs, 2.559, np.random.default_rng(seed))
+
+
+def wk_rms(acc, fs=1000.0, discard_s=1.0):
+    aw = comfort.weight(acc, fs)
+    return np.sqrt(np.mean(aw[:, round(discard_s * fs) :] ** 2, axis=1))
+
+
+P0_75 = optimum_pressure(75.0).p0_pa
+
+
+def test_static_equilibrium_on_a_flat_road_stays_put():
+    plant = sim.make_plant([60.0, 90.0, 60.0, 90.0], [True, True, False, False])
+    p0 = [optimum_pressure(60.0).p0_pa, optimum_pressure(90.0).p0_pa, 1e5 * 1.01325, 1e5 * 1.01325]
+    out = sim.simulate(np.zeros((2001, 4)), p0, plant)
+    assert np.max(np.abs(out["x_final"])) < 1e-12
+    assert np.max(np.abs(out["seat_acc_m_s2"])) < 1e-9
+
+
+def test_a_disturbed_seat_settles_back():
+    plant = sim.make_plant([75.0, 75.0], [True, False])
+    x0 = sim.initial_state(2)
+    x0[:, sim.SEAT] = 0.01  # seat 10 mm up
+    out = sim.simulate(np.zeros((10001, 4)), P0_75, plant, x0=x0)
+    assert abs(out["zs_m"][1, -1]) < 1e-6  # conventional seat: back in place
+    # NSS seat at the optimum: k_r ~ 0 near the tangency, so it creeps back (no other equilibrium)
+    nss = out["zs_m"][0]
+    assert np.all(np.diff(nss[500:]) <= 1e-12) and 0 < nss[-1] < 0.7 * 0.01
+
+
+def test_plants_do_not_interact():
+    r = d_class_road(2.0)
+    alone = sim.simulate(r, P0_75, sim.make_plant([75.0], [True]))
+    crowd = sim.simulate(r, [1.5e5, P0_75, 1.5e5], sim.make_plant([60.0, 75.0, 90.0], [False, True, True]))
+    # the same to round-off (BLAS may sum a larger batch in another order)
+    np.testing.assert_allclose(alone["seat_acc_m_s2"][0], crowd["seat_acc_m_s2"][1], rtol=1e-9, atol=1e-9)
+
+
+def test_halving_the_step_changes_wk_rms_by_less_than_0p1pct():
+    r = d_class_road(10.0, seed=1)
+    m, kinds = [60.0, 90.0, 60.0, 90.0], [True, True, False, False]
+    p0 = [optimum_pressure(60.0).p0_pa, optimum_pressure(90.0).p0_pa, 1.5e5, 1.5e5]
+    coarse = sim.simulate(r, p0, sim.make_plant(m, kinds))
+    fine = sim.simulate(r, p0, sim.make_plant(m, kinds, sim.PlantParams(substeps=2)))
+    rel = np.abs(wk_rms(fine["seat_acc_m_s2"]) / wk_rms(coarse["seat_acc_m_s2"]) - 1)
+    assert np.all(rel < 1e-3), rel
+
+
+def test_agrees_with_solve_ivp_on_a_20s_class_d_run():
+    r = d_class_road(20.0, seed=2)
+    plant = sim.make_plant([75.0, 75.0], [True, False])
+    rk4 = sim.simulate(r, P0_75, plant)
+    ref = sim.simulate_reference(r, P0_75, plant, rtol=1e-9, atol=1e-12)
+    rel = np.abs(wk_rms(rk4["seat_acc_m_s2"]) / wk_rms(ref["seat_acc_m_s2"]) - 1)
+    assert np.all(rel < 1e-3), rel
+    np.testing.assert_allclose(rk4["zs_m"], ref["zs_m"], atol=1e-5)  # 10 um of seat travel
+
+
+def test_controller_is_called_at_the_control_rate_and_its_pressure_used():
+    calls = []
+
+    def ctrl(out):
+        calls.append(out["zs_m"].copy())
+        return np.full(1, 5.0 * BAR)
+
+    out = sim.simulate(np.zeros((1001, 4)), 1.01325 * BAR, sim.make_plant([75.0], [True]), controller=ctrl)
+    assert len(calls) == 50  # 1 s at 50 Hz
+    assert out["pla_pressure_pa"][0, 0] == pytest.approx(1.01325 * BAR)
+    assert out["pla_pressure_pa"][0, -1] == pytest.approx(5.0 * BAR)
+
+
+def test_bad_input_raises():
+    plant = sim.make_plant([75.0, 75.0], [True, False])
+    with pytest.raises(ValueError, match="road must be"):
+        sim.simulate(np.zeros((10, 3)), P0_75, plant)
+    with pytest.raises(ValueError, match=r"\[40, 150\] kg"):
+        sim.make_plant([20.0], [True])
+    with pytest.raises(ValueError, match="substeps"):
+        sim.PlantParams(substeps=0)
