@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .figures import save
 from .isolator import (
     DEFAULT_PARAMS,
     OptimumNotConverged,
@@ -48,20 +49,6 @@ def fig5_pressures_bar(opt: OptimumResult) -> list[float]:
     return [pa, 4.0, 5.0, opt.p0_bar, opt.p0_bar + 0.5]
 
 
-def _save(fig, axes, path: Path, legend: bool = True) -> Path:
-    """Grid (and legend) on every axis, then write ``path`` as PNG and free the figure."""
-    import matplotlib.pyplot as plt
-
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        if legend:
-            ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
-
-
 def write_plots(out_dir: Path, mass_kg: float) -> list[Path]:
     """Write Fig 4a, Fig 4b and Fig 5 for ``mass_kg`` as PNG into ``out_dir``; return the paths."""
     import matplotlib
@@ -85,14 +72,14 @@ def write_plots(out_dir: Path, mass_kg: float) -> list[Path]:
     ax.set(
         xlabel="$z_s$ [mm]", ylabel="stiffness [kN/m]", title=f"Fig 4a: {mass_kg:g} kg, tangency at {opt.zs_mm:.2f} mm"
     )
-    paths.append(_save(fig, [ax], out_dir / "fig4a_stiffness.png"))
+    paths.append(save(fig, [ax], out_dir / "fig4a_stiffness.png"))
 
     fig, ax = plt.subplots(figsize=(6, 4))
     for p0 in fig5_pressures_bar(opt):
         ax.plot(z * 1e3, restoring_stiffness(z, p0, mass_kg) / 1e3, label=f"$P_0$ = {p0:.2f} bar")
     ax.axhline(0, color="k", lw=0.8)
     ax.set(xlabel="$z_s$ [mm]", ylabel="$k_r$ [kN/m]", title=f"Fig 4b: isolator stiffness, {mass_kg:g} kg")
-    paths.append(_save(fig, [ax], out_dir / "fig4b_stiffness_vs_pressure.png"))
+    paths.append(save(fig, [ax], out_dir / "fig4b_stiffness_vs_pressure.png"))
 
     fig, (ax_t, ax_ph) = plt.subplots(1, 2, figsize=(11, 4))
     for p0 in fig5_pressures_bar(opt):
@@ -102,7 +89,7 @@ def write_plots(out_dir: Path, mass_kg: float) -> list[Path]:
     ax_t.set(xlabel="t [s]", ylabel="$z_s$ [mm]", title="Fig 5a: free vibration from 25 mm")
     ax_ph.set(xlabel="$z_s$ [mm]", ylabel="$\\dot z_s$ [m/s]", title="Fig 5b: phase plane")
     ax_t.legend(fontsize=8)
-    paths.append(_save(fig, [ax_t, ax_ph], out_dir / "fig5_free_vibration.png", legend=False))
+    paths.append(save(fig, [ax_t, ax_ph], out_dir / "fig5_free_vibration.png", legend=False))
     return paths
 
 

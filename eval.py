@@ -1,0 +1,196 @@
+"""Reproduce the paper's Tables 2 and 3 with a PLA-pressure policy, beside the paper's own numbers.
+
+    python eval.py --policy passive-optimum            # the paper's NSS seat vs the conventional seat
+    python eval.py --policy no-nss --seeds 5 --out results/no-nss
+    python eval.py --policy passive-optimum --quick    # a smoke run (short roads, one mass)
+
+Table 2: Wk-weighted rms seat acceleration (ISO 2631-1) on ISO 8608 roads A-D at the paper's speeds,
+60/75/90 kg. Table 3: peak seat acceleration over the Eq 17 speed bump at 30/40/50 km/h. Every cell's
+conventional seat (K = 5 kN/m, C = 1 kN s/m) and NSS seat ride the same road realisation. Writes a JSON,
+CSVs and figures (Figs 6-11 of the paper) to --out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from agents import POLICIES, controller_factory, get_policy
+from nss_gym import study
+from nss_gym.sim import PlantParams
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--policy", required=True, help=f"PLA pressure policy: one of {', '.join(sorted(POLICIES))}")
+    ap.add_argument("--seeds", type=int, default=3, help="road realisations per cell, 1-100 (mean +- sd reported)")
+    ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds per road cell, 10-3600 [s]")
+    ap.add_argument("--out", type=Path, default=Path("results"), help="folder for CSV, JSON and figures")
+    ap.add_argument("--json", type=Path, help="also write the JSON to this path (default: OUT/results.json)")
+    ap.add_argument("--quick", action="store_true", help="smoke run: 12 s roads, one seed, 75 kg only")
+    ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    args = ap.parse_args(argv)
+    if args.policy not in POLICIES:
+        ap.error(f"unknown --policy {args.policy!r}; valid choices: {', '.join(sorted(POLICIES))}")
+    if not 1 <= args.seeds <= 100:
+        ap.error(f"--seeds must be within [1, 100], got {args.seeds}")
+    if not (math.isfinite(args.duration) and 10.0 <= args.duration <= 3600.0):
+        ap.error(f"--duration must be within [10, 3600] s, got {args.duration}")
+    return args
+
+
+def mean_sd(x: np.ndarray) -> tuple[float, float]:
+    return float(np.mean(x)), float(np.std(x, ddof=1)) if x.size > 1 else 0.0
+
+
+def road_rows(r: dict, cfg: study.StudyConfig, masses) -> list[dict]:
+    rows = []
+    for c in "ABCD":
+        for m in masses:
+            sel = (r["class"] == c) & (r["mass_kg"] == m)
+            conv, pol = r["rms"][sel & ~r["nss"]], r["rms"][sel & r["nss"]]
+            change = 100 * (pol / conv - 1)  # per seed: same road for both seats
+            pas, _, pch = study.PAPER_TABLE2[(c, int(m))]
+            rows.append(
+                {
+                    "road_class": c,
+                    "speed_kmh": cfg.speeds_kmh[c],
+                    "mass_kg": float(m),
+                    "conventional_rms": mean_sd(conv)[0],
+                    "conventional_rms_sd": mean_sd(conv)[1],
+                    "policy_rms": mean_sd(pol)[0],
+                    "policy_rms_sd": mean_sd(pol)[1],
+                    "change_pct": mean_sd(change)[0],
+                    "change_pct_sd": mean_sd(change)[1],
+                    "paper_conventional_rms": pas,
+                    "paper_change_pct": pch,
+                    "end_stop_hits": int(np.sum(r["end_stop_hits"][sel & r["nss"]])),
+                    "conventional_end_stop_hits": int(np.sum(r["end_stop_hits"][sel & ~r["nss"]])),
+                }
+            )
+    return rows
+
+
+def bump_rows(b: dict, masses) -> list[dict]:
+    rows = []
+    for v in study.BUMP_SPEEDS_KMH:
+        for m in masses:
+            sel = (b["speed_kmh"] == v) & (b["mass_kg"] == m)
+            conv, pol = float(b["peak"][sel & ~b["nss"]][0]), float(b["peak"][sel & b["nss"]][0])
+            pas, _, pch = study.PAPER_TABLE3[(int(v), int(m))]
+            rows.append(
+                {
+                    "speed_kmh": float(v),
+                    "mass_kg": float(m),
+                    "conventional_peak": conv,
+                    "policy_peak": pol,
+                    "change_pct": 100 * (pol / conv - 1),
+                    "paper_conventional_peak": pas,
+                    "paper_change_pct": pch,
+                    "end_stop_hits": int(b["end_stop_hits"][sel & b["nss"]][0]),
+                }
+            )
+    return rows
+
+
+def print_tables(policy: str, road: list[dict], bump: list[dict], seeds: int) -> None:
+    pm = " +- sd" if seeds > 1 else ""
+    print(f"\nTable 2: Wk rms seat acceleration [m/s^2], conventional seat vs NSS seat under '{policy}'{pm}")
+    print(
+        f"{'road':>4} {'km/h':>5} {'kg':>4} {'conv':>7} {'paper':>6} {'policy':>7} {'change %':>14} "
+        f"{'paper %':>8} {'diff pts':>8} {'hits':>5}"
+    )
+    for r in road:
+        sd = f"+-{r['change_pct_sd']:.1f}" if seeds > 1 else ""
+        print(
+            f"{r['road_class']:>4} {r['speed_kmh']:5.0f} {r['mass_kg']:4.0f} {r['conventional_rms']:7.3f} "
+            f"{r['paper_conventional_rms']:6.3f} {r['policy_rms']:7.3f} {r['change_pct']:+8.2f}{sd:>6} "
+            f"{r['paper_change_pct']:+8.2f} {r['change_pct'] - r['paper_change_pct']:+8.2f} {r['end_stop_hits']:5d}"
+        )
+    print(f"\nTable 3: peak seat acceleration over the bump [m/s^2], conventional seat vs NSS seat under '{policy}'")
+    print(
+        f"{'km/h':>5} {'kg':>4} {'conv':>7} {'paper':>6} {'policy':>7} {'change %':>9} {'paper %':>8} {'diff pts':>8}"
+    )
+    for r in bump:
+        print(
+            f"{r['speed_kmh']:5.0f} {r['mass_kg']:4.0f} {r['conventional_peak']:7.3f} "
+            f"{r['paper_conventional_peak']:6.3f} "
+            f"{r['policy_peak']:7.3f} {r['change_pct']:+9.2f} {r['paper_change_pct']:+8.2f} "
+            f"{r['change_pct'] - r['paper_change_pct']:+8.2f}"
+        )
+    d2 = np.array([abs(r["change_pct"] - r["paper_change_pct"]) for r in road])
+    d3 = np.array([abs(r["change_pct"] - r["paper_change_pct"]) for r in bump])
+    print(
+        f"\n|diff| Table 2: mean {d2.mean():.2f}, max {d2.max():.2f} points; "
+        f"Table 3: mean {d3.mean():.2f}, max {d3.max():.2f} points"
+    )
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    t0 = time.perf_counter()
+    params = PlantParams()
+    cfg = study.StudyConfig(seeds=args.seeds, duration_s=args.duration)
+    masses = study.MASSES_KG
+    if args.quick:
+        cfg, masses = replace(cfg, seeds=1, duration_s=12.0, discard_s=2.0), (75.0,)
+    policy = get_policy(args.policy, params.isolator)
+    factory = controller_factory(policy)
+
+    from tqdm import tqdm
+
+    n_road = round(cfg.duration_s * params.fs_hz) + 1
+    n_bump = round(cfg.bump_duration_s * params.fs_hz) + 1
+    with tqdm(total=n_road + n_bump, unit="sample", unit_scale=True, desc="simulating", file=sys.stderr) as bar:
+        r = study.run_road_study(factory, cfg, params, masses=masses, progress=bar.update)
+        b = study.run_bump_study(factory, cfg, params, masses=masses, progress=bar.update)
+    road, bump = road_rows(r, cfg, masses), bump_rows(b, masses)
+    print_tables(args.policy, road, bump, cfg.seeds)
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    result = {
+        "policy": args.policy,
+        "road": road,
+        "bump": bump,
+        "config": {
+            "seeds": cfg.seeds,
+            "duration_s": cfg.duration_s,
+            "discard_s": cfg.discard_s,
+            "bump_form": cfg.bump_form,
+            "road_scale": cfg.road_scale,
+            "fs_hz": params.fs_hz,
+        },
+    }
+    json_paths = [args.out / "results.json"] + ([args.json] if args.json else [])
+    for p in json_paths:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(json.dumps(result, indent=2))
+    write_csv(args.out / "table2.csv", road)
+    write_csv(args.out / "table3.csv", bump)
+    written = [*json_paths, args.out / "table2.csv", args.out / "table3.csv"]
+    if not args.no_figures:
+        from nss_gym.figures import study_figures
+
+        written += study_figures(r, b, params, cfg, args.out)
+    print("\nwrote " + ", ".join(str(p) for p in written))
+    print(f"done in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

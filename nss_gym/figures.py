@@ -1,0 +1,127 @@
+"""Figures of the paper's study (Figs 6-11) from the arrays of :mod:`nss_gym.study`. PNG, matplotlib Agg."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save(fig, axes, path: Path, legend: bool = True) -> Path:
+    """Grid (and legend) on every axis, then write ``path`` as PNG and free the figure."""
+    plt = _plt()
+    for ax in axes:
+        ax.grid(alpha=0.3, which="both")
+        if legend:
+            ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _welch(x, fs):
+    from scipy.signal import welch
+
+    return welch(x, fs=fs, nperseg=min(len(x), 2**14))
+
+
+def _pick(r: dict, **where) -> np.ndarray:
+    """Index of the first plant matching every key = value (seed 0 for roads)."""
+    sel = np.ones(r["mass_kg"].shape, dtype=bool)
+    for k, v in where.items():
+        sel &= r[k] == v
+    if "seed" in r:
+        sel &= r["seed"] == r["seed"].min()
+    idx = np.flatnonzero(sel)
+    if idx.size == 0:
+        raise KeyError(where)
+    return int(idx[0])
+
+
+def study_figures(r: dict, b: dict, params, cfg, out: Path) -> list[Path]:
+    """Write Figs 6-11 for the road study ``r`` and the bump study ``b``; return the paths written."""
+    plt = _plt()
+    fs = params.fs_hz
+    k0 = round(cfg.discard_s * fs)
+    masses = sorted(set(r["mass_kg"].tolist()))
+    m_mid = 75.0 if 75.0 in masses else masses[len(masses) // 2]
+    m_lo, m_hi = masses[0], masses[-1]
+    paths = []
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for (c, s), z in zip(r["road_keys"], r["roads"], strict=True):
+        if s == r["seed"].min():
+            f, p = _welch(z[k0:, 0], fs)
+            ax.loglog(f[1:], p[1:], lw=1, label=f"type {c}, {cfg.speeds_kmh[c]:.0f} km/h")
+    ax.set(
+        xlabel="frequency [Hz]",
+        ylabel="PSD of $z_0$ [m$^2$/Hz]",
+        title="Fig 6: road inputs (front left)",
+        xlim=(0.3, 100),
+    )
+    paths.append(save(fig, [ax], out / "fig6_road_psd.png"))
+
+    def psd_panel(ax, c, m):
+        for nss, name in ((False, "conventional"), (True, "NSS")):
+            i = _pick(r, **{"class": c, "mass_kg": m, "nss": nss})
+            f, p = _welch(r["aw"][i, k0:], fs)
+            ax.semilogx(f[1:], p[1:], lw=1, label=name)
+        ax.set(
+            xlabel="frequency [Hz]",
+            ylabel="PSD of $a_w$ [(m/s$^2$)$^2$/Hz]",
+            title=f"type {c}, {m:g} kg",
+            xlim=(0.3, 30),
+        )
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    psd_panel(axes[0], "A", m_mid)
+    psd_panel(axes[1], "D", m_mid)
+    fig.suptitle("Fig 7: weighted seat acceleration")
+    paths.append(save(fig, axes, out / "fig7_aw_psd_roads.png"))
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    psd_panel(axes[0], "D", m_lo)
+    psd_panel(axes[1], "D", m_hi)
+    fig.suptitle("Fig 8: weighted seat acceleration, type D")
+    paths.append(save(fig, axes, out / "fig8_aw_psd_masses.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    t = r["out"]["t_s"]
+    win = (t >= cfg.discard_s + 2.0) & (t < cfg.discard_s + 5.0)
+    for nss, name in ((False, "conventional"), (True, "NSS")):
+        i = _pick(r, **{"class": "D", "mass_kg": m_lo, "nss": nss})
+        ax.plot(t[win], r["aw"][i, win], lw=1, label=name)
+    ax.set(xlabel="t [s]", ylabel="$a_w$ [m/s$^2$]", title=f"Fig 9: weighted acceleration, type D, {m_lo:g} kg")
+    paths.append(save(fig, [ax], out / "fig9_aw_trace.png"))
+
+    def bump_panel(ax, v, m):
+        tb = b["out"]["t_s"]
+        for nss, name in ((False, "conventional"), (True, "NSS")):
+            i = _pick(b, speed_kmh=v, mass_kg=m, nss=nss)
+            ax.plot(tb, b["out"]["seat_acc_m_s2"][i], lw=1, label=name)
+        ax.set(xlabel="t [s]", ylabel="$\\ddot z_p$ [m/s$^2$]", title=f"{v:g} km/h, {m:g} kg")
+
+    bm = sorted(set(b["mass_kg"].tolist()))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    bump_panel(axes[0], 40.0, bm[0])
+    bump_panel(axes[1], 40.0, bm[-1])
+    fig.suptitle("Fig 10: seat acceleration over the bump")
+    paths.append(save(fig, axes, out / "fig10_bump_masses.png"))
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    mid = 75.0 if 75.0 in bm else bm[len(bm) // 2]
+    bump_panel(axes[0], 30.0, mid)
+    bump_panel(axes[1], 50.0, mid)
+    fig.suptitle("Fig 11: seat acceleration over the bump")
+    paths.append(save(fig, axes, out / "fig11_bump_speeds.png"))
+    return paths

@@ -1,0 +1,74 @@
+"""eval.py end to end (a quick run) and its JSON schema."""
+
+import json
+import math
+
+import pytest
+
+import eval as nss_eval
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("eval")
+    assert (
+        nss_eval.main(["--policy", "passive-optimum", "--quick", "--out", str(out), "--json", str(out / "x.json")]) == 0
+    )
+    return out
+
+
+def test_json_schema(quick_run):
+    data = json.loads((quick_run / "x.json").read_text())
+    assert data == json.loads((quick_run / "results.json").read_text())
+    assert data["policy"] == "passive-optimum"
+    road_keys = {
+        "road_class",
+        "speed_kmh",
+        "mass_kg",
+        "conventional_rms",
+        "policy_rms",
+        "change_pct",
+        "paper_change_pct",
+        "end_stop_hits",
+    }
+    bump_keys = {"speed_kmh", "mass_kg", "conventional_peak", "policy_peak", "change_pct", "paper_change_pct"}
+    assert [r["road_class"] for r in data["road"]] == ["A", "B", "C", "D"]
+    assert [r["speed_kmh"] for r in data["road"]] == [120, 100, 90, 70]
+    for r in data["road"]:
+        assert road_keys <= set(r)
+        assert isinstance(r["end_stop_hits"], int) and r["conventional_rms"] > 0 and r["policy_rms"] > 0
+        assert math.isclose(r["change_pct"], 100 * (r["policy_rms"] / r["conventional_rms"] - 1), rel_tol=1e-9)
+    assert [r["speed_kmh"] for r in data["bump"]] == [30, 40, 50]
+    for r in data["bump"]:
+        assert bump_keys <= set(r)
+        assert r["conventional_peak"] > 0.5  # a 70 mm bump is felt: m/s^2, not mm
+        assert math.isclose(r["change_pct"], 100 * (r["policy_peak"] / r["conventional_peak"] - 1), rel_tol=1e-9)
+
+
+def test_csv_and_figures_are_written(quick_run):
+    assert (quick_run / "table2.csv").read_text().splitlines()[0].startswith("road_class,speed_kmh,mass_kg")
+    assert len((quick_run / "table3.csv").read_text().splitlines()) == 1 + 3
+    for name in (
+        "fig6_road_psd",
+        "fig7_aw_psd_roads",
+        "fig8_aw_psd_masses",
+        "fig9_aw_trace",
+        "fig10_bump_masses",
+        "fig11_bump_speeds",
+    ):
+        assert (quick_run / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize(
+    ("argv", "msg"),
+    [
+        (["--policy", "magic"], "valid choices: no-nss, passive-optimum"),
+        (["--policy", "no-nss", "--seeds", "0"], "--seeds must be within"),
+        (["--policy", "no-nss", "--duration", "nan"], "--duration must be within"),
+    ],
+)
+def test_bad_arguments_are_usage_errors(argv, msg, capsys):
+    with pytest.raises(SystemExit) as e:
+        nss_eval.main(argv)
+    assert e.value.code == 2
+    assert msg in capsys.readouterr().err
