@@ -111,28 +111,40 @@ def elastic_restoring_force(zs, p0_pa, ps0_pa, mass_kg, params: IsolatorParams):
     return mass_kg * params.gravity_m_s2 - f_s - f_nss
 
 
+def guide_friction_force(zs_dot, params: IsolatorParams):
+    """Coulomb friction of the seat guide [N], along +z_s_dot (it is added to F_r). Not in the paper."""
+    if params.guide_friction_n == 0.0:
+        return 0.0
+    return params.guide_friction_n * pn.smooth_sign(zs_dot, params.guide_friction_smoothing_m_s)
+
+
 def restoring_force(zs, zs_dot, p0_pa, ps0_pa, mass_kg, params: IsolatorParams):
-    """Eq 11 in motion: F_r = m g - F_s - F_NSS [N], with the damping and friction of Eqs 2 and 4."""
+    """Eq 11 in motion: F_r = m g - F_s - F_NSS [N], with the damping and friction of Eqs 2 and 4.
+
+    Plus the seat-guide friction of ``params.guide_friction_n`` (outside the paper; 0 by default).
+    """
     a, pla, l0 = params.air_spring, params.pla, params.geometry.joint_distance_m
     pa, f = params.ambient_pressure_pa, params.damping_frequency_hz
     f_s = pn.air_spring_force(zs, zs_dot, ps0_pa, pa, a, f)
     d = pn.pla_extension(zs, l0)
     d_dot = pn.pla_extension_rate(zs, zs_dot, l0)
     f_nss = pn.nss_force(zs, pn.pla_force(d, d_dot, p0_pa, pa, pla, f), l0)
-    return mass_kg * params.gravity_m_s2 - f_s - f_nss
+    return mass_kg * params.gravity_m_s2 - f_s - f_nss + guide_friction_force(zs_dot, params)
 
 
 def end_stop_force(zs, zs_dot, es: EndStopParams):
     """Force of the travel limits on the seat [N], upwards positive.
 
-    Zero within +-``travel_limit_m``; beyond it a spring-damper contact that can
-    only push the seat back (never pull), so it releases cleanly.
+    Zero within +-``travel_limit_m``; beyond it a spring-damper contact whose
+    damping ramps in over ``damping_ramp_m`` of penetration (so the force is
+    continuous at touch-down) and that can only push the seat back, never pull.
     """
     zs = np.asarray(zs, dtype=float)
     zs_dot = np.asarray(zs_dot, dtype=float)
     over = np.abs(zs) - es.travel_limit_m
     side = np.sign(zs)
-    push = es.stiffness_n_per_m * over + es.damping_n_s_per_m * side * zs_dot  # along -side
+    ramp = np.clip(over / es.damping_ramp_m, 0.0, 1.0)
+    push = es.stiffness_n_per_m * over + es.damping_n_s_per_m * ramp * side * zs_dot  # along -side
     return np.where(over > 0.0, -side * np.maximum(push, 0.0), 0.0)
 
 

@@ -73,9 +73,12 @@ class AirSpringParams:
     #: motion the bellows has no time to exchange heat.
     polytropic_index: float = 1.4
     #: eps_s [N/m], structural damping constant of Eq 2 (force eps_s/(2 pi f) z_s_dot).
-    #: Not given in the paper. Chosen: 1.0 kN/m, a loss factor eps_s / k_s(0) ~ 0.09,
-    #: typical of a fabric-reinforced rubber bellows (0.05-0.15).
-    structural_damping_n_per_m: float = 1000.0
+    #: Not given in the paper. Calibrated (``python -m nss_gym.calibrate``) to Tables 2-3:
+    #: 6.18 kN/m, i.e. 579 N s/m at f = 1.7 Hz. As a loss factor eps_s / k_s(0) = 0.57 it is
+    #: well above a bare bellows' 0.05-0.15: it stands for all the viscous damping the
+    #: paper's seat must have had (Tables 2-3 need it; with 1 kN/m the NSS seat hits its
+    #: end stops on roads C-D and is far worse than the conventional one).
+    structural_damping_n_per_m: float = 6178.42
 
     def __post_init__(self) -> None:
         _check_finite_positive(self)
@@ -110,9 +113,10 @@ class PLAParams:
     #: in the paper. Chosen: 500 N/m (~50 N s/m viscous at 1.7 Hz, a seal-drag order).
     structural_damping_n_per_m: float = 500.0
     #: eps_2 [m^2], Coulomb friction parameter of Eq 4 (force eps_2 (P0 - P_a)). Not
-    #: given in the paper. Chosen: 3% of A, the usual seal friction of an ISO 15552
-    #: cylinder as a fraction of its theoretical force.
-    friction_area_m2: float = 5.4e-5
+    #: given in the paper. Calibrated to Tables 2-3 within [0, 10% of A] (seal friction of
+    #: ISO 15552 cylinders is a few % of the theoretical force): the fit ends on the bound,
+    #: 1.8e-4 m^2 = 10% of A (at 3% of A the rms residual is 0.4 points worse).
+    friction_area_m2: float = 1.8e-4
     #: Smoothing velocity of sgn(d_dot) [m/s] (tanh(d_dot / v)). Chosen: 1 mm/s,
     #: small against the ~10 mm/s rod speeds of seat motion, smooth enough for a
     #: 1 kHz explicit integrator.
@@ -165,6 +169,10 @@ class EndStopParams:
     #: Contact damping [N s/m]. Chosen: 1 kN s/m, a damping ratio ~0.1 of the
     #: contact at 75 kg.
     damping_n_s_per_m: float = 1.0e3
+    #: Penetration over which the contact damping ramps in [m]. Chosen: 1 mm, so the
+    #: contact force is continuous at touch-down (as in Hunt-Crossley contact) and a
+    #: fixed-step integrator does not meet a force jump.
+    damping_ramp_m: float = 1.0e-3
 
     def __post_init__(self) -> None:
         _check_finite_positive(self)
@@ -196,12 +204,27 @@ class IsolatorParams:
     #: Highest PLA pressure [Pa abs] the model accepts. Chosen: 11 bar abs (10 bar
     #: gauge), the rated pressure of ISO 15552 cylinders.
     max_pla_pressure_pa: float = 11.0e5
+    #: Coulomb friction of the seat's own guide [N], opposing z_s_dot (sign smoothed).
+    #: OUTSIDE THE PAPER: Eqs 2-5 have no such term. A real seat's guide (linear
+    #: bearing or scissor) has some; the road-study calibration (:mod:`nss_gym.calibrate`)
+    #: uses it because with the paper's terms alone the NSS gains shrink on rougher
+    #: roads while the paper's grow (see the README). Calibrated: 11.5 N (1.6% of the
+    #: 75 kg passenger's weight). Set 0 for the paper's equations alone.
+    guide_friction_n: float = 11.5273
+    #: Smoothing velocity of the guide friction's sign [m/s]. Chosen: 10 mm/s, a few %
+    #: of the seat's rms travel rate on the paper's roads.
+    guide_friction_smoothing_m_s: float = 0.01
 
     def __post_init__(self) -> None:
         _check_finite_positive(self)
         _require(self.ambient_pressure_pa > 0, f"ambient_pressure_pa must be > 0, got {self.ambient_pressure_pa}")
         _require(self.gravity_m_s2 > 0, f"gravity_m_s2 must be > 0, got {self.gravity_m_s2}")
         _require(self.damping_frequency_hz > 0, f"damping_frequency_hz must be > 0, got {self.damping_frequency_hz}")
+        _require(self.guide_friction_n >= 0, f"guide_friction_n must be >= 0, got {self.guide_friction_n}")
+        _require(
+            self.guide_friction_smoothing_m_s > 0,
+            f"guide_friction_smoothing_m_s must be > 0, got {self.guide_friction_smoothing_m_s}",
+        )
         lo, hi = self.mass_range_kg
         _require(0 < lo < hi and math.isfinite(hi), f"mass_range_kg must be 0 < min < max, got {self.mass_range_kg}")
         _require(
@@ -268,13 +291,15 @@ class SeatMount:
     Axes: x forward, y to the left, z up. With Eqs 8-9 as printed, positive pitch
     theta lowers the front (z_front = z - W_f theta) and positive roll phi raises
     the left side (z_left = z + (T/2) phi), so z_b = z - r_bx theta + r_by phi.
-    The paper gives no position. Chosen: a left-hand-drive driver's seat, 0.2 m
-    ahead of the centre of mass and 0.37 m to the left (half the seat-rail spacing
-    of a typical cabin from the centreline); r_bz does not enter the vertical model.
+    The paper gives no position. r_bx is calibrated (``python -m nss_gym.calibrate``,
+    step 1) within a driver's range, 1.0-1.5 m behind the front axle, to Table 3's
+    conventional-seat peaks: -0.05 m (1.14 m behind the front axle; the peaks then
+    fit within 6%, against 23% at r_bx = +0.2 m). r_by is chosen: a left-hand-drive
+    driver 0.37 m left of the centreline; r_bz does not enter the vertical model.
     """
 
-    #: r_bx [m], forward of the centre of mass.
-    x_m: float = 0.20
+    #: r_bx [m], forward of the centre of mass (negative: behind it).
+    x_m: float = -0.05
     #: r_by [m], to the left of the centre of mass.
     y_m: float = 0.37
     #: r_bz [m], above the centre of mass (not used by Eqs 7-9).
