@@ -164,6 +164,29 @@ class NSSObjective:
         return res
 
 
+def residual_rows(keys, table: dict, passive, change, hits, label: str) -> list[dict]:
+    """Print and return one row per cell: our passive level and % change beside the paper's."""
+    rows = []
+    for k, ours, ch, h in zip(keys, passive, change, hits, strict=True):
+        pas, _, pch = table[k]
+        err = 100 * (ours / pas - 1)
+        rows.append(
+            {
+                "cell": list(k),
+                "passive": float(ours),
+                "passive_err_pct": err,
+                "change_pct": float(ch),
+                "paper_change_pct": pch,
+                "points_off": float(ch - pch),
+                "end_stop_hits": int(h),
+            }
+        )
+        print(
+            f"  {label.format(*k)}  {ours:.3f}/{pas:.3f} [{err:+5.1f}%]  {ch:+6.1f}/{pch:+6.1f} [{ch - pch:+5.1f}]  {h}"
+        )
+    return rows
+
+
 def fit_nss(obj: NSSObjective, theta0, max_nfev: int = 40):
     from scipy.optimize import least_squares
 
@@ -217,47 +240,11 @@ def main(argv: list[str] | None = None) -> int:
     for (name, bounds, unit), v in zip(NSS_FIT, sol.x, strict=True):
         print(f"  {name:40s} = {v:.6g} {unit}  bounds {bounds}")
 
-    print(
-        "\nTable 2 (Wk rms, m/s^2): cell, passive ours/paper [% off], NSS change ours/paper [points off], end-stop hits"
-    )
-    rows2 = []
-    for i, k in enumerate(obj.keys2):
-        pas, _, pch = study.PAPER_TABLE2[k]
-        ours = obj.passive2[i]
-        rows2.append(
-            {
-                "cell": list(k),
-                "passive": ours,
-                "passive_err_pct": 100 * (ours / pas - 1),
-                "change_pct": ch2[i],
-                "paper_change_pct": pch,
-                "points_off": ch2[i] - pch,
-                "end_stop_hits": int(hits2[i]),
-            }
-        )
-        print(
-            f"  {k[0]} {k[1]:3d} kg  {ours:.3f}/{pas:.3f} [{100 * (ours / pas - 1):+5.1f}%]  "
-            f"{ch2[i]:+6.1f}/{pch:+6.1f} [{ch2[i] - pch:+5.1f}]  {int(hits2[i])}"
-        )
-    print("Table 3 (peak, m/s^2): cell, passive ours/paper [% off], NSS change ours/paper [points off]")
-    rows3 = []
-    for i, k in enumerate(obj.keys3):
-        pas, _, pch = study.PAPER_TABLE3[k]
-        ours = obj.conv_bump["peak"][i]
-        rows3.append(
-            {
-                "cell": list(k),
-                "passive": ours,
-                "passive_err_pct": 100 * (ours / pas - 1),
-                "change_pct": ch3[i],
-                "paper_change_pct": pch,
-                "points_off": ch3[i] - pch,
-            }
-        )
-        print(
-            f"  {k[0]} km/h {k[1]:3d} kg  {ours:.3f}/{pas:.3f} [{100 * (ours / pas - 1):+5.1f}%]  "
-            f"{ch3[i]:+6.1f}/{pch:+6.1f} [{ch3[i] - pch:+5.1f}]"
-        )
+    print("\nTable 2 (Wk rms, m/s^2): cell, passive ours/paper [% off], NSS change ours/paper [points off], hits")
+    rows2 = residual_rows(obj.keys2, study.PAPER_TABLE2, obj.passive2, ch2, hits2, "{0} {1:3d} kg")
+    print("Table 3 (peak, m/s^2): cell, passive ours/paper [% off], NSS change ours/paper [points off], hits")
+    hits3 = np.zeros(len(obj.keys3), dtype=int)
+    rows3 = residual_rows(obj.keys3, study.PAPER_TABLE3, obj.conv_bump["peak"], ch3, hits3, "{0} km/h {1:3d} kg")
     d2, d3 = np.abs(ch2 - [x["paper_change_pct"] for x in rows2]), np.abs(ch3 - [x["paper_change_pct"] for x in rows3])
     print(
         f"Table 2: mean {d2.mean():.1f} points off (max {d2.max():.1f}); "

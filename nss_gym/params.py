@@ -74,11 +74,11 @@ class AirSpringParams:
     polytropic_index: float = 1.4
     #: eps_s [N/m], structural damping constant of Eq 2 (force eps_s/(2 pi f) z_s_dot).
     #: Not given in the paper. Calibrated (``python -m nss_gym.calibrate``) to Tables 2-3:
-    #: 6.18 kN/m, i.e. 579 N s/m at f = 1.7 Hz. As a loss factor eps_s / k_s(0) = 0.57 it is
+    #: 6.24 kN/m, i.e. 584 N s/m at f = 1.7 Hz. As a loss factor eps_s / k_s(0) = 0.58 it is
     #: well above a bare bellows' 0.05-0.15: it stands for all the viscous damping the
     #: paper's seat must have had (Tables 2-3 need it; with 1 kN/m the NSS seat hits its
     #: end stops on roads C-D and is far worse than the conventional one).
-    structural_damping_n_per_m: float = 6178.42
+    structural_damping_n_per_m: float = 6236.51
 
     def __post_init__(self) -> None:
         _check_finite_positive(self)
@@ -114,9 +114,9 @@ class PLAParams:
     structural_damping_n_per_m: float = 500.0
     #: eps_2 [m^2], Coulomb friction parameter of Eq 4 (force eps_2 (P0 - P_a)). Not
     #: given in the paper. Calibrated to Tables 2-3 within [0, 10% of A] (seal friction of
-    #: ISO 15552 cylinders is a few % of the theoretical force): the fit ends on the bound,
-    #: 1.8e-4 m^2 = 10% of A (at 3% of A the rms residual is 0.4 points worse).
-    friction_area_m2: float = 1.8e-4
+    #: ISO 15552 cylinders is a few % of the theoretical force): 1.484e-4 m^2 = 8.2% of A,
+    #: i.e. 73 N of seal friction at the 75 kg optimum -- high, but inside the bound.
+    friction_area_m2: float = 1.48398e-4
     #: Smoothing velocity of sgn(d_dot) [m/s] (tanh(d_dot / v)). Chosen: 1 mm/s,
     #: small against the ~10 mm/s rod speeds of seat motion, smooth enough for a
     #: 1 kHz explicit integrator.
@@ -208,9 +208,9 @@ class IsolatorParams:
     #: OUTSIDE THE PAPER: Eqs 2-5 have no such term. A real seat's guide (linear
     #: bearing or scissor) has some; the road-study calibration (:mod:`nss_gym.calibrate`)
     #: uses it because with the paper's terms alone the NSS gains shrink on rougher
-    #: roads while the paper's grow (see the README). Calibrated: 11.5 N (1.6% of the
+    #: roads while the paper's grow (see the README). Calibrated: 11.7 N (1.6% of the
     #: 75 kg passenger's weight). Set 0 for the paper's equations alone.
-    guide_friction_n: float = 11.5273
+    guide_friction_n: float = 11.6928
     #: Smoothing velocity of the guide friction's sign [m/s]. Chosen: 10 mm/s, a few %
     #: of the seat's rms travel rate on the paper's roads.
     guide_friction_smoothing_m_s: float = 0.01
@@ -299,7 +299,7 @@ class SeatMount:
     """
 
     #: r_bx [m], forward of the centre of mass (negative: behind it).
-    x_m: float = -0.05
+    x_m: float = -0.0504
     #: r_by [m], to the left of the centre of mass.
     y_m: float = 0.37
     #: r_bz [m], above the centre of mass (not used by Eqs 7-9).

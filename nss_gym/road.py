@@ -42,8 +42,8 @@ DRIFT_CUTOFF = 0.005  #: leaky-integrator corner [cycles/m]
 #: Amplitude factor on G_d(n0) of the paper's four roads, calibrated to Table 2's
 #: conventional-seat rms (``python -m nss_gym.calibrate``, step 2; ISO 8608 allows
 #: [0.5, 2]). All below 1: the paper's roads are on the smooth side of each class,
-#: and B sits on ISO's bound (its passive rms is then 1-3% above Table 2's).
-PAPER_ROAD_SCALE = {"A": 0.5548, "B": 0.5, "C": 0.6347, "D": 0.5927}
+#: and B sits on ISO's bound (its passive rms is then 2-8% above Table 2's).
+PAPER_ROAD_SCALE = {"A": 0.6754, "B": 0.5, "C": 0.6595, "D": 0.6107}
 #: Speed bump of §4.2, Eq 17.
 BUMP_HEIGHT_M = 0.070
 BUMP_LENGTH_M = 1.500
