@@ -34,15 +34,31 @@ N_STATE = 2 * (N_DOF + 1)
 SEAT = N_DOF  # index of z_p
 VEL = N_DOF + 1  # offset of the velocities
 
-#: Observation vector layout of one plant (SI units), shared by the env and the agents.
+#: What the seat's sensors report, one row per plant: (name, unit, description). The edge of the model:
+#: the env's observation and the agents' input, so travel is in mm and pressures in bar abs.
 OBS_FIELDS = (
-    ("zs_m", "seat travel z_s (LVDT) [m]"),
-    ("zs_dot_m_s", "seat travel rate [m/s]"),
-    ("seat_acc_m_s2", "seat acceleration z_p'' [m/s^2]"),
-    ("floor_acc_m_s2", "cabin-floor acceleration z_b'' at the seat [m/s^2]"),
-    ("pla_pressure_pa", "PLA pressure [Pa abs]"),
-    ("ps0_pa", "air-spring levelled pressure P_s0 [Pa abs]"),
+    ("zs_mm", "mm", "seat travel z_s from the LVDT, positive up"),
+    ("zs_dot_m_s", "m/s", "seat travel rate"),
+    ("seat_acc_m_s2", "m/s^2", "seat vertical acceleration"),
+    ("floor_acc_m_s2", "m/s^2", "cabin-floor vertical acceleration under the seat"),
+    ("pla_pressure_bar", "bar abs", "measured PLA pressure"),
+    ("ps0_bar", "bar abs", "air-spring levelled pressure (what the levelling valve holds: tells the mass)"),
 )
+
+
+def sensor_observation(zs_m, zs_dot_m_s, seat_acc_m_s2, floor_acc_m_s2, pla_pressure_pa, ps0_pa) -> np.ndarray:
+    """Stack the sensors' readings (N,) into observations (N x 6) in :data:`OBS_FIELDS` units."""
+    return np.stack(
+        [
+            np.asarray(zs_m, dtype=float) * 1e3,
+            np.asarray(zs_dot_m_s, dtype=float),
+            np.asarray(seat_acc_m_s2, dtype=float),
+            np.asarray(floor_acc_m_s2, dtype=float),
+            np.asarray(pla_pressure_pa, dtype=float) / 1e5,
+            np.asarray(ps0_pa, dtype=float) / 1e5,
+        ],
+        axis=1,
+    )
 
 
 @dataclass(frozen=True)
@@ -178,9 +194,28 @@ def initial_state(n: int) -> np.ndarray:
     return np.zeros((n, N_STATE))
 
 
+def static_state(z0: np.ndarray, car: CarModel) -> np.ndarray:
+    """Static equilibrium standing on wheel inputs ``z0`` (N x 4) [m]: K q = K_t P^T z0, seat at z_s = 0.
+
+    The levelled seat exerts no force at z_s = 0, so the car's equilibrium is the seatless one.
+    """
+    q = np.linalg.solve(car.stiffness, car.road_disp @ np.asarray(z0, dtype=float).T).T
+    x = np.zeros((q.shape[0], N_STATE))
+    x[:, :N_DOF] = q
+    x[:, SEAT] = q @ car.seat_row
+    return x
+
+
 def observation_array(out: dict) -> np.ndarray:
-    """The observation dict of :func:`outputs` as an (N x 6) float array in :data:`OBS_FIELDS` order."""
-    return np.stack([np.asarray(out[name], dtype=float) for name, _ in OBS_FIELDS], axis=1)
+    """The outputs of :func:`outputs` as sensor observations (N x 6, :data:`OBS_FIELDS` units)."""
+    return sensor_observation(
+        out["zs_m"],
+        out["zs_dot_m_s"],
+        out["seat_acc_m_s2"],
+        out["floor_acc_m_s2"],
+        out["pla_pressure_pa"],
+        out["ps0_pa"],
+    )
 
 
 RECORD = ("zs_m", "zs_dot_m_s", "seat_acc_m_s2", "floor_acc_m_s2", "end_stop")

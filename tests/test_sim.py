@@ -87,3 +87,12 @@ def test_bad_input_raises():
         sim.make_plant([20.0], [True])
     with pytest.raises(ValueError, match="substeps"):
         sim.PlantParams(substeps=0)
+
+
+def test_static_state_on_an_uneven_road_stays_put():
+    plant = sim.make_plant([75.0, 75.0], [True, False])
+    z0 = np.array([[0.01, -0.02, 0.005, 0.0]] * 2)
+    x0 = sim.static_state(z0, plant.car)
+    out = sim.simulate(np.repeat(z0[:1], 501, axis=0), P0_75, plant, x0=x0)
+    assert np.max(np.abs(out["x_final"] - x0)) < 1e-12
+    assert np.max(np.abs(out["zs_m"])) < 1e-12
