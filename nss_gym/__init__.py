@@ -18,6 +18,21 @@ from .params import AirSpringParams, EndStopParams, IsolatorParams, NSSGeometry,
 
 __version__ = "0.1.0"
 
+
+def _register() -> None:
+    from gymnasium.envs.registration import register, registry
+
+    if "NSSSeat-v0" not in registry:
+        register(
+            id="NSSSeat-v0",
+            entry_point="nss_gym.envs.seat_env:NSSSeatEnv",
+            vector_entry_point="nss_gym.envs.vector:NSSSeatVectorEnv",
+            max_episode_steps=1000,  # 20 s at 50 Hz, the env's default episode_s * control_hz
+        )
+
+
+_register()
+
 __all__ = [
     "AirSpringParams",
     "EndStopParams",

@@ -1,0 +1,349 @@
+"""The environment's batched core: N seats on N cars, stepped at the control rate.
+
+Physics is :mod:`nss_gym.sim` (one model definition); this module adds what an
+episode needs around it: scenario draws, the episode's road, the PLA valve,
+the streaming Wk filter, observations and rewards. The single env, the
+Gymnasium vector env and the SB3 VecEnv are thin shells over :class:`SeatCore`,
+so the three cannot drift apart.
+
+Each plant draws from its own ``numpy.random.Generator``, so plant i of a
+vector env seeded ``s`` follows exactly the single env seeded ``s + i``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import comfort, road
+from ..isolator import levelling_pressure_pa
+from ..params import BAR
+from ..sim import (
+    OBS_FIELDS,
+    Batch,
+    Plant,
+    PlantParams,
+    derivatives,
+    seat_travel,
+    sensor_observation,
+    static_state,
+    step,
+)
+from ..vehicle import build_car
+
+#: Speeds [km/h] of the scenarios per class: the paper's for A-D (§4.1); chosen for E-H
+#: (rough roads are driven slowly), each drawn within +-``speed_jitter``.
+CLASS_SPEEDS_KMH = {**road.PAPER_SPEEDS_KMH, "E": 50.0, "F": 40.0, "G": 30.0, "H": 20.0}
+
+WEIGHTED_FIELD = ("aw_m_s2", "m/s^2", "Wk-weighted seat acceleration (streaming ISO 2631-1 filter)")
+#: Observation bounds, far beyond what the plant reaches (+-40 mm travel, ~5 g): leaving them is a physical
+#: failure of the plant (it ends the episode as ``terminated``).
+OBS_HIGH = (200.0, 20.0, 1000.0, 1000.0, 12.0, 12.0)
+OBS_LOW = (-200.0, -20.0, -1000.0, -1000.0, 0.0, 0.0)
+AW_BOUND = 1000.0
+#: Reward of the step on which the plant fails (never reached with the default parameters).
+FAILURE_REWARD = -100.0
+#: Sensor-noise standard deviations, in the observation's units, when ``sensor_noise=True``.
+#: Chosen: an LVDT's 0.05 mm, accelerometers' 0.02 m/s^2, pressure transducers' 0.01 bar.
+NOISE_STD = (0.05, 0.005, 0.02, 0.02, 0.01, 0.01)
+OPTION_KEYS = ("road_class", "speed_kmh", "mass_kg", "bump", "road_seed", "bump_at_s", "flat_road")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Constructor arguments of the environments (see :class:`nss_gym.envs.NSSSeatEnv`)."""
+
+    road_classes: str = "ABCD"
+    speed_jitter: float = 0.1
+    mass_range_kg: tuple[float, float] = (60.0, 90.0)
+    bump_probability: float = 0.0
+    episode_s: float = 20.0
+    control_hz: float = 50.0
+    valve_time_constant_s: float = 0.05
+    max_pressure_bar: float = 8.0
+    reward_reference_m_s2: float = 0.315
+    end_stop_penalty: float = 1.0
+    sensor_noise: bool = False
+    weighted_obs: bool = False
+    plant: PlantParams = field(default_factory=PlantParams)
+
+    def __post_init__(self) -> None:
+        iso = self.plant.isolator
+        cls = self.road_classes
+        if not (isinstance(cls, str) and cls and all(c in road.CLASSES for c in cls)):
+            raise ValueError(f"road_classes must be letters from {road.CLASSES} (ISO 8608), got {cls!r}")
+        if not (0.0 <= self.speed_jitter <= 0.5):
+            raise ValueError(f"speed_jitter must be within [0, 0.5], got {self.speed_jitter}")
+        lo, hi = self.mass_range_kg
+        mlo, mhi = iso.mass_range_kg
+        if not (mlo <= lo <= hi <= mhi):
+            raise ValueError(
+                f"mass_range_kg must lie within [{mlo:g}, {mhi:g}] kg with min <= max, got {self.mass_range_kg}"
+            )
+        if not (0.0 <= self.bump_probability <= 1.0):
+            raise ValueError(f"bump_probability must be within [0, 1], got {self.bump_probability}")
+        if not (math.isfinite(self.episode_s) and 6.0 <= self.episode_s <= 600.0):
+            raise ValueError(f"episode_s must be within [6, 600] s, got {self.episode_s}")
+        ratio = self.plant.fs_hz / self.control_hz if self.control_hz > 0 else 0.0
+        if not (1.0 <= ratio and abs(ratio - round(ratio)) < 1e-9 and 1.0 <= self.control_hz <= 500.0):
+            raise ValueError(
+                f"control_hz must be within [1, 500] Hz and divide the plant rate {self.plant.fs_hz:g} Hz, "
+                f"got {self.control_hz}"
+            )
+        if not (0.0 < self.valve_time_constant_s <= 2.0):
+            raise ValueError(f"valve_time_constant_s must be within (0, 2] s, got {self.valve_time_constant_s}")
+        pa, pmax = iso.ambient_pressure_pa / BAR, iso.max_pla_pressure_pa / BAR
+        if not (pa + 0.5 <= self.max_pressure_bar <= pmax):
+            raise ValueError(
+                f"max_pressure_bar must be within [{pa + 0.5:.3f}, {pmax:g}] bar abs, got {self.max_pressure_bar}"
+            )
+        if not (self.reward_reference_m_s2 > 0 and self.end_stop_penalty >= 0):
+            raise ValueError("reward_reference_m_s2 must be > 0 and end_stop_penalty >= 0")
+
+    @property
+    def samples_per_step(self) -> int:
+        return round(self.plant.fs_hz / self.control_hz)
+
+    @property
+    def max_episode_steps(self) -> int:
+        return round(self.episode_s * self.control_hz)
+
+    @property
+    def obs_dim(self) -> int:
+        return len(OBS_FIELDS) + (1 if self.weighted_obs else 0)
+
+    def obs_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        extra = 1 if self.weighted_obs else 0
+        lo = np.array(OBS_LOW + (-AW_BOUND,) * extra, dtype=np.float32)
+        hi = np.array(OBS_HIGH + (AW_BOUND,) * extra, dtype=np.float32)
+        return lo, hi
+
+
+def check_options(options: dict | None, cfg: EnvConfig) -> dict:
+    """Validate ``reset(options=...)``; unknown keys or out-of-range values raise ValueError."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise ValueError(f"options must be a dict, got {type(options).__name__}")
+    unknown = set(options) - set(OPTION_KEYS)
+    if unknown:
+        raise ValueError(f"unknown reset options {sorted(unknown)}; valid: {', '.join(OPTION_KEYS)}")
+    out = dict(options)
+    if "road_class" in out:
+        out["road_class"] = road.check_class(out["road_class"])
+    if "speed_kmh" in out:
+        out["speed_kmh"] = road.check_speed(out["speed_kmh"])
+    if "mass_kg" in out:
+        lo, hi = cfg.plant.isolator.mass_range_kg
+        m = out["mass_kg"]
+        if not (isinstance(m, int | float) and math.isfinite(m) and lo <= m <= hi):
+            raise ValueError(f"mass_kg must be within [{lo:g}, {hi:g}] kg, got {m!r}")
+        out["mass_kg"] = float(m)
+    for key in ("bump", "flat_road"):
+        if key in out and not isinstance(out[key], bool | np.bool_):
+            raise ValueError(f"{key} must be a bool, got {out[key]!r}")
+    if "bump_at_s" in out:
+        t = out["bump_at_s"]
+        if not (isinstance(t, int | float) and 0.0 <= t <= cfg.episode_s - 1.0):
+            raise ValueError(f"bump_at_s must be within [0, {cfg.episode_s - 1.0:g}] s, got {t!r}")
+        out["bump"] = True
+    return out
+
+
+class SeatCore:
+    """N NSS seats, each with its own scenario, road, valve and Wk filter."""
+
+    def __init__(self, n: int, cfg: EnvConfig):
+        self.n, self.cfg = int(n), cfg
+        p = cfg.plant
+        iso = p.isolator
+        self.pa = iso.ambient_pressure_pa
+        self.pmax = cfg.max_pressure_bar * BAR
+        self.alpha = 1.0 - math.exp(-p.dt_s / cfg.valve_time_constant_s)  # exact first-order lag per sample
+        self.mass = np.full(self.n, 75.0)
+        self.ps0 = np.array([levelling_pressure_pa(75.0, iso)] * self.n)
+        self.plant = Plant(
+            params=p, batch=Batch(self.mass, np.ones(self.n, dtype=bool), self.ps0), car=build_car(p.car, p.mount)
+        )
+        self.n_samples = cfg.max_episode_steps * cfg.samples_per_step + 1
+        self.roads = np.zeros((self.n, self.n_samples, 4))
+        self.x = np.zeros((self.n, 16))
+        self.pressure = np.full(self.n, self.pa)
+        self.filter = comfort.StreamingFilter(self.n, p.fs_hz)
+        self.aw = np.zeros(self.n)
+        self.steps = np.zeros(self.n, dtype=np.int64)
+        self.scenario = [dict() for _ in range(self.n)]
+        self.rngs: list[np.random.Generator | None] = [None] * self.n
+        self._rows = np.arange(self.n)
+        self.trace = np.zeros((self.n, 250))  # last 5 s of a_w at 50 Hz, for rendering
+        #: When True, ``step`` keeps the step's per-sample seat acceleration and a_w in ``samples``.
+        self.record = False
+        self.samples = {
+            "seat_acc_m_s2": np.zeros((self.n, cfg.samples_per_step)),
+            "aw_m_s2": np.zeros((self.n, cfg.samples_per_step)),
+        }
+
+    # --- scenarios -----------------------------------------------------------------
+    def draw_scenario(self, rng: np.random.Generator, options: dict) -> dict:
+        cfg = self.cfg
+        c = options.get("road_class") or cfg.road_classes[int(rng.integers(len(cfg.road_classes)))]
+        v = options.get("speed_kmh")
+        if v is None:
+            v = CLASS_SPEEDS_KMH[c] * float(rng.uniform(1 - cfg.speed_jitter, 1 + cfg.speed_jitter))
+        m = options.get("mass_kg")
+        if m is None:
+            m = float(rng.uniform(*cfg.mass_range_kg))
+        bump = options.get("bump")
+        if bump is None:
+            bump = bool(rng.random() < cfg.bump_probability)
+        road_seed = options.get("road_seed")
+        if road_seed is None:
+            road_seed = int(rng.integers(2**63 - 1))
+        bump_at = options.get("bump_at_s")
+        if bump and bump_at is None:
+            bump_at = float(rng.uniform(2.0, cfg.episode_s - 3.0))
+        return {
+            "road_class": c,
+            "speed_kmh": float(v),
+            "mass_kg": float(m),
+            "bump": bool(bump),
+            "road_seed": road_seed,
+            "bump_at_s": bump_at,
+            "flat_road": bool(options.get("flat_road", False)),
+        }
+
+    def make_road(self, sc: dict) -> np.ndarray:
+        cfg, p = self.cfg, self.cfg.plant
+        c = sc["road_class"]
+        consts = road.iso8608_constants(c, road.PAPER_ROAD_SCALE.get(c, 1.0))
+        rng = np.random.default_rng(sc["road_seed"])
+        z = road.random_road(c, sc["speed_kmh"], cfg.episode_s, p.fs_hz, p.car.wheelbase_m, rng, constants=consts)
+        if sc["flat_road"]:
+            z = np.zeros_like(z)
+        if sc["bump"]:
+            z = z + road.bump_road(sc["speed_kmh"], cfg.episode_s, p.fs_hz, p.car.wheelbase_m, lead_s=sc["bump_at_s"])
+        return z[: self.n_samples]
+
+    def reset_plants(self, idx, options: dict | None = None) -> None:
+        """Reset plants ``idx`` (array of indices), drawing from their own generators."""
+        opts = check_options(options, self.cfg)
+        iso = self.cfg.plant.isolator
+        for i in np.atleast_1d(idx):
+            rng = self.rngs[i]
+            if rng is None:
+                raise RuntimeError("seed the plant's generator before resetting it")
+            sc = self.draw_scenario(rng, opts)
+            self.scenario[i] = sc
+            self.mass[i] = sc["mass_kg"]
+            self.ps0[i] = levelling_pressure_pa(sc["mass_kg"], iso)
+            self.roads[i] = self.make_road(sc)
+            self.x[i] = static_state(self.roads[i, :1], self.plant.car)[0]  # at rest on the road under it
+            self.pressure[i] = self.pa  # the PLAs start vented; the valve fills them
+            self.steps[i] = 0
+            self.aw[i] = 0.0
+            self.trace[i] = 0.0
+        self.filter.reset(np.isin(self._rows, np.atleast_1d(idx)))
+
+    # --- stepping ------------------------------------------------------------------
+    def command_pa(self, action) -> np.ndarray:
+        """Action in [-1, 1] -> PLA pressure command, linear from ambient to max_pressure_bar [Pa abs]."""
+        a = np.asarray(action, dtype=np.float64).reshape(self.n, -1)[:, 0]
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {action!r}")
+        a = np.clip(a, -1.0, 1.0)
+        return self.pa + 0.5 * (a + 1.0) * (self.pmax - self.pa)
+
+    def _save(self, rows) -> tuple:
+        return (
+            self.x[rows].copy(),
+            self.pressure[rows].copy(),
+            self.filter.state[:, :, rows].copy(),
+            self.steps[rows].copy(),
+            self.aw[rows].copy(),
+            self.trace[rows].copy(),
+        )
+
+    def _restore(self, rows, saved: tuple) -> None:
+        (
+            self.x[rows],
+            self.pressure[rows],
+            self.filter.state[:, :, rows],
+            self.steps[rows],
+            self.aw[rows],
+            self.trace[rows],
+        ) = saved
+
+    def action_from_pressure(self, pressure_pa) -> np.ndarray:
+        """The action (N x 1, float32) whose command is ``pressure_pa`` (clipped to [ambient, max_pressure_bar])."""
+        p = np.clip(np.asarray(pressure_pa, dtype=float).reshape(self.n), self.pa, self.pmax)
+        return (2.0 * (p - self.pa) / (self.pmax - self.pa) - 1.0).reshape(self.n, 1)
+
+    def step(self, action, active=None):
+        """Advance the plants one control step. Returns obs (float32), reward, terminated, truncated, info.
+
+        ``active`` (bool, N): plants left out keep their state (they were just reset, say); their
+        reward and flags are then meaningless and the caller overwrites them.
+        """
+        frozen = None if active is None else np.flatnonzero(~np.asarray(active, dtype=bool))
+        saved = self._save(frozen) if frozen is not None and frozen.size else None
+        cmd = self.command_pa(action)
+        k = self.steps * self.cfg.samples_per_step
+        sq = np.zeros(self.n)
+        peak = np.zeros(self.n)
+        contact = np.zeros(self.n)
+        lim = self.cfg.plant.isolator.end_stop.travel_limit_m
+        n_sub = self.cfg.samples_per_step
+        for j in range(n_sub):
+            self.pressure += self.alpha * (cmd - self.pressure)
+            z_k, z_k1 = self.roads[self._rows, k + j], self.roads[self._rows, k + j + 1]
+            self.x, xdot = step(self.x, z_k, z_k1, self.pressure, self.plant)
+            self.aw = self.filter.step(xdot[:, 15])
+            sq += self.aw * self.aw
+            peak = np.maximum(peak, np.abs(xdot[:, 15]))
+            if self.record:
+                self.samples["seat_acc_m_s2"][:, j] = xdot[:, 15]
+                self.samples["aw_m_s2"][:, j] = self.aw
+            contact += np.abs(seat_travel(self.x, self.plant.car)[0]) > lim
+        self.steps += 1
+        comfort_cost = sq / n_sub / self.cfg.reward_reference_m_s2**2
+        stop_cost = self.cfg.end_stop_penalty * contact / n_sub
+        reward = -(comfort_cost + stop_cost)
+        truncated = self.steps >= self.cfg.max_episode_steps
+        self.trace = np.roll(self.trace, -1, axis=1)
+        self.trace[:, -1] = self.aw
+        if saved is not None:
+            self._restore(frozen, saved)
+        obs = self.observe()
+        lo, hi = self.cfg.obs_bounds()
+        terminated = ~(np.all(np.isfinite(self.x), axis=1) & np.all((obs >= lo) & (obs <= hi), axis=1))
+        if terminated.any():  # a physical failure: report it with a finite, in-bounds observation
+            obs = np.clip(np.nan_to_num(obs, nan=0.0), lo, hi)
+            reward = np.where(terminated, FAILURE_REWARD, reward)
+        info = {
+            "aw_rms_step_m_s2": np.sqrt(sq / n_sub),
+            "seat_acc_peak_m_s2": peak,
+            "comfort_cost": comfort_cost,
+            "end_stop_cost": stop_cost,
+            "end_stop": contact > 0,
+            "zs_m": seat_travel(self.x, self.plant.car)[0],
+            "pla_pressure_bar": self.pressure / BAR,
+            "pla_command_bar": cmd / BAR,
+        }
+        return obs, reward, terminated, truncated, info
+
+    def observe(self) -> np.ndarray:
+        zs_idx = self.steps * self.cfg.samples_per_step
+        z0 = self.roads[self._rows, np.minimum(zs_idx, self.n_samples - 1)]
+        z0_prev = self.roads[self._rows, np.maximum(zs_idx - 1, 0)]
+        xdot, _ = derivatives(self.x, z0, (z0 - z0_prev) * self.cfg.plant.fs_hz, self.pressure, self.plant)
+        zs, zs_dot = seat_travel(self.x, self.plant.car)
+        floor = xdot[:, 8:15] @ self.plant.car.seat_row
+        obs = sensor_observation(zs, zs_dot, xdot[:, 15], floor, self.pressure, self.ps0)
+        if self.cfg.weighted_obs:
+            obs = np.concatenate([obs, self.aw[:, None]], axis=1)
+        if self.cfg.sensor_noise:
+            std = np.array(NOISE_STD + ((0.02,) if self.cfg.weighted_obs else ()))
+            obs = obs + np.stack([self.rngs[i].normal(0.0, std) for i in range(self.n)])
+        return obs.astype(np.float32)

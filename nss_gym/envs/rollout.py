@@ -1,0 +1,116 @@
+"""Run a policy through the environment's own core on the paper's grids (Tables 2-3).
+
+This is how ``eval.py`` evaluates a policy: the very step the agents train on (valve lag, 50 Hz control,
+streaming Wk filter), with each plant's scenario pinned by reset options so that its road is the one
+:func:`nss_gym.study.run_road_study` makes for the same cell and seed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import study
+from ..sim import PlantParams
+from .core import EnvConfig, SeatCore
+
+BUMP_EPISODE_S = 6.0  #: the env's shortest episode; the bump is met at 0.5 s
+
+
+def _drive(core: SeatCore, policy, options: list[dict], progress=None) -> dict:
+    """Reset plant i with ``options[i]``, run one episode under ``policy``; return per-sample traces."""
+    n = core.n
+    for i in range(n):
+        core.rngs[i] = np.random.default_rng(i)  # only draws what the options leave open (nothing here)
+        core.reset_plants([i], options[i])
+    policy.reset()
+    core.record = True
+    steps, m = core.cfg.max_episode_steps, core.cfg.samples_per_step
+    acc = np.empty((n, steps * m))
+    aw = np.empty((n, steps * m))
+    zs = np.empty((n, steps))
+    stop = np.zeros((n, steps), dtype=bool)
+    pressure = np.empty((n, steps))
+    obs = core.observe()
+    for k in range(steps):
+        cmd = np.asarray(policy.act(obs), dtype=float).reshape(n)
+        if not np.all(np.isfinite(cmd)):
+            raise ValueError(f"policy {policy.name!r} returned a non-finite pressure")
+        obs, _, terminated, _, info = core.step(core.action_from_pressure(cmd))
+        if terminated.any():
+            raise RuntimeError(f"plants {np.flatnonzero(terminated)} failed under {policy.name!r}")
+        acc[:, k * m : (k + 1) * m] = core.samples["seat_acc_m_s2"]
+        aw[:, k * m : (k + 1) * m] = core.samples["aw_m_s2"]
+        zs[:, k], stop[:, k], pressure[:, k] = info["zs_m"], info["end_stop"], info["pla_pressure_bar"]
+        if progress is not None and (k + 1) % 50 == 0:
+            progress(50 * m)
+    core.record = False
+    return {"seat_acc_m_s2": acc, "aw": aw, "zs_m": zs, "end_stop": stop, "pla_pressure_bar": pressure}
+
+
+def env_config(params: PlantParams, episode_s: float) -> EnvConfig:
+    return EnvConfig(episode_s=episode_s, plant=params)
+
+
+def run_road_study(policy, cfg: study.StudyConfig, params: PlantParams, *, masses=study.MASSES_KG, progress=None):
+    """Table 2's cells for the policy's seat, through the env core. Returns the keys of :func:`study.run_road_study`."""
+    cells = study.road_grid("ABCD", masses, cfg.seeds)
+    if any(cfg.road_scale.get(c) != study.road.PAPER_ROAD_SCALE.get(c) for c in "ABCD"):
+        raise ValueError("the env's roads are the paper's (road.PAPER_ROAD_SCALE); cfg.road_scale must match")
+    options = [
+        {
+            "road_class": c,
+            "speed_kmh": cfg.speeds_kmh[c],
+            "mass_kg": float(m),
+            "bump": False,
+            "road_seed": (cfg.base_seed, "ABCDEFGH".index(c), s),
+        }
+        for c, m, s in cells
+    ]
+    core = SeatCore(len(cells), env_config(params, cfg.duration_s))
+    out = _drive(core, policy, options, progress)
+    fs = params.fs_hz
+    k0 = round(cfg.discard_s * fs)
+    k0_step = round(cfg.discard_s * core.cfg.control_hz)
+    stop = out["end_stop"][:, k0_step:]
+    # one sample longer in the direct study (T + 1 samples); the metrics skip the same start-up stretch
+    return {
+        "class": np.array([c for c, _, _ in cells]),
+        "mass_kg": np.array([float(m) for _, m, _ in cells]),
+        "seed": np.array([s for _, _, s in cells]),
+        "nss": np.ones(len(cells), dtype=bool),
+        "rms": np.sqrt(np.mean(out["aw"][:, k0:] ** 2, axis=1)),
+        "end_stop_hits": np.sum(stop[:, 1:] & ~stop[:, :-1], axis=1) + stop[:, 0],
+        "max_travel_m": np.max(np.abs(out["zs_m"][:, k0_step:]), axis=1),
+        "aw": out["aw"],
+        "out": {
+            "seat_acc_m_s2": out["seat_acc_m_s2"],
+            "t_s": np.arange(out["aw"].shape[1]) / fs,
+            "pla_pressure_bar": out["pla_pressure_bar"],
+        },
+    }
+
+
+def run_bump_study(policy, cfg: study.StudyConfig, params: PlantParams, *, masses=study.MASSES_KG, progress=None):
+    """Table 3's cells for the policy's seat, through the env core: a flat road and the Eq 17 bump at 0.5 s."""
+    if cfg.bump_form != "literal":
+        raise ValueError("the env's bump is Eq 17 read literally (the calibrated default)")
+    rows = [(v, m) for v in study.BUMP_SPEEDS_KMH for m in masses]
+    options = [
+        {"speed_kmh": v, "mass_kg": float(m), "flat_road": True, "bump_at_s": 0.5, "road_class": "A"} for v, m in rows
+    ]
+    core = SeatCore(len(rows), env_config(params, max(BUMP_EPISODE_S, cfg.bump_duration_s)))
+    out = _drive(core, policy, options, progress)
+    n_keep = round(cfg.bump_duration_s * params.fs_hz) + 1
+    acc = out["seat_acc_m_s2"][:, :n_keep]
+    stop = out["end_stop"]
+    return {
+        "speed_kmh": np.array([v for v, _ in rows]),
+        "mass_kg": np.array([float(m) for _, m in rows]),
+        "nss": np.ones(len(rows), dtype=bool),
+        "peak": np.max(np.abs(acc), axis=1),
+        "end_stop_hits": np.sum(stop[:, 1:] & ~stop[:, :-1], axis=1),
+        "out": {"seat_acc_m_s2": acc, "t_s": np.arange(acc.shape[1]) / params.fs_hz},
+    }
+
+
+__all__ = ["run_bump_study", "run_road_study"]

@@ -1,0 +1,162 @@
+"""NSSSeat-v0: active PLA-pressure control of the pneumatic negative-stiffness seat."""
+
+from __future__ import annotations
+
+from dataclasses import fields
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ..sim import OBS_FIELDS
+from .core import OPTION_KEYS, WEIGHTED_FIELD, EnvConfig, SeatCore
+
+ENV_KWARGS = tuple(f.name for f in fields(EnvConfig))
+
+
+def make_config(kwargs: dict) -> EnvConfig:
+    unknown = set(kwargs) - set(ENV_KWARGS)
+    if unknown:
+        raise ValueError(f"unknown NSSSeat-v0 arguments {sorted(unknown)}; valid: {', '.join(ENV_KWARGS)}")
+    return EnvConfig(**kwargs)
+
+
+def observation_space(cfg: EnvConfig) -> spaces.Box:
+    lo, hi = cfg.obs_bounds()
+    return spaces.Box(lo, hi, dtype=np.float32)
+
+
+def scenario_info(sc: dict) -> dict:
+    return {k: sc[k] for k in ("road_class", "speed_kmh", "mass_kg", "bump")}
+
+
+class NSSSeatEnv(gym.Env):
+    """
+    ## Description
+    A driver's seat rides on an air spring; two horizontal pneumatic linear actuators (PLAs) form a
+    negative-stiffness system that cancels the spring's dynamic stiffness (Palomares et al., Actuators 2020,
+    9(4), 126). The seat sits in a 7-DOF car (Table 1) driven over a random ISO 8608 road. The paper holds the
+    PLA pressure at the optimum for the passenger's mass (Eqs 14-15) and names active pressure control as
+    future work: this environment is that control problem. The plant is integrated at 1 kHz (RK4); the agent
+    acts at ``control_hz`` (default 50 Hz). The physics lives in :mod:`nss_gym.sim`.
+
+    ## Action Space
+    ``Box(-1, 1, (1,), float32)``: the PLA pressure command, mapped linearly from ambient (-1) to
+    ``max_pressure_bar`` (+1): P_cmd = P_a + (a + 1) / 2 (P_max - P_a). Out-of-range actions are clipped; a
+    non-finite action raises ``ValueError``. The pressure follows the command through a proportional valve,
+    a first-order lag of ``valve_time_constant_s``, so it stays within [P_a, P_max]. The fixed optimum for a
+    75 kg passenger, 5.93 bar abs, is a = 0.41 with the default P_max = 8 bar abs.
+
+    ## Observation Space
+    ``Box(low, high, (6,), float32)`` (7 with ``weighted_obs=True``); the bounds lie far beyond what the
+    plant reaches (travel is held to +-40 mm by the end stops):
+
+    | index | observation | unit | bounds |
+    |---|---|---|---|
+    | 0 | seat travel z_s (LVDT), positive up | mm | +-200 |
+    | 1 | seat travel rate | m/s | +-20 |
+    | 2 | seat vertical acceleration | m/s^2 | +-1000 |
+    | 3 | cabin-floor vertical acceleration under the seat | m/s^2 | +-1000 |
+    | 4 | measured PLA pressure | bar abs | 0-12 |
+    | 5 | air-spring levelled pressure (what the levelling valve holds; it tells the mass) | bar abs | 0-12 |
+    | 6 | Wk-weighted seat acceleration (only with ``weighted_obs``) | m/s^2 | +-1000 |
+
+    With ``sensor_noise=True`` Gaussian noise is added (std 0.05 mm, 0.005 m/s, 0.02 m/s^2, 0.02 m/s^2,
+    0.01 bar, 0.01 bar, 0.02 m/s^2).
+
+    ## Rewards
+    ``r = -mean(a_w^2) / a_ref^2 - end_stop_penalty * f_contact`` over the control step, with a_w the
+    ISO 2631-1 Wk-weighted seat acceleration (streaming filter at 1 kHz), a_ref = ``reward_reference_m_s2``
+    (0.315 m/s^2, ISO 2631-1's "not uncomfortable" limit) and f_contact the fraction of the step's plant
+    samples with the seat on an end stop (+-40 mm). ``info`` carries both terms.
+
+    ## Starting State
+    At reset a scenario is drawn from the env's generator: road class (uniform over ``road_classes``), speed
+    (the paper's for the class, within +-``speed_jitter``), passenger mass (uniform in ``mass_range_kg``) and a
+    speed bump with probability ``bump_probability``. The air spring is levelled for the mass, the car rests in
+    static equilibrium on the road under it, the PLAs start vented (ambient). ``reset(options=...)`` sets any of
+    ``road_class``, ``speed_kmh``, ``mass_kg``, ``bump`` (bool), ``road_seed`` (the road realisation),
+    ``bump_at_s`` (when the front wheels meet the bump) and ``flat_road`` (bool: no random profile) exactly.
+
+    ## Episode End
+    Truncated after ``episode_s`` (default 20 s = 1000 steps; also the registered ``max_episode_steps``).
+    Terminated only on a physical failure: the state no longer finite or an observation outside its bounds
+    (that step's reward is -100 and its observation is clipped into the bounds). The end stops keep the
+    seat within reach, so with the default parameters this does not happen.
+
+    ## Arguments
+    | name | type | default | meaning |
+    |---|---|---|---|
+    | road_classes | str | "ABCD" | ISO 8608 classes drawn at reset (A-H) |
+    | speed_jitter | float | 0.1 | relative spread of the speed around the class speed [-] |
+    | mass_range_kg | (float, float) | (60, 90) | passenger mass range [kg], within 40-150 |
+    | bump_probability | float | 0.0 | chance of an Eq 17 speed bump in an episode [-] |
+    | episode_s | float | 20.0 | episode length [s] |
+    | control_hz | float | 50.0 | control rate [Hz]; divides the 1 kHz plant rate |
+    | valve_time_constant_s | float | 0.05 | PLA valve lag [s] (proportional valves: 50-100 ms) |
+    | max_pressure_bar | float | 8.0 | highest PLA pressure [bar abs], <= 11 (ISO 15552 rating) |
+    | reward_reference_m_s2 | float | 0.315 | a_ref of the reward [m/s^2] |
+    | end_stop_penalty | float | 1.0 | penalty per step fully on an end stop [-] |
+    | sensor_noise | bool | False | add sensor noise to the observation |
+    | weighted_obs | bool | False | append the Wk-weighted acceleration to the observation |
+    | plant | PlantParams | calibrated | the car, the seat and the plant rate (:mod:`nss_gym.params`) |
+
+    Unknown arguments, or values outside the stated ranges, raise ``ValueError``.
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any):
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.config = make_config(kwargs)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": round(self.config.control_hz)}
+        self._core = SeatCore(1, self.config)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.observation_space = observation_space(self.config)
+        self._renderer = None
+        self._ready = False
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self._core.rngs[0] = self.np_random
+        self._core.reset_plants([0], options)
+        self._ready = True
+        return self._core.observe()[0], self._info()
+
+    def step(self, action):
+        if not self._ready:
+            raise RuntimeError("call reset() before step()")
+        obs, reward, terminated, truncated, info = self._core.step(np.asarray(action, dtype=np.float64).reshape(1, -1))
+        out = {k: (v[0].item() if np.ndim(v) else v) for k, v in info.items()}
+        out.update(self._info())
+        if terminated[0] or truncated[0]:
+            self._ready = False
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), out
+
+    def _info(self) -> dict:
+        return {"scenario": scenario_info(self._core.scenario[0]), "aw_m_s2": float(self._core.aw[0])}
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            gym.logger.warn("render() needs render_mode='rgb_array'")
+            return None
+        if self._renderer is None:
+            from .render import SeatRenderer
+
+            self._renderer = SeatRenderer(self.config)
+        return self._renderer.draw(self._core, 0)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+OBS_NAMES = [f[0] for f in OBS_FIELDS] + [WEIGHTED_FIELD[0]]
+__all__ = ["ENV_KWARGS", "OBS_NAMES", "OPTION_KEYS", "NSSSeatEnv"]

@@ -1,0 +1,226 @@
+"""NSSSeat-v0: Gymnasium and SB3 conformance, seeding, the vector forms' equality, bad input, fuzzing."""
+
+import copy
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import nss_gym  # noqa: F401  (registers NSSSeat-v0)
+from nss_gym.envs import NSSSeatEnv, NSSSeatSB3VecEnv, NSSSeatVectorEnv
+
+SHORT = {"episode_s": 6.0}  # 300 steps: episodes end within the tests
+
+
+def rollout(env, seed, n_steps, actions):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    rewards = []
+    for k in range(n_steps):
+        obs, r, term, trunc, _ = env.step(actions[k])
+        out.append(obs)
+        rewards.append(r)
+        if term or trunc:
+            obs, _ = env.reset()
+            out.append(obs)
+    return np.array(out), np.array(rewards)
+
+
+def test_gymnasium_check_env_passes_without_warnings():
+    from gymnasium.utils.env_checker import check_env
+
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        check_env(gym.make("NSSSeat-v0", render_mode="rgb_array").unwrapped)
+    assert [str(x.message) for x in w] == []
+
+
+def test_sb3_check_env_passes_without_warnings():
+    from stable_baselines3.common.env_checker import check_env
+
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        check_env(NSSSeatEnv())
+    assert [str(x.message) for x in w] == []
+
+
+def test_registration_make_and_make_vec():
+    env = gym.make("NSSSeat-v0")
+    assert env.spec.max_episode_steps == 1000
+    env2 = gym.make("nss_gym:NSSSeat-v0")
+    assert isinstance(env2.unwrapped, NSSSeatEnv)
+    venv = gym.make_vec("NSSSeat-v0", num_envs=3)
+    assert isinstance(venv.unwrapped if hasattr(venv, "unwrapped") else venv, NSSSeatVectorEnv)
+    obs, _ = venv.reset(seed=0)
+    assert obs.shape == (3, 6) and obs.dtype == np.float32
+
+
+def test_seeded_rollouts_are_identical_and_seeds_differ():
+    acts = np.random.default_rng(0).uniform(-1, 1, (50, 1)).astype(np.float32)
+    a, ra = rollout(NSSSeatEnv(**SHORT), 3, 50, acts)
+    b, rb = rollout(NSSSeatEnv(**SHORT), 3, 50, acts)
+    c, _ = rollout(NSSSeatEnv(**SHORT), 4, 50, acts)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(ra, rb)
+    assert not np.array_equal(a, c)
+
+
+def test_single_vector_and_sb3_forms_give_the_same_trajectories():
+    """Across an episode boundary (NEXT_STEP autoreset for Gymnasium, same-step for SB3)."""
+    n, steps, seed = 3, 320, 11
+    acts = np.random.default_rng(1).uniform(-1, 1, (steps + 1, n, 1)).astype(np.float32)
+    singles = []
+    for i in range(n):
+        env = NSSSeatEnv(**SHORT)
+        obs, _ = env.reset(seed=seed + i)
+        traj, rew, k = [obs], [], 0
+        while len(rew) < steps:
+            obs, r, term, trunc, _ = env.step(acts[k, i])
+            k += 1
+            traj.append(obs)
+            rew.append(r)
+            if term or trunc:
+                obs, _ = env.reset()
+                traj.append(obs)
+                k += 1  # the vector env spends one step on the reset (NEXT_STEP)
+        singles.append((np.array(traj), np.array(rew)))
+
+    venv = NSSSeatVectorEnv(num_envs=n, **SHORT)
+    obs, _ = venv.reset(seed=seed)
+    vt, vr, vd = [obs], [], []
+    for k in range(steps + 1):
+        obs, r, term, trunc, _ = venv.step(acts[k])
+        vt.append(obs)
+        vr.append(r)
+        vd.append(term | trunc)
+    vt, vr = np.array(vt), np.array(vr)
+    for i in range(n):
+        traj, rew = singles[i]
+        # the vector trajectory has the same observations in the same order (reset obs replace a step)
+        np.testing.assert_allclose(vt[: len(traj), i], traj, rtol=1e-5, atol=1e-6)
+        nonzero = [r for k, r in enumerate(vr[:, i]) if not (k > 0 and vd[k - 1][i])]
+        np.testing.assert_allclose(nonzero[: len(rew)], rew, rtol=1e-6, atol=1e-9)
+
+    sb3 = NSSSeatSB3VecEnv(num_envs=n, **SHORT)
+    sb3.seed(seed)
+    obs = sb3.reset()
+    st, sr = [obs], []
+    k = 0
+    for _ in range(steps):
+        sb3.step_async(acts[k])
+        obs, r, done, infos = sb3.step_wait()
+        sr.append(r)
+        st.append(obs)
+        k += 1
+        if done.any():
+            k += 1  # keep the action stream aligned with the NEXT_STEP form
+            for i in np.flatnonzero(done):
+                assert infos[i]["TimeLimit.truncated"]
+                np.testing.assert_allclose(infos[i]["terminal_observation"], singles[i][0][300], rtol=1e-5, atol=1e-6)
+    st, sr = np.array(st), np.array(sr)
+    for i in range(n):
+        traj, rew = singles[i]
+        np.testing.assert_allclose(sr[:, i], rew[: len(sr)], rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(st[:300, i], traj[:300], rtol=1e-5, atol=1e-6)
+
+
+def test_env_pickles_and_deepcopies():
+    env = NSSSeatEnv(**SHORT)
+    env.reset(seed=5)
+    env.step(np.array([0.1], dtype=np.float32))
+    for clone in (lambda e: pickle.loads(pickle.dumps(e)), copy.deepcopy):
+        twin = clone(env)
+        for _ in range(3):
+            a = env.step(np.array([0.3], dtype=np.float32))
+            b = twin.step(np.array([0.3], dtype=np.float32))
+            np.testing.assert_array_equal(a[0], b[0])
+            assert a[1] == b[1]
+
+
+def test_options_set_the_scenario_exactly():
+    env = NSSSeatEnv()
+    _, info = env.reset(seed=0, options={"road_class": "C", "speed_kmh": 55.0, "mass_kg": 82.5, "bump": True})
+    assert info["scenario"] == {"road_class": "C", "speed_kmh": 55.0, "mass_kg": 82.5, "bump": True}
+    obs, _ = env.reset(seed=0, options={"mass_kg": 75.0})
+    assert obs[5] == pytest.approx(3.77, abs=0.01)  # the air spring is levelled for the mass
+
+
+def test_valve_lag_and_action_mapping():
+    env = NSSSeatEnv()
+    obs, _ = env.reset(seed=0)
+    assert obs[4] == pytest.approx(1.01325, abs=1e-5)  # vented at reset
+    obs, *_ = env.step(np.array([1.0], dtype=np.float32))  # full command: 8 bar abs through a 50 ms lag
+    expect = 1.01325 + (8.0 - 1.01325) * (1 - np.exp(-0.02 / 0.05))
+    assert obs[4] == pytest.approx(expect, rel=1e-4)
+    for _ in range(25):
+        obs, *_ = env.step(np.array([5.0], dtype=np.float32))  # clipped to +1
+    assert obs[4] == pytest.approx(8.0, rel=1e-3)
+
+
+def test_rendering_returns_frames_and_record_video_works(tmp_path):
+    env = gym.make("NSSSeat-v0", render_mode="rgb_array", episode_s=6.0, max_episode_steps=300)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (360, 640, 3) and frame.dtype == np.uint8 and frame.std() > 0
+    env = gym.wrappers.RecordVideo(env, str(tmp_path / "video"), episode_trigger=lambda e: True)
+    env.reset(seed=0)
+    for _ in range(10):
+        env.step(env.action_space.sample())
+    env.close()
+    videos = list((tmp_path / "video").glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "msg"),
+    [
+        ({"wheels": 4}, "unknown NSSSeat-v0 arguments"),
+        ({"road_classes": "AZ"}, "road_classes must be letters from ABCDEFGH"),
+        ({"mass_range_kg": (20.0, 90.0)}, r"\[40, 150\] kg"),
+        ({"max_pressure_bar": 15.0}, "max_pressure_bar must be within"),
+        ({"control_hz": 33.0}, "control_hz must be within"),
+    ],
+)
+def test_bad_constructor_arguments_raise(kwargs, msg):
+    with pytest.raises(ValueError, match=msg):
+        NSSSeatEnv(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("options", "msg"),
+    [
+        ({"roughness": 1}, "unknown reset options"),
+        ({"road_class": "J"}, "A, B, C, D, E, F, G, H"),
+        ({"mass_kg": 200.0}, r"\[40, 150\] kg"),
+        ({"speed_kmh": -5.0}, r"\[1, 200\] km/h"),
+        ({"bump": "yes"}, "bump must be a bool"),
+    ],
+)
+def test_bad_options_raise(options, msg):
+    with pytest.raises(ValueError, match=msg):
+        NSSSeatEnv().reset(seed=0, options=options)
+
+
+def test_non_finite_action_raises():
+    env = NSSSeatEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.nan], dtype=np.float32))
+
+
+def test_fuzz_random_and_extreme_actions_stay_finite():
+    venv = NSSSeatVectorEnv(
+        num_envs=8, episode_s=6.0, road_classes="ABCDEFGH", mass_range_kg=(40.0, 150.0), bump_probability=0.5
+    )
+    obs, _ = venv.reset(seed=123)
+    rng = np.random.default_rng(0)
+    lo, hi = venv.single_observation_space.low, venv.single_observation_space.high
+    for k in range(700):  # two episodes and more, with autoresets
+        mode = k % 3
+        a = rng.uniform(-1, 1, (8, 1)) if mode == 0 else np.full((8, 1), 1e6 if mode == 1 else -1e6)
+        obs, r, term, _, _ = venv.step(a.astype(np.float32))
+        assert np.all(np.isfinite(obs)) and np.all(np.isfinite(r))
+        assert np.all(obs >= lo) and np.all(obs <= hi)
+        assert not term.any()
