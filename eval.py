@@ -6,8 +6,9 @@
 
 Table 2: Wk-weighted rms seat acceleration (ISO 2631-1) on ISO 8608 roads A-D at the paper's speeds,
 60/75/90 kg. Table 3: peak seat acceleration over the Eq 17 speed bump at 30/40/50 km/h. Every cell's
-conventional seat (K = 5 kN/m, C = 1 kN s/m) and NSS seat ride the same road realisation. Writes a JSON,
-CSVs and figures (Figs 6-11 of the paper) to --out.
+conventional seat (K = 5 kN/m, C = 1 kN s/m) and NSS seat ride the same road realisation. The policy's seat
+runs through the environment's own core (valve lag, 50 Hz control: what agents train on); the conventional
+seat through the direct simulation. Writes a JSON, CSVs and figures (Figs 6-11 of the paper) to --out.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import numpy as np
 
 from agents import POLICIES, controller_factory, get_policy
 from nss_gym import study
+from nss_gym.envs import rollout
 from nss_gym.sim import PlantParams
 
 
@@ -37,6 +39,12 @@ def parse_args(argv):
     ap.add_argument("--json", type=Path, help="also write the JSON to this path (default: OUT/results.json)")
     ap.add_argument("--quick", action="store_true", help="smoke run: 12 s roads, one seed, 75 kg only")
     ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    ap.add_argument(
+        "--engine",
+        choices=("env", "direct"),
+        default="env",
+        help="run the policy's seat through the env core (default) or the direct simulation (constant pressure)",
+    )
     args = ap.parse_args(argv)
     if args.policy not in POLICIES:
         ap.error(f"unknown --policy {args.policy!r}; valid choices: {', '.join(sorted(POLICIES))}")
@@ -134,6 +142,31 @@ def print_tables(policy: str, road: list[dict], bump: list[dict], seeds: int) ->
     )
 
 
+def merge(a: dict, b: dict) -> dict:
+    """Join the per-plant arrays of two study results (the conventional seats and the policy's), traces cut
+    to the shorter run; whatever is not per plant (the roads) is taken from ``a``."""
+    n = a["mass_kg"].shape[0]
+    out = dict(a)
+    for key, v in b.items():
+        if key == "out":
+            out["out"] = {}
+            for k, tr in v.items():
+                if k == "t_s":
+                    continue
+                if k in a["out"]:
+                    m = min(a["out"][k].shape[1], tr.shape[1])
+                    out["out"][k] = np.concatenate([a["out"][k][:, :m], tr[:, :m]])
+            m = min(a["out"]["t_s"].shape[0], v["t_s"].shape[0])
+            out["out"]["t_s"] = a["out"]["t_s"][:m]
+        elif isinstance(v, np.ndarray) and key in a and a[key].shape[:1] == (n,):
+            if v.ndim == 2:
+                m = min(a[key].shape[1], v.shape[1])
+                out[key] = np.concatenate([a[key][:, :m], v[:, :m]])
+            else:
+                out[key] = np.concatenate([a[key], v])
+    return out
+
+
 def write_csv(path: Path, rows: list[dict]) -> None:
     with path.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
@@ -156,9 +189,19 @@ def main(argv=None) -> int:
 
     n_road = round(cfg.duration_s * params.fs_hz) + 1
     n_bump = round(cfg.bump_duration_s * params.fs_hz) + 1
-    with tqdm(total=n_road + n_bump, unit="sample", unit_scale=True, desc="simulating", file=sys.stderr) as bar:
-        r = study.run_road_study(factory, cfg, params, masses=masses, progress=bar.update)
-        b = study.run_bump_study(factory, cfg, params, masses=masses, progress=bar.update)
+    n_bump_env = round(max(rollout.BUMP_EPISODE_S, cfg.bump_duration_s) * params.fs_hz)
+    total = 2 * n_road + n_bump + (n_bump_env if args.engine == "env" else n_bump)
+    with tqdm(total=total, unit="sample", unit_scale=True, desc="simulating", file=sys.stderr) as bar:
+        conv = ("conventional",)
+        r = study.run_road_study(factory, cfg, params, masses=masses, seats=conv, progress=bar.update)
+        b = study.run_bump_study(factory, cfg, params, masses=masses, seats=conv, progress=bar.update)
+        if args.engine == "env":
+            r = merge(r, rollout.run_road_study(policy, cfg, params, masses=masses, progress=bar.update))
+            b = merge(b, rollout.run_bump_study(policy, cfg, params, masses=masses, progress=bar.update))
+        else:
+            nss = ("nss",)
+            r = merge(r, study.run_road_study(factory, cfg, params, masses=masses, seats=nss, progress=bar.update))
+            b = merge(b, study.run_bump_study(factory, cfg, params, masses=masses, seats=nss, progress=bar.update))
     road, bump = road_rows(r, cfg, masses), bump_rows(b, masses)
     print_tables(args.policy, road, bump, cfg.seeds)
 
@@ -174,6 +217,7 @@ def main(argv=None) -> int:
             "bump_form": cfg.bump_form,
             "road_scale": cfg.road_scale,
             "fs_hz": params.fs_hz,
+            "engine": args.engine,
         },
     }
     json_paths = [args.out / "results.json"] + ([args.json] if args.json else [])

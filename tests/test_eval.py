@@ -62,7 +62,7 @@ def test_csv_and_figures_are_written(quick_run):
 @pytest.mark.parametrize(
     ("argv", "msg"),
     [
-        (["--policy", "magic"], "valid choices: no-nss, passive-optimum"),
+        (["--policy", "magic"], "valid choices: no-nss, passive-optimum, zero-stiffness"),
         (["--policy", "no-nss", "--seeds", "0"], "--seeds must be within"),
         (["--policy", "no-nss", "--duration", "nan"], "--duration must be within"),
     ],
@@ -72,3 +72,22 @@ def test_bad_arguments_are_usage_errors(argv, msg, capsys):
         nss_eval.main(argv)
     assert e.value.code == 2
     assert msg in capsys.readouterr().err
+
+
+def test_policies_through_the_env_match_the_direct_simulation_within_1pct():
+    """passive-optimum through the env core (valve, 50 Hz) against the direct simulation of the same roads."""
+    from agents import controller_factory, get_policy
+    from nss_gym import study
+    from nss_gym.envs import rollout
+    from nss_gym.sim import PlantParams
+
+    cfg, params = study.StudyConfig(duration_s=12.0, discard_s=3.0), PlantParams()
+    policy = get_policy("passive-optimum")
+    env = rollout.run_road_study(policy, cfg, params, masses=(60.0, 90.0))
+    direct = study.run_road_study(controller_factory(policy), cfg, params, masses=(60.0, 90.0), seats=("nss",))
+    assert list(env["class"]) == list(direct["class"]) and list(env["mass_kg"]) == list(direct["mass_kg"])
+    rel = abs(env["rms"] / direct["rms"] - 1)
+    assert rel.max() < 0.01, rel
+    eb = rollout.run_bump_study(policy, cfg, params, masses=(75.0,))
+    db = study.run_bump_study(controller_factory(policy), cfg, params, masses=(75.0,), seats=("nss",))
+    assert abs(eb["peak"] / db["peak"] - 1).max() < 0.01
