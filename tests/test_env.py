@@ -224,3 +224,19 @@ def test_fuzz_random_and_extreme_actions_stay_finite():
         assert np.all(np.isfinite(obs)) and np.all(np.isfinite(r))
         assert np.all(obs >= lo) and np.all(obs <= hi)
         assert not term.any()
+
+
+def test_sensor_noise_and_weighted_observation_options():
+    clean, _ = NSSSeatEnv().reset(seed=2)
+    noisy_env = NSSSeatEnv(sensor_noise=True)
+    noisy, _ = noisy_env.reset(seed=2)
+    again, _ = NSSSeatEnv(sensor_noise=True).reset(seed=2)
+    assert not np.array_equal(clean, noisy)
+    np.testing.assert_array_equal(noisy, again)  # the noise is drawn from the env's seeded generator
+    assert abs(noisy[4] - clean[4]) < 0.1  # 0.01 bar std
+    env = NSSSeatEnv(weighted_obs=True)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (7,) and env.observation_space.contains(obs)
+    for _ in range(20):
+        obs, _, _, _, info = env.step(np.array([0.0], dtype=np.float32))
+    assert obs[6] == pytest.approx(info["aw_m_s2"], rel=1e-5)  # the streaming Wk output

@@ -18,8 +18,8 @@ def test_sb3_trains_a_few_thousand_steps(algo):
         else {"learning_starts": 500, "batch_size": 128, "train_freq": 4, "gradient_steps": 1}
     )
     model = getattr(sb3, algo)("MlpPolicy", env, seed=0, device="cpu", **kwargs)
-    model.learn(total_timesteps=2048 if algo == "PPO" else 1600)
-    assert model.num_timesteps >= 1600
+    model.learn(total_timesteps=2048)
+    assert model.num_timesteps >= 2048
     obs = env.reset()
     action, _ = model.predict(obs, deterministic=True)
     assert action.shape == (4, 1) and np.all(np.abs(action) <= 1.0)
