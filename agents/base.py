@@ -11,7 +11,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from nss_gym.isolator import _nss_per_pascal, optimum_pressure, stiffness_derivatives
+from nss_gym.isolator import optimum_pressure, stiffness_derivatives, stiffness_per_pascal
 from nss_gym.params import BAR, IsolatorParams
 from nss_gym.pneumatics import air_spring_area
 from nss_gym.sim import OBS_FIELDS, Plant, observation_array
@@ -107,7 +107,7 @@ class ZeroStiffness(Policy):
         p = self.params
         pa = p.ambient_pressure_pa
         k_at_pa = stiffness_derivatives(zs_m, pa, ps0_pa, p, order=0)[0]  # k_r with the PLAs vented
-        dk_dp = _nss_per_pascal(zs_m, 0, p)[0]  # dk_r/dP0 [N/m per Pa], < 0 where the NSS softens
+        dk_dp = stiffness_per_pascal(zs_m, 0, p)[0]  # dk_r/dP0 [N/m per Pa], < 0 where the NSS softens
         with np.errstate(divide="ignore", invalid="ignore"):
             target = pa + (self.margin - k_at_pa) / dk_dp
         target = np.where(dk_dp < 0, target, pa)  # where pressure would stiffen, vent

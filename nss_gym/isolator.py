@@ -168,7 +168,7 @@ def nss_stiffness(zs, p0_pa, params: IsolatorParams) -> np.ndarray:
     return pn.nss_force(z, f_pla, l0).derivative(1)
 
 
-def _nss_per_pascal(zs, order: int, params: IsolatorParams) -> list[np.ndarray]:
+def stiffness_per_pascal(zs, order: int, params: IsolatorParams) -> list[np.ndarray]:
     """d/dP0 of [k_r, dk_r/dz_s, ...]: F_NSS is affine in P0 (Eq 4), so this is exact.
 
     dF_NSS/dP0 is F_NSS evaluated with P0 = 1 Pa and P_a = 0; k_r = ... - dF_NSS/dz.
@@ -236,7 +236,7 @@ def solve_optimum_pa(
     r = np.array([np.nan, np.nan])
     for it in range(1, max_iter + 1):
         k, dk, d2k = (float(v) for v in stiffness_derivatives(z, p0, ps0_pa, params, order=2))
-        gk, gdk = (float(v) for v in _nss_per_pascal(z, 1, params))
+        gk, gdk = (float(v) for v in stiffness_per_pascal(z, 1, params))
         r = np.array([k, dk])
         jac = np.array([[gk, dk], [gdk, d2k]])
         try:
