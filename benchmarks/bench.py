@@ -1,0 +1,216 @@
+"""Speed and accuracy figures of nss-gym, beside Gymnasium's own envs, measured in one run on this machine.
+
+    python benchmarks/bench.py                # everything (a few minutes on 2 cores)
+    python benchmarks/bench.py --quick        # shorter timings, no eval grid
+    python benchmarks/bench.py --json bench.json
+
+Figures, not assertions: the targets of the performance issue are printed beside them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def timed_steps(step, n: int) -> float:
+    """Calls per second of ``step`` over ``n`` calls (after one warm-up call)."""
+    step()
+    t0 = time.perf_counter()
+    for _ in range(n):
+        step()
+    return n / (time.perf_counter() - t0)
+
+
+def single_env(n: int) -> dict:
+    import gymnasium as gym
+
+    import nss_gym  # noqa: F401
+
+    out = {}
+    for name, action in (
+        ("NSSSeat-v0", np.array([0.41], dtype=np.float32)),
+        ("Pendulum-v1", np.array([0.0], dtype=np.float32)),
+    ):
+        env = gym.make(name)
+        env.reset(seed=0)
+
+        def step(env=env, action=action):
+            _, _, term, trunc, _ = env.step(action)
+            if term or trunc:
+                env.reset()
+
+        out[name] = timed_steps(step, n)
+    out["ratio"] = out["NSSSeat-v0"] / out["Pendulum-v1"]
+    return out
+
+
+def vector_env(sizes, n_calls: int) -> dict:
+    import gymnasium as gym
+    from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
+
+    import nss_gym  # noqa: F401
+
+    out = {}
+    for n in sizes:
+        venv = gym.make_vec("NSSSeat-v0", num_envs=n)
+        venv.reset(seed=0)
+        a = np.full((n, 1), 0.41, dtype=np.float32)
+        calls = max(3, n_calls // max(1, n // 64))
+        out[f"NSSSeat N={n}"] = n * timed_steps(lambda venv=venv, a=a: venv.step(a), calls)
+        cp = CartPoleVectorEnv(num_envs=n)
+        cp.reset(seed=0)
+        ca = np.ones(n, dtype=np.int64)
+        out[f"CartPole N={n}"] = n * timed_steps(lambda cp=cp, ca=ca: cp.step(ca), 200)
+    return out
+
+
+def ppo(total: int, n_envs: int) -> dict:
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from nss_gym.envs import NSSSeatSB3VecEnv
+
+    out = {}
+    for name, env in (
+        ("NSSSeat-v0", NSSSeatSB3VecEnv(num_envs=n_envs)),
+        ("Pendulum-v1", make_vec_env("Pendulum-v1", n_envs=n_envs, seed=0)),
+    ):
+        model = PPO("MlpPolicy", env, n_steps=256, batch_size=256, seed=0, device="cpu", verbose=0)
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=total)
+        out[name] = model.num_timesteps / (time.perf_counter() - t0)
+    out["ratio"] = out["NSSSeat-v0"] / out["Pendulum-v1"]
+    return out
+
+
+def eval_grid() -> float:
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        subprocess.run(
+            [sys.executable, str(ROOT / "eval.py"), "--policy", "passive-optimum", "--no-figures", "--out", d],
+            check=True,
+            capture_output=True,
+            cwd=ROOT,
+        )
+        return time.perf_counter() - t0
+
+
+def accuracy(duration_s: float) -> dict:
+    from nss_gym import comfort, optimum_pressure, road, sim
+
+    r = road.random_road("D", 70.0, duration_s, 1000.0, 2.559, np.random.default_rng(2))
+    plant = sim.make_plant([75.0, 75.0], [True, False])
+    p0 = optimum_pressure(75.0).p0_pa
+
+    def rms(a):
+        aw = comfort.weight(a, 1000.0)
+        return np.sqrt(np.mean(aw[:, 1000:] ** 2, axis=1))
+
+    t0 = time.perf_counter()
+    fast = rms(sim.simulate(r, p0, plant)["seat_acc_m_s2"])
+    t_fast = time.perf_counter() - t0
+    half = rms(
+        sim.simulate(r, p0, sim.make_plant([75.0, 75.0], [True, False], sim.PlantParams(substeps=2)))["seat_acc_m_s2"]
+    )
+    ref = rms(sim.simulate_reference(r, p0, plant, rtol=1e-9)["seat_acc_m_s2"])
+    return {
+        "wk_rms_nss": float(fast[0]),
+        "rel_err_vs_solve_ivp_nss": float(abs(fast[0] / ref[0] - 1)),
+        "rel_err_vs_solve_ivp_conventional": float(abs(fast[1] / ref[1] - 1)),
+        "rel_change_halving_step_nss": float(abs(half[0] / fast[0] - 1)),
+        "core_seconds": t_fast,
+    }
+
+
+def first_call() -> float:
+    code = (
+        "import time; t = time.perf_counter(); import numpy as np, gymnasium as gym, nss_gym; "
+        "e = gym.make('NSSSeat-v0'); e.reset(seed=0); e.step(np.zeros(1, dtype=np.float32)); "
+        "print(time.perf_counter() - t)"
+    )
+    res = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, cwd=ROOT)
+    return float(res.stdout.strip().splitlines()[-1])
+
+
+def machine() -> dict:
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    info = {
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "cores": os.cpu_count(),
+        "numpy": np.__version__,
+        "gymnasium": gymnasium.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+    }
+    try:
+        import numba
+
+        info["numba"] = numba.__version__
+    except ImportError:
+        info["numba"] = None
+    return info
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="shorter timings; skips the eval grid")
+    ap.add_argument("--json", type=Path, help="also write the figures as JSON")
+    args = ap.parse_args(argv)
+    q = args.quick
+    res = {"machine": machine()}
+    print("machine:", res["machine"])
+    res["first_call_s"] = first_call()
+    print(f"first call (import, make, reset, step; fresh process): {res['first_call_s']:.2f} s   target <= 10 s")
+    res["single_env_steps_per_s"] = single_env(300 if q else 2000)
+    s = res["single_env_steps_per_s"]
+    print(
+        f"1. single env via gym.make: NSSSeat-v0 {s['NSSSeat-v0']:,.0f} steps/s, Pendulum-v1 {s['Pendulum-v1']:,.0f}, "
+        f"ratio {s['ratio']:.3f}   target >= 1.0 (0.5 to call it done)"
+    )
+    res["vector_env_steps_per_s"] = vector_env((1, 64, 1024), 50 if q else 300)
+    print("2. vector env, env-steps/s (target NSSSeat N=1024 >= 1,000,000):")
+    for k, v in res["vector_env_steps_per_s"].items():
+        print(f"     {k:18s} {v:14,.0f}")
+    res["ppo_steps_per_s"] = ppo(2048 if q else 8192, 4)
+    p = res["ppo_steps_per_s"]
+    print(
+        f"3. SB3 PPO (n_envs 4, n_steps 256): NSSSeat-v0 {p['NSSSeat-v0']:,.0f} steps/s, "
+        f"Pendulum-v1 {p['Pendulum-v1']:,.0f}, ratio {p['ratio']:.3f}   target >= 0.9"
+    )
+    if not q:
+        res["eval_grid_s"] = eval_grid()
+        print(f"4. full default eval grid: {res['eval_grid_s']:.1f} s   target <= 20 s")
+    res["accuracy"] = accuracy(10.0 if q else 20.0)
+    a = res["accuracy"]
+    print(
+        f"5. accuracy, {'10' if q else '20'} s class D, 75 kg: Wk rms rel. error vs solve_ivp (rtol 1e-9) "
+        f"NSS {a['rel_err_vs_solve_ivp_nss']:.2e}, conventional {a['rel_err_vs_solve_ivp_conventional']:.2e}; "
+        f"halving the step {a['rel_change_halving_step_nss']:.2e}   target <= 2e-3"
+    )
+    res["peak_memory_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"6. peak memory of this process: {res['peak_memory_mb']:.0f} MB")
+    if args.json:
+        args.json.write_text(json.dumps(res, indent=2))
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
