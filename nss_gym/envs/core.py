@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import comfort, road
+from .. import comfort, kernel, road
 from ..isolator import levelling_pressure_pa
 from ..params import BAR
 from ..sim import (
@@ -68,6 +68,7 @@ class EnvConfig:
     sensor_noise: bool = False
     weighted_obs: bool = False
     plant: PlantParams = field(default_factory=PlantParams)
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
         iso = self.plant.isolator
@@ -101,6 +102,14 @@ class EnvConfig:
             )
         if not (self.reward_reference_m_s2 > 0 and self.end_stop_penalty >= 0):
             raise ValueError("reward_reference_m_s2 must be > 0 and end_stop_penalty >= 0")
+        if self.backend not in ("auto", "numba", "numpy"):
+            raise ValueError(f"backend must be 'auto', 'numba' or 'numpy', got {self.backend!r}")
+        if self.backend == "numba" and not kernel.HAVE_NUMBA:
+            raise ValueError("backend='numba' needs numba installed (pip install numba)")
+        if self.plant.substeps != 1:
+            raise ValueError(
+                f"the env integrates one RK4 step per plant sample: plant.substeps must be 1, got {self.plant.substeps}"
+            )
 
     @property
     def samples_per_step(self) -> int:
@@ -177,6 +186,10 @@ class SeatCore:
         self.scenario = [dict() for _ in range(self.n)]
         self.rngs: list[np.random.Generator | None] = [None] * self.n
         self._rows = np.arange(self.n)
+        self.use_kernel = cfg.backend == "numba" or (cfg.backend == "auto" and kernel.HAVE_NUMBA)
+        self._packed = kernel.pack(self.plant)
+        self._obs4 = np.zeros((self.n, 4))  # the kernel's sensor readings after its step: z_s, z_s', z_p'', z_b''
+        self._obs4_valid = np.zeros(self.n, dtype=bool)
         self.trace = np.zeros((self.n, 250))  # last 5 s of a_w at 50 Hz, for rendering
         #: When True, ``step`` keeps the step's per-sample seat acceleration and a_w in ``samples``.
         self.record = False
@@ -243,6 +256,7 @@ class SeatCore:
             self.pressure[i] = self.pa  # the PLAs start vented; the valve fills them
             self.steps[i] = 0
             self.aw[i] = 0.0
+            self._obs4_valid[i] = False
             self.trace[i] = 0.0
         self.filter.reset(np.isin(self._rows, np.atleast_1d(idx)))
 
@@ -289,23 +303,11 @@ class SeatCore:
         frozen = None if active is None else np.flatnonzero(~np.asarray(active, dtype=bool))
         saved = self._save(frozen) if frozen is not None and frozen.size else None
         cmd = self.command_pa(action)
-        k = self.steps * self.cfg.samples_per_step
-        sq = np.zeros(self.n)
-        peak = np.zeros(self.n)
-        contact = np.zeros(self.n)
-        lim = self.cfg.plant.isolator.end_stop.travel_limit_m
         n_sub = self.cfg.samples_per_step
-        for j in range(n_sub):
-            self.pressure += self.alpha * (cmd - self.pressure)
-            z_k, z_k1 = self.roads[self._rows, k + j], self.roads[self._rows, k + j + 1]
-            self.x, xdot = step(self.x, z_k, z_k1, self.pressure, self.plant)
-            self.aw = self.filter.step(xdot[:, 15])
-            sq += self.aw * self.aw
-            peak = np.maximum(peak, np.abs(xdot[:, 15]))
-            if self.record:
-                self.samples["seat_acc_m_s2"][:, j] = xdot[:, 15]
-                self.samples["aw_m_s2"][:, j] = self.aw
-            contact += np.abs(seat_travel(self.x, self.plant.car)[0]) > lim
+        if self.use_kernel:
+            sq, peak, contact = self._step_kernel(cmd, active)
+        else:
+            sq, peak, contact = self._step_numpy(cmd)
         self.steps += 1
         comfort_cost = sq / n_sub / self.cfg.reward_reference_m_s2**2
         stop_cost = self.cfg.end_stop_penalty * contact / n_sub
@@ -327,20 +329,70 @@ class SeatCore:
             "comfort_cost": comfort_cost,
             "end_stop_cost": stop_cost,
             "end_stop": contact > 0,
-            "zs_m": seat_travel(self.x, self.plant.car)[0],
+            "zs_m": self._travel(),
             "pla_pressure_bar": self.pressure / BAR,
             "pla_command_bar": cmd / BAR,
         }
         return obs, reward, terminated, truncated, info
 
+    def _step_numpy(self, cmd):
+        """The readable reference: :func:`nss_gym.sim.step` per plant sample, the valve and Wk filter beside it."""
+        k = self.steps * self.cfg.samples_per_step
+        sq = np.zeros(self.n)
+        peak = np.zeros(self.n)
+        contact = np.zeros(self.n)
+        lim = self.cfg.plant.isolator.end_stop.travel_limit_m
+        for j in range(self.cfg.samples_per_step):
+            self.pressure += self.alpha * (cmd - self.pressure)
+            z_k, z_k1 = self.roads[self._rows, k + j], self.roads[self._rows, k + j + 1]
+            self.x, xdot = step(self.x, z_k, z_k1, self.pressure, self.plant)
+            self.aw = self.filter.step(xdot[:, 15])
+            sq += self.aw * self.aw
+            peak = np.maximum(peak, np.abs(xdot[:, 15]))
+            if self.record:
+                self.samples["seat_acc_m_s2"][:, j] = xdot[:, 15]
+                self.samples["aw_m_s2"][:, j] = self.aw
+            contact += np.abs(seat_travel(self.x, self.plant.car)[0]) > lim
+        return sq, peak, contact
+
+    def _step_kernel(self, cmd, active):
+        """The compiled twin of :meth:`_step_numpy` (``nss_gym.kernel``); plants left out are not touched."""
+        act = np.ones(self.n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
+        if np.any(act & (self.steps >= self.cfg.max_episode_steps)):
+            raise RuntimeError("a plant past the end of its episode was stepped; reset it first")
+        sq, peak, contact = np.zeros(self.n), np.zeros(self.n), np.zeros(self.n)
+        fn = kernel.control_step_parallel if self.n >= kernel.PARALLEL_FROM else kernel.control_step_serial
+        fn(self.x, self.roads, self.steps * self.cfg.samples_per_step, self.cfg.samples_per_step,
+           self.cfg.plant.fs_hz, self.pressure, cmd, self.alpha, self.filter.sos, self.filter.state,
+           self.mass, self.ps0, self.plant.batch.nss, *self._packed, sq, peak, contact, self.aw,
+           self.samples["seat_acc_m_s2"], self.samples["aw_m_s2"], self.record, act, self._obs4)  # fmt: skip
+        self._obs4_valid = act
+        return sq, peak, contact
+
     def observe(self) -> np.ndarray:
+        if self.use_kernel and self._obs4_valid.all():
+            return self._finish_obs(self._obs4[:, 0], self._obs4[:, 1], self._obs4[:, 2], self._obs4[:, 3])
         zs_idx = self.steps * self.cfg.samples_per_step
         z0 = self.roads[self._rows, np.minimum(zs_idx, self.n_samples - 1)]
         z0_prev = self.roads[self._rows, np.maximum(zs_idx - 1, 0)]
         xdot, _ = derivatives(self.x, z0, (z0 - z0_prev) * self.cfg.plant.fs_hz, self.pressure, self.plant)
         zs, zs_dot = seat_travel(self.x, self.plant.car)
         floor = xdot[:, 8:15] @ self.plant.car.seat_row
-        obs = sensor_observation(zs, zs_dot, xdot[:, 15], floor, self.pressure, self.ps0)
+        if self.use_kernel and self._obs4_valid.any():  # rows the kernel just stepped: its readings
+            v = self._obs4_valid
+            zs, zs_dot = np.where(v, self._obs4[:, 0], zs), np.where(v, self._obs4[:, 1], zs_dot)
+            acc, floor = np.where(v, self._obs4[:, 2], xdot[:, 15]), np.where(v, self._obs4[:, 3], floor)
+        else:
+            acc = xdot[:, 15]
+        return self._finish_obs(zs, zs_dot, acc, floor)
+
+    def _travel(self) -> np.ndarray:
+        """Seat travel z_s [m] now (the kernel's reading where it has one)."""
+        zs = seat_travel(self.x, self.plant.car)[0]
+        return np.where(self._obs4_valid, self._obs4[:, 0], zs) if self.use_kernel else zs
+
+    def _finish_obs(self, zs, zs_dot, acc, floor) -> np.ndarray:
+        obs = sensor_observation(zs, zs_dot, acc, floor, self.pressure, self.ps0)
         if self.cfg.weighted_obs:
             obs = np.concatenate([obs, self.aw[:, None]], axis=1)
         if self.cfg.sensor_noise:
