@@ -101,6 +101,7 @@ class NSSSeatEnv(gym.Env):
     | sensor_noise | bool | False | add sensor noise to the observation |
     | weighted_obs | bool | False | append the Wk-weighted acceleration to the observation |
     | plant | PlantParams | calibrated | the car, the seat and the plant rate (:mod:`nss_gym.params`) |
+    | backend | str | "auto" | "numba" (compiled core, :mod:`nss_gym.kernel`), "numpy" (the reference), "auto" |
 
     Unknown arguments, or values outside the stated ranges, raise ``ValueError``.
 
