@@ -80,9 +80,16 @@ class StudyConfig:
             raise ValueError(f"bump_metric must be 'unweighted' or 'weighted', got {self.bump_metric!r}")
 
 
-def _rms_after(aw: np.ndarray, fs: float, discard_s: float) -> np.ndarray:
+def rms_after(aw: np.ndarray, fs: float, discard_s: float) -> np.ndarray:
+    """rms along the last axis of each row, leaving out the first ``discard_s`` [s]."""
     k0 = round(discard_s * fs)
     return np.sqrt(np.mean(aw[:, k0:] ** 2, axis=1))
+
+
+def contact_onsets(stop: np.ndarray) -> np.ndarray:
+    """Number of end-stop contacts per row of a boolean contact record (a contact at the first sample counts)."""
+    stop = np.asarray(stop, dtype=bool)
+    return np.sum(stop[:, 1:] & ~stop[:, :-1], axis=1) + stop[:, 0]
 
 
 def road_grid(classes="ABCD", masses=MASSES_KG, seeds: int = 1):
@@ -138,8 +145,8 @@ def run_road_study(
         "mass_kg": plant.batch.mass_kg,
         "seed": np.array([r[2] for r in rows]),
         "nss": plant.batch.nss,
-        "rms": _rms_after(aw, p.fs_hz, cfg.discard_s),
-        "end_stop_hits": np.sum(stop[:, 1:] & ~stop[:, :-1], axis=1) + stop[:, 0],
+        "rms": rms_after(aw, p.fs_hz, cfg.discard_s),
+        "end_stop_hits": contact_onsets(stop),
         "max_travel_m": np.max(np.abs(out["zs_m"][:, k0:]), axis=1),
         "aw": aw,
         "out": out,
@@ -177,7 +184,7 @@ def run_bump_study(
         "mass_kg": plant.batch.mass_kg,
         "nss": plant.batch.nss,
         "peak": np.max(np.abs(sig), axis=1),
-        "end_stop_hits": np.sum(out["end_stop"][:, 1:] & ~out["end_stop"][:, :-1], axis=1),
+        "end_stop_hits": contact_onsets(out["end_stop"]),
         "out": out,
         "roads": roads,
         "road_index": index,

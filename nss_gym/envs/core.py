@@ -188,6 +188,7 @@ class SeatCore:
         self._rows = np.arange(self.n)
         self.use_kernel = cfg.backend == "numba" or (cfg.backend == "auto" and kernel.HAVE_NUMBA)
         self._packed = kernel.pack(self.plant)
+        self._obs_lo, self._obs_hi = cfg.obs_bounds()  # fixed for the env's life: not rebuilt every step
         self._obs4 = np.zeros((self.n, 4))  # the kernel's sensor readings after its step: z_s, z_s', z_p'', z_b''
         self._obs4_valid = np.zeros(self.n, dtype=bool)
         self.trace = np.zeros((self.n, 250))  # last 5 s of a_w at 50 Hz, for rendering
@@ -318,7 +319,7 @@ class SeatCore:
         if saved is not None:
             self._restore(frozen, saved)
         obs = self.observe()
-        lo, hi = self.cfg.obs_bounds()
+        lo, hi = self._obs_lo, self._obs_hi
         terminated = ~(np.all(np.isfinite(self.x), axis=1) & np.all((obs >= lo) & (obs <= hi), axis=1))
         if terminated.any():  # a physical failure: report it with a finite, in-bounds observation
             obs = np.clip(np.nan_to_num(obs, nan=0.0), lo, hi)

@@ -69,7 +69,6 @@ def run_road_study(policy, cfg: study.StudyConfig, params: PlantParams, *, masse
     core = SeatCore(len(cells), env_config(params, cfg.duration_s))
     out = _drive(core, policy, options, progress)
     fs = params.fs_hz
-    k0 = round(cfg.discard_s * fs)
     k0_step = round(cfg.discard_s * core.cfg.control_hz)
     stop = out["end_stop"][:, k0_step:]
     # one sample longer in the direct study (T + 1 samples); the metrics skip the same start-up stretch
@@ -78,8 +77,8 @@ def run_road_study(policy, cfg: study.StudyConfig, params: PlantParams, *, masse
         "mass_kg": np.array([float(m) for _, m, _ in cells]),
         "seed": np.array([s for _, _, s in cells]),
         "nss": np.ones(len(cells), dtype=bool),
-        "rms": np.sqrt(np.mean(out["aw"][:, k0:] ** 2, axis=1)),
-        "end_stop_hits": np.sum(stop[:, 1:] & ~stop[:, :-1], axis=1) + stop[:, 0],
+        "rms": study.rms_after(out["aw"], fs, cfg.discard_s),
+        "end_stop_hits": study.contact_onsets(stop),
         "max_travel_m": np.max(np.abs(out["zs_m"][:, k0_step:]), axis=1),
         "aw": out["aw"],
         "out": {
@@ -108,7 +107,7 @@ def run_bump_study(policy, cfg: study.StudyConfig, params: PlantParams, *, masse
         "mass_kg": np.array([float(m) for _, m in rows]),
         "nss": np.ones(len(rows), dtype=bool),
         "peak": np.max(np.abs(acc), axis=1),
-        "end_stop_hits": np.sum(stop[:, 1:] & ~stop[:, :-1], axis=1),
+        "end_stop_hits": study.contact_onsets(stop),
         "out": {"seat_acc_m_s2": acc, "t_s": np.arange(acc.shape[1]) / params.fs_hz},
     }
 
