@@ -240,3 +240,97 @@ def test_sensor_noise_and_weighted_observation_options():
     for _ in range(20):
         obs, _, _, _, info = env.step(np.array([0.0], dtype=np.float32))
     assert obs[6] == pytest.approx(info["aw_m_s2"], rel=1e-5)  # the streaming Wk output
+
+
+def test_residual_action_zero_is_the_passive_optimum():
+    """action_mode="residual": a = 0 is the paper's fixed optimum for the mass, step for step."""
+    from nss_gym.envs.core import optimum_pressure_pa
+
+    opts = {"road_class": "C", "mass_kg": 82.0}
+    res, ab = gym.make("NSSSeat-v0", action_mode="residual"), gym.make("NSSSeat-v0")
+    o1, _ = res.reset(seed=3, options=opts)
+    o2, _ = ab.reset(seed=3, options=opts)
+    core = ab.unwrapped._core
+    a_opt = core.action_from_pressure([optimum_pressure_pa(82.0, core.cfg.plant.isolator)])[0]
+    assert -1 < a_opt[0] < 1
+    for _ in range(200):
+        o1, r1, *_, i1 = res.step(np.zeros(1))
+        o2, r2, *_ = ab.step(a_opt)
+    np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-6)
+    assert r1 == pytest.approx(r2, rel=1e-9)
+    assert i1["pla_pressure_bar"] == pytest.approx(optimum_pressure_pa(82.0, core.cfg.plant.isolator) / 1e5, rel=1e-3)
+    # +-1 spans residual_range_bar around the optimum, within [ambient, max_pressure_bar]
+    c = res.unwrapped._core
+    np.testing.assert_allclose(c.command_pa(np.array([[1.0]])), min(c.p_opt[0] + 2e5, c.pmax))
+    np.testing.assert_allclose(c.action_from_pressure(c.command_pa(np.array([[-0.3]]))), [[-0.3]])
+
+
+def test_passive_baseline_reward_is_zero_for_the_passive_action_and_rewards_doing_better():
+    """reward_baseline="passive": the comfort term is measured against the fixed optimum on the same road."""
+    from nss_gym.envs import NSSSeatSB3VecEnv
+
+    kw = {"action_mode": "residual", "episode_s": 6.0, "end_stop_penalty": 0.0}
+    env = NSSSeatSB3VecEnv(4, reward_baseline="passive", **kw)
+    env.seed(0)
+    obs = env.reset()
+    total0 = sum(env.step(np.zeros((4, 1)))[1] for _ in range(100))
+    np.testing.assert_array_equal(total0, 0.0)
+    # a law that lowers the Wk rms (it cancels the seat acceleration with the NSS force) scores above zero,
+    # and the reward differs from the plain env's by the twin's cost alone
+    plain = NSSSeatSB3VecEnv(4, **kw)
+    plain.seed(0)
+    env.reset(), plain.reset()
+    obs = env.reset()
+    gain, raw = np.zeros(4), np.zeros(4)
+    for _ in range(250):
+        a = -np.sign(obs[:, 2:3] * obs[:, 0:1])
+        obs, r, _, _ = env.step(a)
+        raw += plain.step(a)[1]
+        gain += r
+    assert np.all(gain > 0) and np.all(raw < 0)
+
+
+def test_per_road_reward_reference():
+    from nss_gym.envs.core import ROAD_REFERENCE_M_S2
+
+    env = gym.make("NSSSeat-v0", reward_per_road=True)
+    env.reset(seed=0, options={"road_class": "D"})
+    assert env.unwrapped._core.a_ref[0] == ROAD_REFERENCE_M_S2["D"]
+    env.reset(seed=0, options={"road_class": "A"})
+    assert env.unwrapped._core.a_ref[0] == ROAD_REFERENCE_M_S2["A"]
+    assert list(ROAD_REFERENCE_M_S2.values()) == sorted(ROAD_REFERENCE_M_S2.values())  # rougher roads, more
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"action_mode": "relative"}, "action_mode must be one of"),
+        ({"residual_range_bar": 0.0}, "residual_range_bar must be within"),
+        ({"reward_baseline": "zero"}, "reward_baseline must be one of"),
+        ({"reward_per_road": "yes"}, "reward_per_road must be a bool"),
+    ],
+)
+def test_new_arguments_are_checked(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        gym.make("NSSSeat-v0", **kwargs)
+
+
+def test_sb3_env_pins_scenarios_at_every_reset():
+    from nss_gym.envs import NSSSeatSB3VecEnv
+
+    scen = [
+        {"road_class": "B", "mass_kg": 61.0, "road_seed": 5, "speed_kmh": 95.0},
+        {"road_class": "D", "mass_kg": 89.0},
+    ]
+    env = NSSSeatSB3VecEnv(2, scenarios=scen, episode_s=6.0)
+    env.seed(0)
+    env.reset()
+    first = env.core.roads.copy()
+    for _ in range(300):  # past the end of an episode: the automatic reset keeps the scenario
+        _, _, done, _ = env.step(np.zeros((2, 1)))
+    assert done.all() and env.core.steps.max() == 0  # both ended at 300 steps and started over
+    assert [s["road_class"] for s in env.core.scenario] == ["B", "D"]
+    assert [s["mass_kg"] for s in env.core.scenario] == [61.0, 89.0]
+    np.testing.assert_array_equal(env.core.roads[0], first[0])  # road_seed pinned too
+    with pytest.raises(ValueError, match="scenarios must hold num_envs"):
+        NSSSeatSB3VecEnv(3, scenarios=scen)

@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
 from .. import comfort, kernel, road
-from ..isolator import levelling_pressure_pa
+from ..isolator import levelling_pressure_pa, optimum_pressure
 from ..params import BAR
 from ..sim import (
     OBS_FIELDS,
@@ -48,6 +49,18 @@ FAILURE_REWARD = -100.0
 #: Sensor-noise standard deviations, in the observation's units, when ``sensor_noise=True``.
 #: Chosen: an LVDT's 0.05 mm, accelerometers' 0.02 m/s^2, pressure transducers' 0.01 bar.
 NOISE_STD = (0.05, 0.005, 0.02, 0.02, 0.01, 0.01)
+ACTION_MODES = ("absolute", "residual")
+REWARD_BASELINES = ("none", "passive")
+#: a_ref per road class for ``reward_per_road=True`` [m/s^2]: the passive optimum's Wk rms on the class at its
+#: speed, A-D as measured by ``python eval.py --policy passive-optimum`` (mean of 60/75/90 kg, 3 seeds);
+#: E-H chosen: doubled per class (ISO 8608 quadruples G_d) and scaled by sqrt(speed / 70 km/h).
+ROAD_REFERENCE_M_S2 = {
+    "A": 0.112,
+    "B": 0.155,
+    "C": 0.323,
+    "D": 0.493,
+    **{c: 0.493 * 2.0 ** (k + 1) * math.sqrt(CLASS_SPEEDS_KMH[c] / 70.0) for k, c in enumerate("EFGH")},
+}
 OPTION_KEYS = ("road_class", "speed_kmh", "mass_kg", "bump", "road_seed", "bump_at_s", "flat_road")
 
 
@@ -64,9 +77,13 @@ class EnvConfig:
     valve_time_constant_s: float = 0.05
     max_pressure_bar: float = 8.0
     reward_reference_m_s2: float = 0.315
+    reward_per_road: bool = False
+    reward_baseline: str = "none"
     end_stop_penalty: float = 1.0
     sensor_noise: bool = False
     weighted_obs: bool = False
+    action_mode: str = "absolute"
+    residual_range_bar: float = 2.0
     plant: PlantParams = field(default_factory=PlantParams)
     backend: str = "auto"
 
@@ -100,8 +117,16 @@ class EnvConfig:
             raise ValueError(
                 f"max_pressure_bar must be within [{pa + 0.5:.3f}, {pmax:g}] bar abs, got {self.max_pressure_bar}"
             )
+        if self.reward_baseline not in REWARD_BASELINES:
+            raise ValueError(f"reward_baseline must be one of {REWARD_BASELINES}, got {self.reward_baseline!r}")
+        if not isinstance(self.reward_per_road, bool | np.bool_):
+            raise ValueError(f"reward_per_road must be a bool, got {self.reward_per_road!r}")
         if not (self.reward_reference_m_s2 > 0 and self.end_stop_penalty >= 0):
             raise ValueError("reward_reference_m_s2 must be > 0 and end_stop_penalty >= 0")
+        if self.action_mode not in ACTION_MODES:
+            raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {self.action_mode!r}")
+        if not (math.isfinite(self.residual_range_bar) and 0.05 <= self.residual_range_bar <= 10.0):
+            raise ValueError(f"residual_range_bar must be within [0.05, 10] bar, got {self.residual_range_bar}")
         if self.backend not in ("auto", "numba", "numpy"):
             raise ValueError(f"backend must be 'auto', 'numba' or 'numpy', got {self.backend!r}")
         if self.backend == "numba" and not kernel.HAVE_NUMBA:
@@ -173,6 +198,8 @@ class SeatCore:
         self.alpha = 1.0 - math.exp(-p.dt_s / cfg.valve_time_constant_s)  # exact first-order lag per sample
         self.mass = np.full(self.n, 75.0)
         self.ps0 = np.array([levelling_pressure_pa(75.0, iso)] * self.n)
+        self.p_opt = np.full(self.n, optimum_pressure_pa(75.0, iso))  # the passive optimum per plant [Pa abs]
+        self.a_ref = np.full(self.n, cfg.reward_reference_m_s2)  # the reward's a_ref per plant [m/s^2]
         self.plant = Plant(
             params=p, batch=Batch(self.mass, np.ones(self.n, dtype=bool), self.ps0), car=build_car(p.car, p.mount)
         )
@@ -186,6 +213,12 @@ class SeatCore:
         self.scenario = [dict() for _ in range(self.n)]
         self.rngs: list[np.random.Generator | None] = [None] * self.n
         self._rows = np.arange(self.n)
+        #: ``reward_baseline="passive"``: the same plants on the same roads at the fixed optimum pressure
+        self.twin = None
+        if cfg.reward_baseline == "passive":
+            from dataclasses import replace
+
+            self.twin = SeatCore(self.n, replace(cfg, reward_baseline="none", sensor_noise=False))
         self.use_kernel = cfg.backend == "numba" or (cfg.backend == "auto" and kernel.HAVE_NUMBA)
         self._packed = kernel.pack(self.plant)
         self._obs_lo, self._obs_hi = cfg.obs_bounds()  # fixed for the env's life: not rebuilt every step
@@ -252,6 +285,9 @@ class SeatCore:
             self.scenario[i] = sc
             self.mass[i] = sc["mass_kg"]
             self.ps0[i] = levelling_pressure_pa(sc["mass_kg"], iso)
+            self.p_opt[i] = optimum_pressure_pa(sc["mass_kg"], iso)
+            if self.cfg.reward_per_road:
+                self.a_ref[i] = ROAD_REFERENCE_M_S2[sc["road_class"]]
             self.roads[i] = self.make_road(sc)
             self.x[i] = static_state(self.roads[i, :1], self.plant.car)[0]  # at rest on the road under it
             self.pressure[i] = self.pa  # the PLAs start vented; the valve fills them
@@ -260,14 +296,38 @@ class SeatCore:
             self._obs4_valid[i] = False
             self.trace[i] = 0.0
         self.filter.reset(np.isin(self._rows, np.atleast_1d(idx)))
+        if self.twin is not None:  # the passive twin starts the same episode on the same road
+            self.twin.start_like(self, idx)
+
+    def start_like(self, other: SeatCore, idx) -> None:
+        """Start plants ``idx`` on ``other``'s scenarios and roads (the passive twin of ``reward_baseline``)."""
+        for i in np.atleast_1d(idx):
+            sc = other.scenario[i]
+            self.scenario[i] = sc
+            self.mass[i], self.ps0[i], self.p_opt[i] = other.mass[i], other.ps0[i], other.p_opt[i]
+            self.roads[i] = other.roads[i]
+            self.x[i] = other.x[i]
+            self.pressure[i] = self.pa
+            self.steps[i] = 0
+            self.aw[i] = 0.0
+            self._obs4_valid[i] = False
+            self.trace[i] = 0.0
+        self.filter.reset(np.isin(self._rows, np.atleast_1d(idx)))
 
     # --- stepping ------------------------------------------------------------------
     def command_pa(self, action) -> np.ndarray:
-        """Action in [-1, 1] -> PLA pressure command, linear from ambient to max_pressure_bar [Pa abs]."""
+        """Action in [-1, 1] -> PLA pressure command [Pa abs].
+
+        ``action_mode="absolute"``: linear from ambient (-1) to ``max_pressure_bar`` (+1).
+        ``action_mode="residual"``: the passive optimum for the plant's mass plus ``a * residual_range_bar``,
+        kept within [ambient, ``max_pressure_bar``]; a = 0 is the paper's fixed optimum.
+        """
         a = np.asarray(action, dtype=np.float64).reshape(self.n, -1)[:, 0]
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {action!r}")
         a = np.clip(a, -1.0, 1.0)
+        if self.cfg.action_mode == "residual":
+            return np.clip(self.p_opt + a * self.cfg.residual_range_bar * BAR, self.pa, self.pmax)
         return self.pa + 0.5 * (a + 1.0) * (self.pmax - self.pa)
 
     def _save(self, rows) -> tuple:
@@ -291,9 +351,14 @@ class SeatCore:
         ) = saved
 
     def action_from_pressure(self, pressure_pa) -> np.ndarray:
-        """The action (N x 1, float32) whose command is ``pressure_pa`` (clipped to [ambient, max_pressure_bar])."""
+        """The action (N x 1) whose command is ``pressure_pa``, clipped to what the action can reach
+        ([ambient, max_pressure_bar]; in residual mode also the optimum +- residual_range_bar)."""
         p = np.clip(np.asarray(pressure_pa, dtype=float).reshape(self.n), self.pa, self.pmax)
-        return (2.0 * (p - self.pa) / (self.pmax - self.pa) - 1.0).reshape(self.n, 1)
+        if self.cfg.action_mode == "residual":
+            a = np.clip((p - self.p_opt) / (self.cfg.residual_range_bar * BAR), -1.0, 1.0)
+        else:
+            a = 2.0 * (p - self.pa) / (self.pmax - self.pa) - 1.0
+        return a.reshape(self.n, 1)
 
     def step(self, action, active=None):
         """Advance the plants one control step. Returns obs (float32), reward, terminated, truncated, info.
@@ -310,7 +375,12 @@ class SeatCore:
         else:
             sq, peak, contact = self._step_numpy(cmd)
         self.steps += 1
-        comfort_cost = sq / n_sub / self.cfg.reward_reference_m_s2**2
+        if self.twin is not None:  # the passive optimum on the same road: its cost does not depend on the action
+            twin_sq = self.twin.step(self.twin.action_from_pressure(self.twin.p_opt), active)[4]["aw_sq_sum"]
+            sq_rel = sq - twin_sq
+        else:
+            sq_rel = sq
+        comfort_cost = sq_rel / n_sub / self.a_ref**2
         stop_cost = self.cfg.end_stop_penalty * contact / n_sub
         reward = -(comfort_cost + stop_cost)
         truncated = self.steps >= self.cfg.max_episode_steps
@@ -328,6 +398,7 @@ class SeatCore:
             "aw_rms_step_m_s2": np.sqrt(sq / n_sub),
             "seat_acc_peak_m_s2": peak,
             "comfort_cost": comfort_cost,
+            "aw_sq_sum": sq,
             "end_stop_cost": stop_cost,
             "end_stop": contact > 0,
             "zs_m": self._travel(),
@@ -400,3 +471,9 @@ class SeatCore:
             std = np.array(NOISE_STD + ((0.02,) if self.cfg.weighted_obs else ()))
             obs = obs + np.stack([self.rngs[i].normal(0.0, std) for i in range(self.n)])
         return obs.astype(np.float32)
+
+
+@lru_cache(maxsize=4096)
+def optimum_pressure_pa(mass_kg: float, params) -> float:
+    """The paper's optimum PLA pressure (Eqs 14-15) for a mass [kg], in Pa abs (cached: Newton per mass)."""
+    return optimum_pressure(float(mass_kg), params).p0_pa

@@ -14,17 +14,27 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env import VecEnv
 
-from .core import SeatCore
+from .core import SeatCore, check_options
 from .seat_env import make_config, observation_space, scenario_info
 
 
 class NSSSeatSB3VecEnv(VecEnv):
-    """``num_envs`` NSS seats as an SB3 VecEnv. Sub-env i, seeded by ``seed(s)``, follows the single env seeded s+i."""
+    """``num_envs`` NSS seats as an SB3 VecEnv. Sub-env i, seeded by ``seed(s)``, follows the single env seeded s+i.
 
-    def __init__(self, num_envs: int = 1, **kwargs: Any):
+    ``scenarios`` (a list of ``num_envs`` reset-option dicts) pins sub-env i to ``scenarios[i]`` at every reset,
+    its own and the automatic ones: a fixed evaluation set (``train.py``'s held-out roads) for SB3's
+    ``evaluate_policy`` and ``EvalCallback``.
+    """
+
+    def __init__(self, num_envs: int = 1, scenarios: list[dict] | None = None, **kwargs: Any):
         if not (isinstance(num_envs, int) and 1 <= num_envs <= 65536):
             raise ValueError(f"num_envs must be an integer within [1, 65536], got {num_envs!r}")
         self.config = make_config(kwargs)
+        if scenarios is not None:
+            if len(scenarios) != num_envs:
+                raise ValueError(f"scenarios must hold num_envs = {num_envs} option dicts, got {len(scenarios)}")
+            scenarios = [check_options(dict(o), self.config) for o in scenarios]
+        self.scenarios = scenarios
         self.core = SeatCore(num_envs, self.config)
         self.render_mode = None
         super().__init__(num_envs, observation_space(self.config), spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
@@ -36,7 +46,7 @@ class NSSSeatSB3VecEnv(VecEnv):
             if s is not None or self.core.rngs[i] is None:
                 self.core.rngs[i] = seeding.np_random(s)[0]
         for i in range(self.num_envs):
-            self.core.reset_plants([i], self._options[i] or None)
+            self.core.reset_plants([i], self._pinned(i, self._options[i]))
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = [{"scenario": scenario_info(s)} for s in self.core.scenario]
@@ -58,9 +68,15 @@ class NSSSeatSB3VecEnv(VecEnv):
             infos.append(d)
         idx = np.flatnonzero(done)
         if idx.size:
-            self.core.reset_plants(idx)
+            for i in idx:
+                self.core.reset_plants([i], self._pinned(i, None))
             obs = self.core.observe()
         return obs, reward.astype(np.float32), done, infos
+
+    def _pinned(self, i: int, options: dict | None) -> dict | None:
+        if self.scenarios is None:
+            return options or None
+        return {**self.scenarios[i], **(options or {})}
 
     def close(self) -> None:
         pass

@@ -44,7 +44,9 @@ class NSSSeatEnv(gym.Env):
     ## Action Space
     ``Box(-1, 1, (1,), float32)``: the PLA pressure command, mapped linearly from ambient (-1) to
     ``max_pressure_bar`` (+1): P_cmd = P_a + (a + 1) / 2 (P_max - P_a). Out-of-range actions are clipped; a
-    non-finite action raises ``ValueError``. The pressure follows the command through a proportional valve,
+    non-finite action raises ``ValueError``. With ``action_mode="residual"`` the action is instead a correction
+    to the paper's fixed optimum: P_cmd = P_opt(m) + a * ``residual_range_bar``, within [P_a, P_max], so a = 0
+    is the passive-optimum baseline. The pressure follows the command through a proportional valve,
     a first-order lag of ``valve_time_constant_s``, so it stays within [P_a, P_max]. The fixed optimum for a
     75 kg passenger, 5.93 bar abs, is a = 0.41 with the default P_max = 8 bar abs.
 
@@ -68,8 +70,10 @@ class NSSSeatEnv(gym.Env):
     ## Rewards
     ``r = -mean(a_w^2) / a_ref^2 - end_stop_penalty * f_contact`` over the control step, with a_w the
     ISO 2631-1 Wk-weighted seat acceleration (streaming filter at 1 kHz), a_ref = ``reward_reference_m_s2``
-    (0.315 m/s^2, ISO 2631-1's "not uncomfortable" limit) and f_contact the fraction of the step's plant
-    samples with the seat on an end stop (+-40 mm). ``info`` carries both terms.
+    (0.315 m/s^2, ISO 2631-1's "not uncomfortable" limit; with ``reward_per_road=True`` the passive optimum's
+    Wk rms on the episode's road class, ``core.ROAD_REFERENCE_M_S2``, so every class weighs alike) and
+    f_contact the fraction of the step's plant samples with the seat on an end stop (+-40 mm). ``info``
+    carries both terms.
 
     ## Starting State
     At reset a scenario is drawn from the env's generator: road class (uniform over ``road_classes``), speed
@@ -96,7 +100,11 @@ class NSSSeatEnv(gym.Env):
     | control_hz | float | 50.0 | control rate [Hz]; divides the 1 kHz plant rate |
     | valve_time_constant_s | float | 0.05 | PLA valve lag [s] (proportional valves: 50-100 ms) |
     | max_pressure_bar | float | 8.0 | highest PLA pressure [bar abs], <= 11 (ISO 15552 rating) |
+    | action_mode | str | "absolute" | "absolute": the action spans ambient..max_pressure_bar; "residual": the |
+    | | | | passive optimum for the mass (read off the levelled air-spring pressure) + a * residual_range_bar |
+    | residual_range_bar | float | 2.0 | the pressure span of a = +-1 in residual mode [bar] |
     | reward_reference_m_s2 | float | 0.315 | a_ref of the reward [m/s^2] |
+    | reward_per_road | bool | False | a_ref per road class instead: the passive optimum's Wk rms on it [m/s^2] |
     | end_stop_penalty | float | 1.0 | penalty per step fully on an end stop [-] |
     | sensor_noise | bool | False | add sensor noise to the observation |
     | weighted_obs | bool | False | append the Wk-weighted acceleration to the observation |
