@@ -1,0 +1,168 @@
+"""train.py end to end on tiny runs: what a run folder holds, resuming, Ctrl-C, and the errors for bad files."""
+
+import shutil
+import zipfile
+
+import numpy as np
+import pytest
+import yaml
+
+import train
+from agents import trained
+
+TINY = ["--n-envs", "4", "--eval-freq", "1000", "--checkpoint-freq", "1000", "--eval-episode-s", "6", "--no-progress"]
+SHORT_ENV = ["env_kwargs:{action_mode: residual, weighted_obs: true, episode_s: 6.0}"]
+
+
+def tiny(algo, out, steps=2048, extra=()):
+    hp = ["n_steps:256", "batch_size:256"] if algo == "ppo" else ["learning_starts:300", "batch_size:64"]
+    argv = ["--algo", algo, "--timesteps", str(steps), "--out", str(out), *TINY, "--hyperparams", *hp, *SHORT_ENV]
+    return train.parse_args([*argv, *extra])
+
+
+@pytest.fixture(scope="module")
+def ppo_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "ppo"
+    summary = train.train(tiny("ppo", out))
+    return out, summary
+
+
+def test_run_folder_holds_models_with_their_statistics(ppo_run):
+    out, summary = ppo_run
+    assert summary["steps"] >= 2048 and not summary["interrupted"]
+    for name in ("best_model", "final_model"):
+        assert zipfile.is_zipfile(out / f"{name}.zip")
+        assert (out / f"{name}_vecnormalize.pkl").is_file()
+    ckpts = sorted((out / "checkpoints").glob("rl_model_*_steps.zip"))
+    assert ckpts, "no periodic checkpoint"
+    for c in ckpts:
+        assert trained.vecnormalize_path(c).is_file()
+    assert (out / "learning_curve.png").read_bytes()[:4] == b"\x89PNG"
+    assert list((out / "tb").rglob("events.out.tfevents.*"))
+    heldout = np.genfromtxt(out / "heldout.csv", delimiter=",", names=True)
+    assert heldout.size == 2 and "mean_change_pct" in heldout.dtype.names and "D90" in heldout.dtype.names
+    assert np.all(np.abs(heldout["mean_change_pct"]) < 100)  # Wk rms within +-100 % of the passive optimum's
+    ev = np.load(out / "evaluations.npz")
+    assert ev["results"].shape[1] == 12  # the 12 held-out Table 2 cells, one episode each
+    run = yaml.safe_load((out / "run.yml").read_text())
+    assert run["env_id"] == "NSSSeat-v0" and run["algo"] == "ppo"
+    assert run["env_kwargs"]["action_mode"] == "residual"
+    assert run["validation"]["passive_return"] < 0
+
+
+def test_trained_policy_loads_and_acts_within_the_pressure_range(ppo_run):
+    from nss_gym.envs.core import EnvConfig, SeatCore
+
+    out, _ = ppo_run
+    pol = trained.TrainedPolicy(out / "best_model.zip")
+    assert pol.vecnorm is not None and not pol.vecnorm.training
+    core = SeatCore(3, EnvConfig(**pol.env_kwargs))
+    for i in range(3):
+        core.rngs[i] = np.random.default_rng(i)
+    core.reset_plants([0, 1, 2])
+    pol.bind(core)
+    p = pol.act(core.observe())
+    assert p.shape == (3,) and np.all((p >= core.pa) & (p <= core.pmax))
+
+
+def test_resume_continues_the_run(ppo_run, tmp_path):
+    out, _ = ppo_run
+    run = tmp_path / "resumed"
+    shutil.copytree(out, run)
+    ckpt = sorted((run / "checkpoints").glob("rl_model_*_steps.zip"))[-1]
+    args = train.parse_args(["--resume", str(ckpt), "--timesteps", "4096", *TINY])
+    res = train.train(args)
+    assert res["steps"] >= 4096
+    assert yaml.safe_load((run / "run.yml").read_text())["result"]["steps"] == res["steps"]
+
+
+def test_ctrl_c_saves_a_checkpoint_that_resumes(tmp_path):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class CtrlC(BaseCallback):
+        def _on_step(self):
+            if self.num_timesteps >= 600:
+                raise KeyboardInterrupt
+            return True
+
+    out = tmp_path / "sac"
+    res = train.train(tiny("sac", out, steps=5000), extra_callbacks=[CtrlC()])
+    assert res["interrupted"] and 600 <= res["steps"] < 5000
+    saved = out / "checkpoints" / f"interrupted_{res['steps']}_steps.zip"
+    assert saved.is_file() and trained.vecnormalize_path(saved).is_file()
+    res2 = train.train(train.parse_args(["--resume", str(saved), "--timesteps", "1200", *TINY]))
+    assert res2["steps"] >= 1200 and not res2["interrupted"]
+
+
+def test_bad_files_give_clear_errors(ppo_run, tmp_path, capsys):
+    out, _ = ppo_run
+    assert train.main(["--resume", str(tmp_path / "missing.zip")]) == 2
+    assert "no model file" in capsys.readouterr().err
+    assert train.main(["--resume", str(out / "best_model.zip"), "--algo", "sac"]) == 2
+    assert "is a PPO model" in capsys.readouterr().err
+
+    # a model of another env (Pendulum-v1, 3 observations) in a run folder that claims NSSSeat-v0
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    other = tmp_path / "other"
+    other.mkdir()
+    shutil.copy(out / "run.yml", other / "run.yml")
+    PPO("MlpPolicy", gym.make("Pendulum-v1"), n_steps=64, batch_size=64, device="cpu").save(other / "m.zip")
+    shutil.copy(out / "best_model_vecnormalize.pkl", other / "m_vecnormalize.pkl")
+    with pytest.raises(ValueError, match=r"observations of shape \(3,\)"):
+        trained.TrainedPolicy(other / "m.zip")
+
+    # the right model beside statistics of another observation size
+    mixed = tmp_path / "mixed"
+    mixed.mkdir()
+    shutil.copy(out / "run.yml", mixed / "run.yml")
+    shutil.copy(out / "best_model.zip", mixed / "m.zip")
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    VecNormalize(make_vec_env("Pendulum-v1", n_envs=1)).save(mixed / "m_vecnormalize.pkl")
+    with pytest.raises(ValueError, match=r"VecNormalize statistics .* shape \(3,\)"):
+        trained.TrainedPolicy(mixed / "m.zip")
+    (mixed / "m_vecnormalize.pkl").write_bytes(b"not a pickle")
+    with pytest.raises(ValueError, match="not a VecNormalize file"):
+        trained.TrainedPolicy(mixed / "m.zip")
+    (mixed / "m_vecnormalize.pkl").unlink()
+    with pytest.raises(ValueError, match="no VecNormalize statistics"):
+        trained.TrainedPolicy(mixed / "m.zip")
+    (mixed / "m.zip").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="not a stable-baselines3 model zip"):
+        trained.TrainedPolicy(mixed / "m.zip")
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--algo", "ppo", "--hyperparams", "no_such_thing:1"], "unknown hyperparameters for PPO"),
+        (["--algo", "ppo", "--hyperparams", "learning_rate"], "KEY:VALUE"),
+        (["--algo", "sac", "--hyperparams", "env_kwargs:{road_classes: Z}"], "road_classes must be letters"),
+        (["--algo", "ppo", "--hyperparams-file", "/nonexistent.yml"], "no hyperparameter file"),
+    ],
+)
+def test_bad_hyperparameters_give_clear_errors(argv, message, tmp_path, capsys):
+    assert train.main([*argv, "--out", str(tmp_path / "x"), "--timesteps", "10", "--no-progress"]) == 2
+    assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv", [["--timesteps", "0"], ["--n-envs", "0"], ["--seed", "-1"], ["--eval-episode-s", "1"], []]
+)
+def test_bad_arguments_exit_with_usage(argv):
+    with pytest.raises(SystemExit) as e:
+        train.parse_args(argv if argv == [] else ["--algo", "ppo", *argv])
+    assert e.value.code == 2
+
+
+def test_hyperparams_file_has_rl_zoo_layout():
+    doc = yaml.safe_load(train.HYPERPARAMS.read_text())
+    import stable_baselines3 as sb3
+
+    for algo in ("ppo", "sac"):
+        hp = doc[algo]["NSSSeat-v0"]
+        assert {"n_envs", "n_timesteps", "policy"} <= set(hp)
+        train.resolve(hp, getattr(sb3, algo.upper()), {})  # raises on a key the algorithm does not take
