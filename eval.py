@@ -3,12 +3,19 @@
     python eval.py --policy passive-optimum            # the paper's NSS seat vs the conventional seat
     python eval.py --policy no-nss --seeds 5 --out results/no-nss
     python eval.py --policy passive-optimum --quick    # a smoke run (short roads, one mass)
+    python eval.py --policy sac-pretrained             # the shipped agent (agents/pretrained/) vs the baselines
+    python eval.py --policy runs/NAME/best_model.zip   # a train.py run (its VecNormalize statistics beside it)
 
 Table 2: Wk-weighted rms seat acceleration (ISO 2631-1) on ISO 8608 roads A-D at the paper's speeds,
 60/75/90 kg. Table 3: peak seat acceleration over the Eq 17 speed bump at 30/40/50 km/h. Every cell's
 conventional seat (K = 5 kN/m, C = 1 kN s/m) and NSS seat ride the same road realisation. The policy's seat
 runs through the environment's own core (valve lag, 50 Hz control: what agents train on); the conventional
 seat through the direct simulation. Writes a JSON, CSVs and figures (Figs 6-11 of the paper) to --out.
+
+A trained agent is run beside passive-optimum and zero-stiffness on the same roads (the study's seeds, base
+2020: neither training, which draws its roads from the env's generator, nor train.py's held-out set uses them),
+and the JSON, CSV and printout add its change against passive-optimum per cell, plus a figure of the PLA
+pressure it commands (``agent_pressure.png``).
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from agents import POLICIES, controller_factory, get_policy
+from agents.trained import PRETRAINED, is_model_path, trained_policy
 from nss_gym import study
 from nss_gym.envs import rollout
 from nss_gym.sim import PlantParams
@@ -32,7 +40,11 @@ from nss_gym.sim import PlantParams
 
 def parse_args(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--policy", required=True, help=f"PLA pressure policy: one of {', '.join(sorted(POLICIES))}")
+    ap.add_argument(
+        "--policy",
+        required=True,
+        help=f"PLA pressure policy: one of {', '.join(sorted(POLICIES) + sorted(PRETRAINED))}, or a model .zip",
+    )
     ap.add_argument("--seeds", type=int, default=3, help="road realisations per cell, 1-100 (mean +- sd reported)")
     ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds per road cell, 10-3600 [s]")
     ap.add_argument("--out", type=Path, default=Path("results"), help="folder for CSV, JSON and figures")
@@ -46,8 +58,11 @@ def parse_args(argv):
         help="run the policy's seat through the env core (default) or the direct simulation (constant pressure)",
     )
     args = ap.parse_args(argv)
-    if args.policy not in POLICIES:
-        ap.error(f"unknown --policy {args.policy!r}; valid choices: {', '.join(sorted(POLICIES))}")
+    if args.policy not in POLICIES and not is_model_path(args.policy):
+        valid = ", ".join(sorted(POLICIES) + sorted(PRETRAINED))
+        ap.error(f"unknown --policy {args.policy!r}; valid choices: {valid}, or the path of a model .zip")
+    if is_model_path(args.policy) and args.engine != "env":
+        ap.error("a trained agent runs through the env core only (--engine env)")
     if not 1 <= args.seeds <= 100:
         ap.error(f"--seeds must be within [1, 100], got {args.seeds}")
     if not (math.isfinite(args.duration) and 10.0 <= args.duration <= 3600.0):
@@ -167,6 +182,64 @@ def merge(a: dict, b: dict) -> dict:
     return out
 
 
+COMPARE_WITH = ("passive-optimum", "zero-stiffness")  #: baselines run beside a trained agent
+
+
+def against_baselines(road: list[dict], bump: list[dict], others: dict) -> dict:
+    """Per cell: the agent's rms / peak against each baseline's on the same road (%), and the means."""
+    rows = []
+    for i, r in enumerate(road):
+        row = {k: r[k] for k in ("road_class", "speed_kmh", "mass_kg", "conventional_rms", "policy_rms")}
+        for name, o in others.items():
+            key = name.replace("-", "_")
+            row[f"{key}_rms"] = o["road"][i]["policy_rms"]
+            row[f"change_vs_{key}_pct"] = 100 * (r["policy_rms"] / o["road"][i]["policy_rms"] - 1)
+            row[f"{key}_end_stop_hits"] = o["road"][i]["end_stop_hits"]
+        row["end_stop_hits"] = r["end_stop_hits"]
+        rows.append(row)
+    brows = []
+    for i, r in enumerate(bump):
+        row = {k: r[k] for k in ("speed_kmh", "mass_kg", "conventional_peak", "policy_peak")}
+        p = others["passive-optimum"]["bump"][i]["policy_peak"]
+        row["passive_optimum_peak"] = p
+        row["change_vs_passive_optimum_pct"] = 100 * (r["policy_peak"] / p - 1)
+        brows.append(row)
+    ch = np.array([row["change_vs_passive_optimum_pct"] for row in rows])
+    return {
+        "road": rows,
+        "bump": brows,
+        "mean_change_vs_passive_optimum_pct": float(ch.mean()),
+        "end_stop_hits": int(sum(row["end_stop_hits"] for row in rows)),
+        "passive_optimum_end_stop_hits": int(sum(row["passive_optimum_end_stop_hits"] for row in rows)),
+        "max_bump_change_vs_passive_optimum_pct": float(max(row["change_vs_passive_optimum_pct"] for row in brows)),
+    }
+
+
+def print_comparison(policy: str, vs: dict, seeds: int) -> None:
+    print(f"\nWk rms [m/s^2] of '{policy}' beside the baselines on the same roads (mean of {seeds} seeds)")
+    print(
+        f"{'road':>4} {'kg':>4} {'conv':>7} {'passive':>8} {'zero-k':>7} {'agent':>7} "
+        f"{'vs passive %':>12} {'hits':>5} {'passive hits':>12}"
+    )
+    for r in vs["road"]:
+        print(
+            f"{r['road_class']:>4} {r['mass_kg']:4.0f} {r['conventional_rms']:7.3f} {r['passive_optimum_rms']:8.3f} "
+            f"{r['zero_stiffness_rms']:7.3f} {r['policy_rms']:7.3f} {r['change_vs_passive_optimum_pct']:+12.2f} "
+            f"{r['end_stop_hits']:5d} {r['passive_optimum_end_stop_hits']:12d}"
+        )
+    print(f"\n{'km/h':>5} {'kg':>4} {'passive peak':>12} {'agent peak':>10} {'vs passive %':>12}")
+    for r in vs["bump"]:
+        print(
+            f"{r['speed_kmh']:5.0f} {r['mass_kg']:4.0f} {r['passive_optimum_peak']:12.3f} {r['policy_peak']:10.3f} "
+            f"{r['change_vs_passive_optimum_pct']:+12.2f}"
+        )
+    print(
+        f"\nagent vs passive-optimum: Table 2 mean {vs['mean_change_vs_passive_optimum_pct']:+.2f} %; "
+        f"end-stop contacts {vs['end_stop_hits']} (passive {vs['passive_optimum_end_stop_hits']}); "
+        f"worst bump peak {vs['max_bump_change_vs_passive_optimum_pct']:+.2f} %"
+    )
+
+
 def write_csv(path: Path, rows: list[dict]) -> None:
     with path.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
@@ -182,8 +255,14 @@ def main(argv=None) -> int:
     masses = study.MASSES_KG
     if args.quick:
         cfg, masses = replace(cfg, seeds=1, duration_s=12.0, discard_s=2.0), (75.0,)
-    policy = get_policy(args.policy, params.isolator)
-    factory = controller_factory(policy)
+    trained = is_model_path(args.policy)
+    try:
+        policy = trained_policy(args.policy) if trained else get_policy(args.policy, params.isolator)
+    except ValueError as e:
+        print(f"eval.py: error: {e}", file=sys.stderr)
+        return 2
+    factory = controller_factory(policy) if not trained else controller_factory(get_policy("passive-optimum"))
+    compare = COMPARE_WITH if trained else ()
 
     from tqdm import tqdm
 
@@ -191,19 +270,32 @@ def main(argv=None) -> int:
     n_bump = round(cfg.bump_duration_s * params.fs_hz) + 1
     n_bump_env = round(max(rollout.BUMP_EPISODE_S, cfg.bump_duration_s) * params.fs_hz)
     total = 2 * n_road + n_bump + (n_bump_env if args.engine == "env" else n_bump)
+    total += len(compare) * (n_road + n_bump_env)
+    others = {}
     with tqdm(total=total, unit="sample", unit_scale=True, desc="simulating", file=sys.stderr) as bar:
         conv = ("conventional",)
-        r = study.run_road_study(factory, cfg, params, masses=masses, seats=conv, progress=bar.update)
-        b = study.run_bump_study(factory, cfg, params, masses=masses, seats=conv, progress=bar.update)
+        r0 = study.run_road_study(factory, cfg, params, masses=masses, seats=conv, progress=bar.update)
+        b0 = study.run_bump_study(factory, cfg, params, masses=masses, seats=conv, progress=bar.update)
         if args.engine == "env":
-            r = merge(r, rollout.run_road_study(policy, cfg, params, masses=masses, progress=bar.update))
-            b = merge(b, rollout.run_bump_study(policy, cfg, params, masses=masses, progress=bar.update))
+            r_pol = rollout.run_road_study(policy, cfg, params, masses=masses, progress=bar.update)
+            r = merge(r0, r_pol)
+            b = merge(b0, rollout.run_bump_study(policy, cfg, params, masses=masses, progress=bar.update))
         else:
             nss = ("nss",)
-            r = merge(r, study.run_road_study(factory, cfg, params, masses=masses, seats=nss, progress=bar.update))
-            b = merge(b, study.run_bump_study(factory, cfg, params, masses=masses, seats=nss, progress=bar.update))
+            r = merge(r0, study.run_road_study(factory, cfg, params, masses=masses, seats=nss, progress=bar.update))
+            b = merge(b0, study.run_bump_study(factory, cfg, params, masses=masses, seats=nss, progress=bar.update))
+        for name in compare:
+            base = get_policy(name, params.isolator)
+            rb_pol = rollout.run_road_study(base, cfg, params, masses=masses, progress=bar.update)
+            rb, bb = merge(r0, rb_pol), merge(b0, rollout.run_bump_study(base, cfg, params, masses=masses))
+            bar.update(n_bump_env)
+            others[name] = {"road": road_rows(rb, cfg, masses), "bump": bump_rows(bb, masses), "r": rb_pol}
     road, bump = road_rows(r, cfg, masses), bump_rows(b, masses)
     print_tables(args.policy, road, bump, cfg.seeds)
+    vs = None
+    if compare:
+        vs = against_baselines(road, bump, others)
+        print_comparison(args.policy, vs, cfg.seeds)
 
     args.out.mkdir(parents=True, exist_ok=True)
     result = {
@@ -220,6 +312,9 @@ def main(argv=None) -> int:
             "engine": args.engine,
         },
     }
+    if vs is not None:
+        result["baselines"] = {k: {"road": v["road"], "bump": v["bump"]} for k, v in others.items()}
+        result["vs_passive_optimum"] = vs
     json_paths = [args.out / "results.json"] + ([args.json] if args.json else [])
     for p in json_paths:
         p.parent.mkdir(parents=True, exist_ok=True)
@@ -227,10 +322,16 @@ def main(argv=None) -> int:
     write_csv(args.out / "table2.csv", road)
     write_csv(args.out / "table3.csv", bump)
     written = [*json_paths, args.out / "table2.csv", args.out / "table3.csv"]
+    if vs is not None:
+        write_csv(args.out / "table2_vs_passive.csv", vs["road"])
+        written.append(args.out / "table2_vs_passive.csv")
     if not args.no_figures:
-        from nss_gym.figures import study_figures
+        from nss_gym.figures import pressure_figure, study_figures
 
         written += study_figures(r, b, params, cfg, args.out)
+        if trained:
+            passive = others["passive-optimum"]["r"]
+            written.append(pressure_figure(r_pol, passive, cfg, args.policy, args.out / "agent_pressure.png"))
     print("\nwrote " + ", ".join(str(p) for p in written))
     print(f"done in {time.perf_counter() - t0:.1f} s")
     return 0

@@ -125,3 +125,25 @@ def study_figures(r: dict, b: dict, params, cfg, out: Path) -> list[Path]:
     fig.suptitle("Fig 11: seat acceleration over the bump")
     paths.append(save(fig, axes, out / "fig11_bump_speeds.png"))
     return paths
+
+
+def pressure_figure(r: dict, passive: dict, cfg, policy: str, path: Path) -> Path:
+    """What a trained agent does: its PLA pressure over 10 s beside the fixed optimum, 75 kg, roads A-D."""
+    plt = _plt()
+    fig, axes = plt.subplots(4, 1, figsize=(9, 8), sharex=True)
+    masses = sorted(set(r["mass_kg"].tolist()))
+    m = 75.0 if 75.0 in masses else masses[len(masses) // 2]
+    seed = r["seed"].min()
+    for ax, c in zip(axes, "ABCD", strict=True):
+        for res, label, style in ((r, policy, "-"), (passive, "passive-optimum", "--")):
+            i = _pick(res, **{"class": c, "mass_kg": m, "seed": seed})
+            p = res["out"]["pla_pressure_bar"][i]
+            t = np.arange(p.size) / (p.size / cfg.duration_s)
+            sel = (t >= cfg.discard_s) & (t < cfg.discard_s + 10.0)
+            ax.plot(t[sel], p[sel], style, lw=1, label=label)
+        ax.set(ylabel="PLA [bar abs]", title=f"type {c}, {cfg.speeds_kmh[c]:.0f} km/h, {m:g} kg")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle("PLA pressure the agent commands (valve output)")
+    return save(fig, list(axes), path)

@@ -91,3 +91,40 @@ def test_policies_through_the_env_match_the_direct_simulation_within_1pct():
     eb = rollout.run_bump_study(policy, cfg, params, masses=(75.0,))
     db = study.run_bump_study(controller_factory(policy), cfg, params, masses=(75.0,), seats=("nss",))
     assert abs(eb["peak"] / db["peak"] - 1).max() < 0.01
+
+
+def test_eval_runs_a_trained_agent_beside_the_baselines(tmp_path):
+    """--policy PATH.zip: the agent, passive-optimum and zero-stiffness on the same roads, and the extra outputs."""
+    import train
+
+    run = tmp_path / "run"
+    argv = ["--algo", "ppo", "--timesteps", "512", "--n-envs", "2", "--out", str(run), "--no-progress"]
+    args = train.parse_args([*argv, "--eval-freq", "512", "--eval-episode-s", "6", "--hyperparams", "n_steps:256"])
+    train.train(args)
+    out = tmp_path / "eval"
+    assert nss_eval.main(["--policy", str(run / "final_model.zip"), "--quick", "--out", str(out)]) == 0
+    data = json.loads((out / "results.json").read_text())
+    assert set(data["baselines"]) == {"passive-optimum", "zero-stiffness"}
+    vs = data["vs_passive_optimum"]
+    assert len(vs["road"]) == 4 and len(vs["bump"]) == 3
+    for r in vs["road"]:
+        assert math.isclose(
+            r["change_vs_passive_optimum_pct"], 100 * (r["policy_rms"] / r["passive_optimum_rms"] - 1), rel_tol=1e-9
+        )
+    passive = {r["road_class"]: r["policy_rms"] for r in data["baselines"]["passive-optimum"]["road"]}
+    assert all(passive[r["road_class"]] == r["passive_optimum_rms"] for r in vs["road"])
+    assert (out / "agent_pressure.png").read_bytes()[:4] == b"\x89PNG"
+    assert (out / "table2_vs_passive.csv").is_file()
+
+
+@pytest.mark.parametrize(
+    ("policy", "message"),
+    [("no-such-policy", "unknown --policy"), ("/nonexistent/model.zip", "no model file")],
+)
+def test_eval_rejects_unknown_policies(policy, message, tmp_path, capsys):
+    try:
+        code = nss_eval.main(["--policy", policy, "--quick", "--out", str(tmp_path)])
+    except SystemExit as e:
+        code = e.code
+    assert code == 2
+    assert message in capsys.readouterr().err

@@ -19,6 +19,8 @@ BUMP_EPISODE_S = 6.0  #: the env's shortest episode; the bump is met at 0.5 s
 def _drive(core: SeatCore, policy, options: list[dict], progress=None) -> dict:
     """Reset plant i with ``options[i]``, run one episode under ``policy``; return per-sample traces."""
     n = core.n
+    if hasattr(policy, "bind"):  # a trained agent maps its actions with the core's own mapping
+        policy.bind(core)
     for i in range(n):
         core.rngs[i] = np.random.default_rng(i)  # only draws what the options leave open (nothing here)
         core.reset_plants([i], options[i])
@@ -47,8 +49,13 @@ def _drive(core: SeatCore, policy, options: list[dict], progress=None) -> dict:
     return {"seat_acc_m_s2": acc, "aw": aw, "zs_m": zs, "end_stop": stop, "pla_pressure_bar": pressure}
 
 
-def env_config(params: PlantParams, episode_s: float) -> EnvConfig:
-    return EnvConfig(episode_s=episode_s, plant=params)
+def env_config(params: PlantParams, episode_s: float, policy=None) -> EnvConfig:
+    """The env the policy runs in: the defaults, or the arguments a trained agent knows (``policy.env_kwargs``),
+    with the study's plant and episode length."""
+    kw = dict(getattr(policy, "env_kwargs", None) or {})
+    for key in ("plant", "episode_s"):
+        kw.pop(key, None)
+    return EnvConfig(**{**kw, "episode_s": episode_s, "plant": params})
 
 
 def run_road_study(policy, cfg: study.StudyConfig, params: PlantParams, *, masses=study.MASSES_KG, progress=None):
@@ -66,7 +73,7 @@ def run_road_study(policy, cfg: study.StudyConfig, params: PlantParams, *, masse
         }
         for c, m, s in cells
     ]
-    core = SeatCore(len(cells), env_config(params, cfg.duration_s))
+    core = SeatCore(len(cells), env_config(params, cfg.duration_s, policy))
     out = _drive(core, policy, options, progress)
     fs = params.fs_hz
     k0_step = round(cfg.discard_s * core.cfg.control_hz)
@@ -97,7 +104,7 @@ def run_bump_study(policy, cfg: study.StudyConfig, params: PlantParams, *, masse
     options = [
         {"speed_kmh": v, "mass_kg": float(m), "flat_road": True, "bump_at_s": 0.5, "road_class": "A"} for v, m in rows
     ]
-    core = SeatCore(len(rows), env_config(params, max(BUMP_EPISODE_S, cfg.bump_duration_s)))
+    core = SeatCore(len(rows), env_config(params, max(BUMP_EPISODE_S, cfg.bump_duration_s), policy))
     out = _drive(core, policy, options, progress)
     n_keep = round(cfg.bump_duration_s * params.fs_hz) + 1
     acc = out["seat_acc_m_s2"][:, :n_keep]
