@@ -308,6 +308,9 @@ def test_per_road_reward_reference():
         ({"residual_range_bar": 0.0}, "residual_range_bar must be within"),
         ({"reward_baseline": "zero"}, "reward_baseline must be one of"),
         ({"reward_per_road": "yes"}, "reward_per_road must be a bool"),
+        ({"travel_soft_limit_mm": 45.0}, "travel_soft_limit_mm within"),
+        ({"travel_penalty": -1.0}, "travel_penalty must be >= 0"),
+        ({"peak_penalty": 1.0}, "peak_penalty > 0 needs reward_baseline='passive'"),
     ],
 )
 def test_new_arguments_are_checked(kwargs, message):
@@ -334,3 +337,23 @@ def test_sb3_env_pins_scenarios_at_every_reset():
     np.testing.assert_array_equal(env.core.roads[0], first[0])  # road_seed pinned too
     with pytest.raises(ValueError, match="scenarios must hold num_envs"):
         NSSSeatSB3VecEnv(3, scenarios=scen)
+
+
+def test_travel_and_peak_penalties_cost_only_what_they_name():
+    """The soft travel wall costs only beyond its limit; the peak term only above the passive twin's peak."""
+    kw = {"action_mode": "residual", "episode_s": 6.0, "reward_baseline": "passive", "end_stop_penalty": 0.0}
+    opts = {"road_class": "D", "mass_kg": 75.0}
+    soft = gym.make("NSSSeat-v0", travel_penalty=1.0, travel_soft_limit_mm=1.0, **kw)
+    soft.reset(seed=0, options=opts)
+    costs, travel = [], []
+    for _ in range(200):
+        *_, info = soft.step(np.zeros(1))
+        costs.append(info["end_stop_cost"])
+        travel.append(abs(info["zs_m"]))
+    costs, travel = np.array(costs), np.array(travel)
+    assert np.all((costs > 0) == (travel > 1e-3))
+    np.testing.assert_allclose(costs, np.maximum(travel - 1e-3, 0) ** 2 / (0.039**2), rtol=1e-9)
+    peak = gym.make("NSSSeat-v0", peak_penalty=1.0, **kw)
+    peak.reset(seed=0, options=opts)
+    assert all(peak.step(np.zeros(1))[4]["end_stop_cost"] == 0.0 for _ in range(100))  # the twin's own peaks
+    assert any(peak.step(np.ones(1))[4]["end_stop_cost"] > 0.0 for _ in range(100))  # +2 bar: a softer seat

@@ -80,6 +80,9 @@ class EnvConfig:
     reward_per_road: bool = False
     reward_baseline: str = "none"
     end_stop_penalty: float = 1.0
+    travel_penalty: float = 0.0
+    travel_soft_limit_mm: float = 30.0
+    peak_penalty: float = 0.0
     sensor_noise: bool = False
     weighted_obs: bool = False
     action_mode: str = "absolute"
@@ -117,6 +120,16 @@ class EnvConfig:
             raise ValueError(
                 f"max_pressure_bar must be within [{pa + 0.5:.3f}, {pmax:g}] bar abs, got {self.max_pressure_bar}"
             )
+        lim_mm = 1e3 * self.plant.isolator.end_stop.travel_limit_m
+        if not (self.travel_penalty >= 0 and 0.0 < self.travel_soft_limit_mm < lim_mm):
+            raise ValueError(
+                f"travel_penalty must be >= 0 and travel_soft_limit_mm within (0, {lim_mm:g}) mm (the end stops), "
+                f"got {self.travel_penalty}, {self.travel_soft_limit_mm}"
+            )
+        if not self.peak_penalty >= 0:
+            raise ValueError(f"peak_penalty must be >= 0, got {self.peak_penalty}")
+        if self.peak_penalty > 0 and self.reward_baseline != "passive":
+            raise ValueError("peak_penalty > 0 needs reward_baseline='passive' (it penalises peaks above the twin's)")
         if self.reward_baseline not in REWARD_BASELINES:
             raise ValueError(f"reward_baseline must be one of {REWARD_BASELINES}, got {self.reward_baseline!r}")
         if not isinstance(self.reward_per_road, bool | np.bool_):
@@ -218,7 +231,7 @@ class SeatCore:
         if cfg.reward_baseline == "passive":
             from dataclasses import replace
 
-            self.twin = SeatCore(self.n, replace(cfg, reward_baseline="none", sensor_noise=False))
+            self.twin = SeatCore(self.n, replace(cfg, reward_baseline="none", peak_penalty=0.0, sensor_noise=False))
         self.use_kernel = cfg.backend == "numba" or (cfg.backend == "auto" and kernel.HAVE_NUMBA)
         self._packed = kernel.pack(self.plant)
         self._obs_lo, self._obs_hi = cfg.obs_bounds()  # fixed for the env's life: not rebuilt every step
@@ -375,13 +388,23 @@ class SeatCore:
         else:
             sq, peak, contact = self._step_numpy(cmd)
         self.steps += 1
+        cfg = self.cfg
+        peak_cost = 0.0
         if self.twin is not None:  # the passive optimum on the same road: its cost does not depend on the action
-            twin_sq = self.twin.step(self.twin.action_from_pressure(self.twin.p_opt), active)[4]["aw_sq_sum"]
-            sq_rel = sq - twin_sq
+            twin_info = self.twin.step(self.twin.action_from_pressure(self.twin.p_opt), active)[4]
+            sq_rel = sq - twin_info["aw_sq_sum"]
+            if cfg.peak_penalty > 0:  # a peak seat acceleration above the passive seat's (a bump, say)
+                peak_cost = cfg.peak_penalty * np.maximum(peak - twin_info["seat_acc_peak_m_s2"], 0.0) / self.a_ref
         else:
             sq_rel = sq
         comfort_cost = sq_rel / n_sub / self.a_ref**2
-        stop_cost = self.cfg.end_stop_penalty * contact / n_sub
+        stop_cost = cfg.end_stop_penalty * contact / n_sub
+        if cfg.travel_penalty > 0:  # a soft wall before the end stops: travel beyond the soft limit
+            lim = cfg.plant.isolator.end_stop.travel_limit_m
+            soft = 1e-3 * cfg.travel_soft_limit_mm
+            excess = np.maximum(np.abs(self._travel()) - soft, 0.0) / (lim - soft)
+            stop_cost = stop_cost + cfg.travel_penalty * excess**2
+        stop_cost = stop_cost + peak_cost
         reward = -(comfort_cost + stop_cost)
         truncated = self.steps >= self.cfg.max_episode_steps
         self.trace = np.roll(self.trace, -1, axis=1)

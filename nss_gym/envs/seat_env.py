@@ -75,6 +75,12 @@ class NSSSeatEnv(gym.Env):
     f_contact the fraction of the step's plant samples with the seat on an end stop (+-40 mm). ``info``
     carries both terms.
 
+    ``reward_baseline="passive"`` steps a twin of every plant on the same road at the fixed optimum pressure and
+    replaces mean(a_w^2) by mean(a_w^2) - mean(a_w,passive^2): the twin does not depend on the actions, so the
+    best policy is the same, but the road's share of the cost is gone and the agent is credited with what its
+    pressure changed (zero for a = 0 in residual mode). ``travel_penalty`` and ``peak_penalty`` add costs
+    (into ``end_stop_cost``) for travel near the end stops and for a peak seat acceleration above the twin's.
+
     ## Starting State
     At reset a scenario is drawn from the env's generator: road class (uniform over ``road_classes``), speed
     (the paper's for the class, within +-``speed_jitter``), passenger mass (uniform in ``mass_range_kg``) and a
@@ -106,6 +112,10 @@ class NSSSeatEnv(gym.Env):
     | reward_reference_m_s2 | float | 0.315 | a_ref of the reward [m/s^2] |
     | reward_per_road | bool | False | a_ref per road class instead: the passive optimum's Wk rms on it [m/s^2] |
     | end_stop_penalty | float | 1.0 | penalty per step fully on an end stop [-] |
+    | travel_penalty | float | 0.0 | weight of ((abs(z_s) - soft limit) / (40 mm - soft limit))^2 per step [-] |
+    | travel_soft_limit_mm | float | 30.0 | where the travel penalty starts [mm], below the +-40 mm end stops |
+    | peak_penalty | float | 0.0 | weight of (step's peak seat acceleration - the passive twin's, if above) / a_ref; |
+    | | | | needs reward_baseline="passive" [-] |
     | sensor_noise | bool | False | add sensor noise to the observation |
     | weighted_obs | bool | False | append the Wk-weighted acceleration to the observation |
     | plant | PlantParams | calibrated | the car, the seat and the plant rate (:mod:`nss_gym.params`) |
