@@ -190,6 +190,73 @@ def _control_step_serial(x, roads, k0, n_sub, fs, pressure, cmd, alpha, sos, fst
                                 acc7, bd, bv, bs, jb, c, sq, peak, contact, rec_acc, rec_aw, record, obs4)  # fmt: skip
 
 
+def _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, acc7, bd, bv, bs, jb, c,
+                    zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
+    """sim.simulate for one plant at a constant pressure: RK4 over the whole road, observables per sample."""
+    h = 1.0 / fs
+    r = road_index[i]
+    n_t = roads.shape[1]
+    xi = x0[i].copy()
+    k1 = np.empty(16)
+    k2 = np.empty(16)
+    k3 = np.empty(16)
+    k4 = np.empty(16)
+    tmp = np.empty(16)
+    za = np.empty(4)
+    zm = np.empty(4)
+    zb = np.empty(4)
+    zd = np.empty(4)
+    lim = c[17]
+    for k in range(n_t):
+        last = k + 1 >= n_t
+        for w in range(4):
+            a = roads[r, k, w]
+            if last:
+                zd[w] = (a - roads[r, k - 1, w]) * fs
+                b = a
+            else:
+                b = roads[r, k + 1, w]
+                zd[w] = (b - a) * fs
+            za[w] = a
+            zm[w] = 0.5 * (a + b)
+            zb[w] = b
+        _deriv(xi, za, zd, p0[i], ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k1)
+        zbn = 0.0
+        zbdn = 0.0
+        floor = 0.0
+        for q in range(7):
+            zbn += jb[q] * xi[q]
+            zbdn += jb[q] * xi[8 + q]
+            floor += jb[q] * k1[8 + q]
+        zs_rec[i, k] = xi[7] - zbn
+        zsd_rec[i, k] = xi[15] - zbdn
+        acc_rec[i, k] = k1[15]
+        floor_rec[i, k] = floor
+        stop_rec[i, k] = abs(xi[7] - zbn) > lim
+        if last:
+            break
+        for q in range(16):
+            tmp[q] = xi[q] + 0.5 * h * k1[q]
+        _deriv(tmp, zm, zd, p0[i], ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k2)
+        for q in range(16):
+            tmp[q] = xi[q] + 0.5 * h * k2[q]
+        _deriv(tmp, zm, zd, p0[i], ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k3)
+        for q in range(16):
+            tmp[q] = xi[q] + h * k3[q]
+        _deriv(tmp, zb, zd, p0[i], ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k4)
+        for q in range(16):
+            xi[q] = xi[q] + (h / 6.0) * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q])
+    for q in range(16):
+        x0[i, q] = xi[q]
+
+
+def _simulate_serial(x0, roads, road_index, p0, fs, ps0, mass, nss, acc7, bd, bv, bs, jb, c,
+                     zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
+    for i in range(x0.shape[0]):
+        _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, acc7, bd, bv, bs, jb, c,
+                        zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec)  # fmt: skip
+
+
 if HAVE_NUMBA:
     _jit = numba.njit(cache=True, fastmath=False)
     _seat_force = _jit(_seat_force)
@@ -206,8 +273,18 @@ if HAVE_NUMBA:
                 aw[i] = _plant_step(i, x, roads, k0[i], n_sub, fs, pressure, cmd, alpha, sos, fst, mass, ps0, nss,
                                     acc7, bd, bv, bs, jb, c, sq, peak, contact, rec_acc, rec_aw, record,
                                     obs4)  # fmt: skip
+
+    _simulate_plant = _jit(_simulate_plant)
+    simulate_serial = _jit(_simulate_serial)
+
+    @numba.njit(cache=True, parallel=True)
+    def simulate_parallel(x0, roads, road_index, p0, fs, ps0, mass, nss, acc7, bd, bv, bs, jb, c,
+                          zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
+        for i in numba.prange(x0.shape[0]):
+            _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, acc7, bd, bv, bs, jb, c,
+                            zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec)  # fmt: skip
 else:  # pragma: no cover
-    control_step_serial = control_step_parallel = None
+    control_step_serial = control_step_parallel = simulate_serial = simulate_parallel = None
 
 #: Batches at least this large use the multi-threaded kernel (below it, threading costs more than it gives).
 PARALLEL_FROM = 64

@@ -231,6 +231,7 @@ def simulate(
     control_every: int = 20,
     x0: np.ndarray | None = None,
     progress=None,
+    backend: str = "auto",
 ) -> dict:
     """Run all plants over their roads and return the recorded observables (N x T) and ``t_s`` (T,).
 
@@ -240,7 +241,12 @@ def simulate(
     ``controller`` is given: it is called every ``control_every`` samples with
     the observation dict of :func:`outputs` and returns the new pressures (N,).
     ``progress``, if given, is called with the number of samples done since its last call.
+    ``backend``: at a constant pressure (no controller), "auto" runs the compiled twin of this loop
+    (:func:`nss_gym.kernel.simulate_serial`, held equal to it by ``tests/test_kernel.py``) when numba is there;
+    "numpy" always runs the loop below, the readable reference.
     """
+    if backend not in ("auto", "numba", "numpy"):
+        raise ValueError(f"backend must be 'auto', 'numba' or 'numpy', got {backend!r}")
     n = plant.batch.n
     road = np.asarray(road, dtype=float)
     if road.ndim == 2:
@@ -254,6 +260,13 @@ def simulate(
     p0 = np.array(np.broadcast_to(np.asarray(p0_pa, dtype=float), (n,)))
     x = initial_state(n) if x0 is None else np.array(x0, dtype=float)
     n_t = road.shape[1]
+    if controller is None and backend != "numpy" and plant.params.substeps == 1:
+        from . import kernel
+
+        if kernel.HAVE_NUMBA:
+            return _simulate_kernel(road, road_index, p0, x, plant, progress)
+        if backend == "numba":
+            raise ValueError("backend='numba' needs numba installed (pip install numba)")
     rec = {k: np.empty((n, n_t), dtype=bool if k == "end_stop" else float) for k in RECORD}
     rec["pla_pressure_pa"] = np.empty((n, n_t))
     z_next = road[road_index, 0]
@@ -276,6 +289,24 @@ def simulate(
             progress(1000)
     if progress is not None and n_t % 1000:
         progress(n_t % 1000)
+    rec["t_s"] = np.arange(n_t) / plant.params.fs_hz
+    rec["x_final"] = x
+    return rec
+
+
+def _simulate_kernel(road, road_index, p0, x, plant: Plant, progress) -> dict:
+    from . import kernel
+
+    n, n_t = plant.batch.n, road.shape[1]
+    rec = {k: np.empty((n, n_t), dtype=bool if k == "end_stop" else float) for k in RECORD}
+    packed = kernel.pack(plant)
+    fn = kernel.simulate_parallel if n >= 2 else kernel.simulate_serial
+    fn(x, np.ascontiguousarray(road), road_index, p0, plant.params.fs_hz, np.asarray(plant.batch.ps0_pa, float),
+       np.asarray(plant.batch.mass_kg, float), np.asarray(plant.batch.nss, bool), *packed,
+       rec["zs_m"], rec["zs_dot_m_s"], rec["seat_acc_m_s2"], rec["floor_acc_m_s2"], rec["end_stop"])  # fmt: skip
+    if progress is not None:
+        progress(n_t)
+    rec["pla_pressure_pa"] = np.repeat(p0[:, None], n_t, axis=1)
     rec["t_s"] = np.arange(n_t) / plant.params.fs_hz
     rec["x_final"] = x
     return rec

@@ -43,3 +43,29 @@ def test_kernel_refuses_to_step_past_the_episode():
     fast.steps[:] = fast.cfg.max_episode_steps
     with pytest.raises(RuntimeError, match="reset it first"):
         fast.step(np.zeros((1, 1)))
+
+
+def test_compiled_constant_pressure_simulation_equals_the_numpy_loop():
+    """sim.simulate at a constant pressure (the study's conventional and passive seats): the compiled loop and the
+    readable one give the same observables at every sample, for both seats, on two roads."""
+    from nss_gym import road
+    from nss_gym.isolator import optimum_pressure
+    from nss_gym.sim import RECORD, PlantParams, make_plant, simulate
+
+    p = PlantParams()
+    rng = np.random.default_rng(1)
+    roads = np.stack(
+        [road.random_road(c, 70.0, 3.0, p.fs_hz, p.car.wheelbase_m, rng) for c in ("C", "E")]
+    )  # E: rough enough to reach the end stops
+    plant = make_plant([60.0, 75.0, 90.0, 75.0], [True, True, False, True], p)
+    p0 = [optimum_pressure(m).p0_pa for m in (60.0, 75.0, 90.0, 75.0)]
+    idx = np.array([0, 1, 0, 1])
+    fast = simulate(roads, p0, plant, road_index=idx)
+    ref = simulate(roads, p0, plant, road_index=idx, backend="numpy")
+    for key in RECORD:
+        if key == "end_stop":
+            np.testing.assert_array_equal(fast[key], ref[key])
+        else:
+            np.testing.assert_allclose(fast[key], ref[key], rtol=1e-9, atol=1e-12 * np.abs(ref[key]).max())
+    np.testing.assert_allclose(fast["x_final"], ref["x_final"], rtol=1e-9, atol=1e-15)
+    assert ref["end_stop"].any()  # the end-stop branch was exercised
