@@ -124,6 +124,17 @@ def resolve(hp: dict, algo_cls, overrides: dict) -> dict:
     return hp
 
 
+def schedule(value, name: str):
+    """rl-zoo3's ``lin_X``: a rate decaying linearly from X to 0 over the run; a number stays constant."""
+    if isinstance(value, str) and value.startswith("lin_"):
+        try:
+            start = float(value[4:])
+        except ValueError:
+            raise UsageError(f"{name}: lin_X needs a number X, got {value!r}") from None
+        return lambda progress_remaining: progress_remaining * start
+    return value
+
+
 def policy_kwargs(pk: dict | None) -> dict:
     import torch
 
@@ -357,6 +368,9 @@ def train(args, extra_callbacks=()) -> dict:
     normalize = hp.get("normalize", True)
     algo_kw = {k: v for k, v in hp.items() if k not in OWN_KEYS}
     algo_kw["policy_kwargs"] = policy_kwargs(algo_kw.get("policy_kwargs"))
+    for key in ("learning_rate", "clip_range"):
+        if key in algo_kw:
+            algo_kw[key] = schedule(algo_kw[key], key)
     gamma = float(algo_kw.get("gamma", 0.99))
 
     out = Path(out)

@@ -186,3 +186,42 @@ def trained_policy(name: str) -> TrainedPolicy:
     if name in PRETRAINED and not path.is_file():
         raise ValueError(f"{name}: no shipped agent at {path}")
     return TrainedPolicy(path, name=name)
+
+
+def export(model_path: Path, dest: Path) -> list[Path]:
+    """Copy a trained agent (model, its VecNormalize statistics, run.yml) into ``dest`` as ``model.zip``,
+    ``model_vecnormalize.pkl`` and ``run.yml``: the layout of ``agents/pretrained/<algo>/``."""
+    import shutil
+
+    model_path = Path(model_path)
+    load_agent(model_path)  # refuse to export what would not load
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    pairs = [(model_path, dest / "model.zip"), (find_run_file(model_path), dest / RUN_FILE)]
+    stats = vecnormalize_path(model_path)
+    if stats.is_file():
+        pairs.append((stats, dest / "model_vecnormalize.pkl"))
+    for src, dst in pairs:
+        shutil.copyfile(src, dst)
+    return [dst for _, dst in pairs]
+
+
+def main(argv=None) -> int:
+    import argparse
+    import sys
+
+    ap = argparse.ArgumentParser(description="Ship a trained agent: python -m agents.trained MODEL.zip DEST_DIR")
+    ap.add_argument("model", type=Path, help="a model zip of a train.py run (best_model.zip, say)")
+    ap.add_argument("dest", type=Path, help="folder to write model.zip, model_vecnormalize.pkl, run.yml into")
+    args = ap.parse_args(argv)
+    try:
+        for p in export(args.model, args.dest):
+            print(f"wrote {p}")
+    except ValueError as e:
+        print(f"agents.trained: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

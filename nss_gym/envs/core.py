@@ -237,7 +237,8 @@ class SeatCore:
         self._obs_lo, self._obs_hi = cfg.obs_bounds()  # fixed for the env's life: not rebuilt every step
         self._obs4 = np.zeros((self.n, 4))  # the kernel's sensor readings after its step: z_s, z_s', z_p'', z_b''
         self._obs4_valid = np.zeros(self.n, dtype=bool)
-        self.trace = np.zeros((self.n, 250))  # last 5 s of a_w at 50 Hz, for rendering
+        self._trace = np.zeros((self.n, 250))  # ring buffer: the last 250 steps of a_w, for rendering
+        self._trace_pos = 0
         #: When True, ``step`` keeps the step's per-sample seat acceleration and a_w in ``samples``.
         self.record = False
         self.samples = {
@@ -307,7 +308,7 @@ class SeatCore:
             self.steps[i] = 0
             self.aw[i] = 0.0
             self._obs4_valid[i] = False
-            self.trace[i] = 0.0
+            self._trace[i] = 0.0
         self.filter.reset(np.isin(self._rows, np.atleast_1d(idx)))
         if self.twin is not None:  # the passive twin starts the same episode on the same road
             self.twin.start_like(self, idx)
@@ -324,7 +325,7 @@ class SeatCore:
             self.steps[i] = 0
             self.aw[i] = 0.0
             self._obs4_valid[i] = False
-            self.trace[i] = 0.0
+            self._trace[i] = 0.0
         self.filter.reset(np.isin(self._rows, np.atleast_1d(idx)))
 
     # --- stepping ------------------------------------------------------------------
@@ -350,7 +351,7 @@ class SeatCore:
             self.filter.state[:, :, rows].copy(),
             self.steps[rows].copy(),
             self.aw[rows].copy(),
-            self.trace[rows].copy(),
+            self._trace[rows].copy(),
         )
 
     def _restore(self, rows, saved: tuple) -> None:
@@ -360,7 +361,7 @@ class SeatCore:
             self.filter.state[:, :, rows],
             self.steps[rows],
             self.aw[rows],
-            self.trace[rows],
+            self._trace[rows],
         ) = saved
 
     def action_from_pressure(self, pressure_pa) -> np.ndarray:
@@ -407,8 +408,8 @@ class SeatCore:
         stop_cost = stop_cost + peak_cost
         reward = -(comfort_cost + stop_cost)
         truncated = self.steps >= self.cfg.max_episode_steps
-        self.trace = np.roll(self.trace, -1, axis=1)
-        self.trace[:, -1] = self.aw
+        self._trace[:, self._trace_pos] = self.aw
+        self._trace_pos = (self._trace_pos + 1) % self._trace.shape[1]
         if saved is not None:
             self._restore(frozen, saved)
         obs = self.observe()
@@ -481,8 +482,15 @@ class SeatCore:
             acc = xdot[:, 15]
         return self._finish_obs(zs, zs_dot, acc, floor)
 
+    @property
+    def trace(self) -> np.ndarray:
+        """a_w at the end of each of the last 250 control steps (N x 250), oldest first [m/s^2]."""
+        return np.roll(self._trace, -self._trace_pos, axis=1)
+
     def _travel(self) -> np.ndarray:
         """Seat travel z_s [m] now (the kernel's reading where it has one)."""
+        if self.use_kernel and self._obs4_valid.all():
+            return self._obs4[:, 0].copy()
         zs = seat_travel(self.x, self.plant.car)[0]
         return np.where(self._obs4_valid, self._obs4[:, 0], zs) if self.use_kernel else zs
 
