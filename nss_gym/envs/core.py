@@ -87,6 +87,11 @@ class EnvConfig:
     weighted_obs: bool = False
     action_mode: str = "absolute"
     residual_range_bar: float = 2.0
+    guard: bool = False
+    guard_travel_mm: float = 35.0
+    guard_horizon_s: float = 0.1
+    guard_stiffen_bar: float = 2.0
+    guard_shock_m_s2: float = 2.0
     plant: PlantParams = field(default_factory=PlantParams)
     backend: str = "auto"
 
@@ -140,6 +145,21 @@ class EnvConfig:
             raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {self.action_mode!r}")
         if not (math.isfinite(self.residual_range_bar) and 0.05 <= self.residual_range_bar <= 10.0):
             raise ValueError(f"residual_range_bar must be within [0.05, 10] bar, got {self.residual_range_bar}")
+        if not isinstance(self.guard, bool | np.bool_):
+            raise ValueError(f"guard must be a bool, got {self.guard!r}")
+        lim_mm = 1e3 * self.plant.isolator.end_stop.travel_limit_m
+        if self.guard and self.action_mode != "residual":
+            raise ValueError("guard=True needs action_mode='residual' (it acts about the fixed optimum)")
+        if not (0.0 < self.guard_travel_mm <= lim_mm and 0.0 <= self.guard_horizon_s <= 1.0):
+            raise ValueError(
+                f"guard_travel_mm must be within (0, {lim_mm:g}] mm and guard_horizon_s within [0, 1] s, "
+                f"got {self.guard_travel_mm}, {self.guard_horizon_s}"
+            )
+        if not (0.0 <= self.guard_stiffen_bar <= 10.0 and self.guard_shock_m_s2 > 0):
+            raise ValueError(
+                f"guard_stiffen_bar must be within [0, 10] bar and guard_shock_m_s2 > 0, "
+                f"got {self.guard_stiffen_bar}, {self.guard_shock_m_s2}"
+            )
         if self.backend not in ("auto", "numba", "numpy"):
             raise ValueError(f"backend must be 'auto', 'numba' or 'numpy', got {self.backend!r}")
         if self.backend == "numba" and not kernel.HAVE_NUMBA:
@@ -226,12 +246,16 @@ class SeatCore:
         self.scenario = [dict() for _ in range(self.n)]
         self.rngs: list[np.random.Generator | None] = [None] * self.n
         self._rows = np.arange(self.n)
+        self._sensors = np.zeros((self.n, cfg.obs_dim), dtype=np.float32)  # the last observation
+        self.guard_active = np.zeros(self.n, dtype=bool)
         #: ``reward_baseline="passive"``: the same plants on the same roads at the fixed optimum pressure
         self.twin = None
         if cfg.reward_baseline == "passive":
             from dataclasses import replace
 
-            self.twin = SeatCore(self.n, replace(cfg, reward_baseline="none", peak_penalty=0.0, sensor_noise=False))
+            self.twin = SeatCore(
+                self.n, replace(cfg, reward_baseline="none", peak_penalty=0.0, sensor_noise=False, guard=False)
+            )
         self.use_kernel = cfg.backend == "numba" or (cfg.backend == "auto" and kernel.HAVE_NUMBA)
         self._packed = kernel.pack(self.plant)
         self._obs_lo, self._obs_hi = cfg.obs_bounds()  # fixed for the env's life: not rebuilt every step
@@ -341,8 +365,29 @@ class SeatCore:
             raise ValueError(f"action must be finite, got {action!r}")
         a = np.clip(a, -1.0, 1.0)
         if self.cfg.action_mode == "residual":
-            return np.clip(self.p_opt + a * self.cfg.residual_range_bar * BAR, self.pa, self.pmax)
+            p = self.p_opt + a * self.cfg.residual_range_bar * BAR
+            if self.cfg.guard:
+                p = self.guarded(p)
+            return np.clip(p, self.pa, self.pmax)
         return self.pa + 0.5 * (a + 1.0) * (self.pmax - self.pa)
+
+    def guarded(self, p: np.ndarray) -> np.ndarray:
+        """The guard (``guard=True``), on the sensors' last readings (the observation the action answers):
+
+        * travel: where z_s + z_s' * ``guard_horizon_s`` lies beyond +-``guard_travel_mm`` and the seat moves
+          outward, the command is at most P_opt - ``guard_stiffen_bar`` (a stiffer seat, pulled back before the
+          end stop, which the 50 ms valve could not do in time once there);
+        * shock: where the floor acceleration exceeds ``guard_shock_m_s2`` (a bump), the command is P_opt,
+          the paper's seat, whose bump peaks the agent must not exceed.
+        """
+        cfg = self.cfg
+        zs_mm, zs_dot, floor = self._sensors[:, 0], self._sensors[:, 1], self._sensors[:, 3]
+        ahead = zs_mm + 1e3 * zs_dot * cfg.guard_horizon_s
+        outward = (np.abs(ahead) > cfg.guard_travel_mm) & (zs_mm * zs_dot > 0)
+        p = np.where(outward, np.minimum(p, self.p_opt - cfg.guard_stiffen_bar * BAR), p)
+        shock = np.abs(floor) > cfg.guard_shock_m_s2
+        self.guard_active = outward | shock
+        return np.where(shock, self.p_opt, p)
 
     def _save(self, rows) -> tuple:
         return (
@@ -428,6 +473,7 @@ class SeatCore:
             "zs_m": self._travel(),
             "pla_pressure_bar": self.pressure / BAR,
             "pla_command_bar": cmd / BAR,
+            "guard_active": self.guard_active.copy(),
         }
         return obs, reward, terminated, truncated, info
 
@@ -501,7 +547,9 @@ class SeatCore:
         if self.cfg.sensor_noise:
             std = np.array(NOISE_STD + ((0.02,) if self.cfg.weighted_obs else ()))
             obs = obs + np.stack([self.rngs[i].normal(0.0, std) for i in range(self.n)])
-        return obs.astype(np.float32)
+        obs = obs.astype(np.float32)
+        self._sensors = obs  # what the guard reads (never handed out: the caller gets a fresh array below)
+        return obs.copy()
 
 
 @lru_cache(maxsize=4096)

@@ -46,7 +46,11 @@ class NSSSeatEnv(gym.Env):
     ``max_pressure_bar`` (+1): P_cmd = P_a + (a + 1) / 2 (P_max - P_a). Out-of-range actions are clipped; a
     non-finite action raises ``ValueError``. With ``action_mode="residual"`` the action is instead a correction
     to the paper's fixed optimum: P_cmd = P_opt(m) + a * ``residual_range_bar``, within [P_a, P_max], so a = 0
-    is the passive-optimum baseline. The pressure follows the command through a proportional valve,
+    is the passive-optimum baseline. With ``guard=True`` a fixed rule has the last word on the sensors the
+    action answers: if z_s + z_s' ``guard_horizon_s`` lies beyond ``guard_travel_mm`` with the seat moving
+    outward the command is at most P_opt - ``guard_stiffen_bar`` (stiffer, pulled back in time for the 50 ms
+    valve), and if the floor acceleration exceeds ``guard_shock_m_s2`` (a bump) it is P_opt; ``info["guard_active"]``
+    says when. The pressure follows the command through a proportional valve,
     a first-order lag of ``valve_time_constant_s``, so it stays within [P_a, P_max]. The fixed optimum for a
     75 kg passenger, 5.93 bar abs, is a = 0.41 with the default P_max = 8 bar abs.
 
@@ -109,6 +113,11 @@ class NSSSeatEnv(gym.Env):
     | action_mode | str | "absolute" | "absolute": the action spans ambient..max_pressure_bar; "residual": the |
     | | | | passive optimum for the mass (read off the levelled air-spring pressure) + a * residual_range_bar |
     | residual_range_bar | float | 2.0 | the pressure span of a = +-1 in residual mode [bar] |
+    | guard | bool | False | residual mode: override the command near the end stops and on shocks (below) |
+    | guard_travel_mm | float | 35.0 | predicted travel beyond which the guard stiffens the seat [mm] |
+    | guard_horizon_s | float | 0.1 | look-ahead of the predicted travel z_s + z_s' t [s] |
+    | guard_stiffen_bar | float | 2.0 | how far below the optimum the guard holds the command then [bar] |
+    | guard_shock_m_s2 | float | 2.0 | floor acceleration above which the guard commands the optimum [m/s^2] |
     | reward_reference_m_s2 | float | 0.315 | a_ref of the reward [m/s^2] |
     | reward_per_road | bool | False | a_ref per road class instead: the passive optimum's Wk rms on it [m/s^2] |
     | end_stop_penalty | float | 1.0 | penalty per step fully on an end stop [-] |
