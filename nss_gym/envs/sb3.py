@@ -49,7 +49,8 @@ class NSSSeatSB3VecEnv(VecEnv):
             self.core.reset_plants([i], self._pinned(i, self._options[i]))
         self._reset_seeds()
         self._reset_options()
-        self.reset_infos = [{"scenario": scenario_info(s)} for s in self.core.scenario]
+        self._scenario_info = [scenario_info(s) for s in self.core.scenario]
+        self.reset_infos = [{"scenario": s} for s in self._scenario_info]
         return self.core.observe()
 
     def step_async(self, actions) -> None:
@@ -58,18 +59,20 @@ class NSSSeatSB3VecEnv(VecEnv):
     def step_wait(self):
         obs, reward, terminated, truncated, info = self.core.step(self._actions)
         done = terminated | truncated
-        infos: list[dict] = []
-        for i in range(self.num_envs):
-            d = {k: (v[i].item() if isinstance(v, np.ndarray) else v) for k, v in info.items()}
-            d["scenario"] = scenario_info(self.core.scenario[i])
-            if done[i]:
-                d["terminal_observation"] = obs[i].copy()
-                d["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-            infos.append(d)
+        cols = {k: v.tolist() if isinstance(v, np.ndarray) else [v] * self.num_envs for k, v in info.items()}
+        keys = list(cols)
+        rows = zip(*(cols[k] for k in keys), strict=True)
+        infos: list[dict] = [dict(zip(keys, row, strict=True)) for row in rows]  # one column conversion per key
+        for i in np.flatnonzero(done):
+            infos[i]["terminal_observation"] = obs[i].copy()
+            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+        for i, d in enumerate(infos):
+            d["scenario"] = self._scenario_info[i]
         idx = np.flatnonzero(done)
         if idx.size:
             for i in idx:
                 self.core.reset_plants([i], self._pinned(i, None))
+                self._scenario_info[i] = scenario_info(self.core.scenario[i])
             obs = self.core.observe()
         return obs, reward.astype(np.float32), done, infos
 
