@@ -33,7 +33,7 @@ VALIDATION_SEED = 8608
 MASSES_KG = (60.0, 75.0, 90.0)
 ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu")
 #: keys of a hyperparameter section that are train.py's own, not the algorithm's constructor arguments
-OWN_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs")
+OWN_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "deploy_env_kwargs")
 
 
 class UsageError(ValueError):
@@ -117,8 +117,9 @@ def resolve(hp: dict, algo_cls, overrides: dict) -> dict:
             f"unknown hyperparameters for {algo_cls.__name__}: {sorted(unknown)}; "
             f"valid: {', '.join(sorted(valid | set(OWN_KEYS)))}"
         )
-    if not isinstance(hp.get("env_kwargs", {}), dict):
-        raise UsageError("env_kwargs must be a mapping of NSSSeat-v0 arguments")
+    for key in ("env_kwargs", "deploy_env_kwargs"):
+        if not isinstance(hp.get(key, {}), dict):
+            raise UsageError(f"{key} must be a mapping of NSSSeat-v0 arguments")
     if not isinstance(hp.get("normalize", True), bool | dict):
         raise UsageError("normalize must be true, false or a mapping of VecNormalize arguments")
     return hp
@@ -166,15 +167,20 @@ def validation_scenarios(road_classes: str = "ABCD") -> list[dict]:
     ]
 
 
-def make_envs(n_envs: int, env_kwargs: dict, normalize, seed: int, gamma: float, eval_episode_s: float):
-    """The training VecEnv (VecMonitor, VecNormalize) and the held-out one (statistics frozen, raw reward)."""
+def make_envs(
+    n_envs: int, env_kwargs: dict, normalize, seed: int, gamma: float, eval_episode_s: float, deploy: dict | None = None
+):
+    """The training VecEnv (VecMonitor, VecNormalize) and the held-out one (statistics frozen, raw reward).
+
+    The held-out env runs the agent as it is deployed: ``env_kwargs`` updated with ``deploy`` (the
+    ``deploy_env_kwargs`` of the yml, e.g. the guard on and the training-only penalties off)."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from nss_gym.envs import NSSSeatSB3VecEnv
 
     try:
         venv = NSSSeatSB3VecEnv(n_envs, **env_kwargs)
-        kw = {**env_kwargs, "episode_s": eval_episode_s}
+        kw = {**env_kwargs, **(deploy or {}), "episode_s": eval_episode_s}
         scen = validation_scenarios(kw.get("road_classes", "ABCD"))
         eval_env = NSSSeatSB3VecEnv(len(scen), scenarios=scen, **kw)
     except (TypeError, ValueError) as e:
@@ -192,22 +198,23 @@ def make_envs(n_envs: int, env_kwargs: dict, normalize, seed: int, gamma: float,
     return venv, eval_env
 
 
-def passive_reference(eval_env) -> float:
-    """Mean held-out episode return of the paper's fixed optimum pressure: the line the agent must pass."""
-    from stable_baselines3.common.vec_env import VecNormalize
-
+def passive_reference(eval_kwargs: dict, episode_s: float) -> float:
+    """Mean held-out episode return of the paper's fixed optimum pressure (no guard): the line to pass."""
     from agents import get_policy
+    from nss_gym.envs import NSSSeatSB3VecEnv
 
-    base = eval_env.venv.venv if isinstance(eval_env, VecNormalize) else eval_env.venv
-    core = base.core
+    kw = {**eval_kwargs, "episode_s": episode_s, "guard": False}
+    scen = validation_scenarios(kw.get("road_classes", "ABCD"))
+    core = NSSSeatSB3VecEnv(len(scen), scenarios=scen, **kw).core
+    for i, sc in enumerate(scen):
+        core.rngs[i] = np.random.default_rng(i)
+        core.reset_plants([i], sc)
     pol = get_policy("passive-optimum", core.cfg.plant.isolator)
-    base.reset()
     total = np.zeros(core.n)
     obs = core.observe()
     for _ in range(core.cfg.max_episode_steps):
         obs, r, *_ = core.step(core.action_from_pressure(pol.act(obs)))
         total += r
-    base.reset()
     return float(total.mean())
 
 
@@ -225,11 +232,12 @@ class HeldOutComfort:
         kw.pop("sensor_noise", None)  # judged on clean sensors, like eval.py
         self.scenarios = validation_scenarios(kw.get("road_classes", "ABCD"))
         self.core = SeatCore(len(self.scenarios), EnvConfig(**kw))
+        passive = SeatCore(len(self.scenarios), EnvConfig(**{**kw, "guard": False}))  # the paper's seat, unguarded
         pol = get_policy("passive-optimum", self.core.cfg.plant.isolator)
-        self.passive = self.rms(lambda obs: self.core.action_from_pressure(pol.act(obs)))
+        self.passive = self.rms(lambda obs: passive.action_from_pressure(pol.act(obs)), passive)
 
-    def rms(self, act) -> np.ndarray:
-        core = self.core
+    def rms(self, act, core=None) -> np.ndarray:
+        core = core or self.core
         for i, sc in enumerate(self.scenarios):
             core.rngs[i] = np.random.default_rng(i)
             core.reset_plants([i], sc)
@@ -365,6 +373,7 @@ def train(args, extra_callbacks=()) -> dict:
     n_envs = args.n_envs or int(hp.get("n_envs", 8))
     total = args.timesteps or int(float(hp.get("n_timesteps", 100_000)))
     env_kwargs = dict(hp.get("env_kwargs", {}))
+    deploy = dict(hp.get("deploy_env_kwargs", {}))
     normalize = hp.get("normalize", True)
     algo_kw = {k: v for k, v in hp.items() if k not in OWN_KEYS}
     algo_kw["policy_kwargs"] = policy_kwargs(algo_kw.get("policy_kwargs"))
@@ -375,9 +384,9 @@ def train(args, extra_callbacks=()) -> dict:
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    venv, eval_env = make_envs(n_envs, env_kwargs, normalize, seed, gamma, args.eval_episode_s)
-    reference = passive_reference(eval_env)
-    judge = HeldOutComfort(env_kwargs, args.eval_episode_s)
+    venv, eval_env = make_envs(n_envs, env_kwargs, normalize, seed, gamma, args.eval_episode_s, deploy)
+    reference = passive_reference({**env_kwargs, **deploy}, args.eval_episode_s)
+    judge = HeldOutComfort({**env_kwargs, **deploy}, args.eval_episode_s)
 
     if args.resume is not None:
         model = algo_cls.load(args.resume, device="cpu")
@@ -413,6 +422,7 @@ def train(args, extra_callbacks=()) -> dict:
         "n_envs": n_envs,
         "total_timesteps": total,
         "env_kwargs": env_kwargs,
+        "deploy_env_kwargs": deploy,
         "normalize": normalize,
         "hyperparams": {**hp, "n_envs": n_envs, "n_timesteps": total},
         "validation": {"seed": VALIDATION_SEED, "episode_s": args.eval_episode_s, "passive_return": reference},

@@ -2,21 +2,44 @@
 # algorithm, hyperparams/<algo>.yml), each keyed by env id. Besides the algorithm's own constructor arguments:
 #   n_envs, n_timesteps, policy, normalize (true/false or VecNormalize's keyword arguments),
 #   policy_kwargs (a mapping; activation_fn by name: relu, tanh, elu, leaky_relu),
-#   env_kwargs (NSSSeat-v0's arguments, see help(nss_gym.envs.NSSSeatEnv)).
+#   env_kwargs (NSSSeat-v0's arguments for training, see help(nss_gym.envs.NSSSeatEnv)),
+#   deploy_env_kwargs (what changes when the agent is evaluated and deployed: the held-out EvalCallback,
+#     eval.py and the shipped agent run with env_kwargs updated by these).
+# learning_rate / clip_range "lin_X": linear decay from X to 0 (rl-zoo3's notation).
 # Anything here is overridden from the command line: train.py --hyperparams learning_rate:1e-4 n_envs:8
+#
+# Why these env arguments (each measured on the held-out Table 2 cells, see README "Training"):
+#   action_mode residual      a = 0 is the paper's optimum: the agent starts at the baseline, not at 1 bar
+#   reward_baseline passive   a passive twin on the same road: the reward is what the pressure changed
+#   reward_per_road           every road class weighs alike (class D has 25x the Wk power of class A)
+#   end_stop/travel/peak penalties, bumps in half the episodes, masses 55-95 kg: the requirements besides
+#     comfort (no more end-stop contact, no higher bump peaks) and the edges of the 60-90 kg grid
+#   guard (deployed only)     the rule that keeps end-stop contacts and bump peaks at or below the passive
+#     seat's; training with it on learned far slower (-6 % against -19 % at 1.6M steps)
 ppo:
   NSSSeat-v0:
     n_envs: 32
-    n_timesteps: 6000000
+    n_timesteps: 4000000
     policy: MlpPolicy
     normalize: {norm_obs: true, norm_reward: true}
-    env_kwargs: {action_mode: residual, weighted_obs: true}
+    env_kwargs:
+      action_mode: residual
+      weighted_obs: true
+      reward_per_road: true
+      reward_baseline: passive
+      end_stop_penalty: 30.0
+      travel_penalty: 30.0
+      travel_soft_limit_mm: 25.0
+      peak_penalty: 30.0
+      bump_probability: 0.5
+      mass_range_kg: [55.0, 95.0]
+    deploy_env_kwargs: {guard: true, travel_penalty: 0.0, peak_penalty: 0.0}
     n_steps: 256
     batch_size: 2048
-    n_epochs: 10
-    gamma: 0.98
+    n_epochs: 5
+    gamma: 0.9
     gae_lambda: 0.95
-    learning_rate: 3.0e-4
+    learning_rate: lin_2e-4
     clip_range: 0.2
     ent_coef: 0.0
     max_grad_norm: 0.5
@@ -24,14 +47,25 @@ ppo:
 sac:
   NSSSeat-v0:
     n_envs: 16
-    n_timesteps: 500000
+    n_timesteps: 2000000
     policy: MlpPolicy
     normalize: {norm_obs: true, norm_reward: true}
-    env_kwargs: {action_mode: residual, weighted_obs: true}
+    env_kwargs:
+      action_mode: residual
+      weighted_obs: true
+      reward_per_road: true
+      reward_baseline: passive
+      end_stop_penalty: 30.0
+      travel_penalty: 30.0
+      travel_soft_limit_mm: 25.0
+      peak_penalty: 30.0
+      bump_probability: 0.5
+      mass_range_kg: [55.0, 95.0]
+    deploy_env_kwargs: {guard: true, travel_penalty: 0.0, peak_penalty: 0.0}
     learning_rate: 3.0e-4
-    buffer_size: 500000
+    buffer_size: 1000000
     batch_size: 256
-    gamma: 0.98
+    gamma: 0.9
     tau: 0.01
     train_freq: 1
     gradient_steps: 2

@@ -152,15 +152,16 @@ class TrainedPolicy(Policy):
     """A trained SB3 agent as a :class:`Policy`: observations normalised by its frozen VecNormalize
     statistics, the deterministic action mapped to a PLA pressure [Pa abs] as the env maps it.
 
-    ``env_kwargs`` are the env arguments the agent was trained with (from ``run.yml``); evaluation builds its
-    env core with them, so the observation and the action mapping are the ones the agent knows.
+    ``env_kwargs`` are the env arguments the agent was trained with (from ``run.yml``), updated with the run's
+    ``deploy_env_kwargs`` (the guard, say); evaluation builds its env core with them, so the observation and
+    the action mapping are the ones the agent knows, and the deployed rules apply.
     """
 
     def __init__(self, model_path: Path | str, name: str | None = None):
         self.path = Path(model_path)
         self.model, self.vecnorm, self.run = load_agent(self.path)
         self.name = name or str(self.path)
-        self.env_kwargs = dict(self.run.get("env_kwargs", {}))
+        self.env_kwargs = {**self.run.get("env_kwargs", {}), **(self.run.get("deploy_env_kwargs") or {})}
         self.core = None  # set by bind(): the env core whose action mapping turns actions into pressures
 
     def bind(self, core) -> None:
