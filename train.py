@@ -329,7 +329,11 @@ def learning_curve(out: Path, reference: float | None) -> Path | None:
 def write_run(out: Path, run: dict) -> None:
     import yaml
 
-    (out / "run.yml").write_text(yaml.safe_dump(run, sort_keys=False))
+    class Plain(yaml.SafeDumper):  # no &id anchors for values that appear twice
+        def ignore_aliases(self, data):
+            return True
+
+    (out / "run.yml").write_text(yaml.dump(run, Dumper=Plain, sort_keys=False))
 
 
 def save_with_stats(model, path_zip: Path) -> None:
