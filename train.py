@@ -326,6 +326,19 @@ def learning_curve(out: Path, reference: float | None) -> Path | None:
     return path
 
 
+def continue_evaluations(evaluator, npz: Path) -> None:
+    """On --resume: the EvalCallback carries on the run's evaluations.npz, and its best model stays the best
+    unless beaten (a fresh callback would overwrite both with its first evaluation)."""
+    if not npz.is_file():
+        return
+    d = np.load(npz)
+    evaluator.evaluations_timesteps = d["timesteps"].tolist()
+    evaluator.evaluations_results = d["results"].tolist()
+    evaluator.evaluations_length = d["ep_lengths"].tolist()
+    if len(d["results"]):
+        evaluator.best_mean_reward = float(np.max(np.mean(d["results"], axis=1)))
+
+
 def write_run(out: Path, run: dict) -> None:
     import yaml
 
@@ -442,6 +455,19 @@ def train(args, extra_callbacks=()) -> dict:
             return True
 
     per = max(1, n_envs)
+    evaluator = EvalCallback(
+        eval_env,
+        n_eval_episodes=eval_env.num_envs,
+        eval_freq=max(1, args.eval_freq // per),
+        best_model_save_path=str(out),
+        log_path=str(out),
+        deterministic=True,
+        callback_on_new_best=SaveStatsOnBest(),
+        callback_after_eval=comfort_callback(judge, out),
+        verbose=args.verbose,
+    )
+    if args.resume is not None:
+        continue_evaluations(evaluator, out / "evaluations.npz")
     callbacks = [
         CheckpointCallback(
             save_freq=max(1, args.checkpoint_freq // per),
@@ -449,17 +475,7 @@ def train(args, extra_callbacks=()) -> dict:
             save_vecnormalize=True,
             save_replay_buffer=hasattr(model, "replay_buffer"),
         ),
-        EvalCallback(
-            eval_env,
-            n_eval_episodes=eval_env.num_envs,
-            eval_freq=max(1, args.eval_freq // per),
-            best_model_save_path=str(out),
-            log_path=str(out),
-            deterministic=True,
-            callback_on_new_best=SaveStatsOnBest(),
-            callback_after_eval=comfort_callback(judge, out),
-            verbose=args.verbose,
-        ),
+        evaluator,
         *extra_callbacks,
     ]
     t0 = T0[0] = time.perf_counter()

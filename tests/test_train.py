@@ -70,9 +70,15 @@ def test_resume_continues_the_run(ppo_run, tmp_path):
     run = tmp_path / "resumed"
     shutil.copytree(out, run)
     ckpt = sorted((run / "checkpoints").glob("rl_model_*_steps.zip"))[-1]
+    before = np.load(run / "evaluations.npz")["timesteps"]
+    best_before = (run / "best_model.zip").read_bytes()
     args = train.parse_args(["--resume", str(ckpt), "--timesteps", "4096", *TINY])
     res = train.train(args)
     assert res["steps"] >= 4096
+    after = np.load(run / "evaluations.npz")["timesteps"]
+    assert list(after[: len(before)]) == list(before) and len(after) > len(before)  # carried on, not restarted
+    if res["best_at_steps"] in before:  # the old best still stands: its file was not overwritten
+        assert (run / "best_model.zip").read_bytes() == best_before
     assert yaml.safe_load((run / "run.yml").read_text())["result"]["steps"] == res["steps"]
 
 

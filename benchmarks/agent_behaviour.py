@@ -1,0 +1,56 @@
+"""What a trained agent does on train.py's held-out roads: how often its correction to the optimum pressure has
+the sign of -(seat acceleration x travel) (the law that cancels the seat acceleration with the NSS force,
+which is proportional to z_s * P), how large it is, and how often the guard overrides it. Per road class.
+
+    python benchmarks/agent_behaviour.py                 # the shipped agent
+    python benchmarks/agent_behaviour.py runs/ppo/best_model.zip
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import train
+from agents.trained import trained_policy
+from nss_gym.envs.core import EnvConfig, SeatCore
+from nss_gym.params import BAR
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    pol = trained_policy(argv[0] if argv else "ppo-pretrained")
+    scen = train.validation_scenarios()
+    core = SeatCore(len(scen), EnvConfig(**{**pol.env_kwargs, "episode_s": 20.0}))
+    pol.bind(core)
+    for i, sc in enumerate(scen):
+        core.rngs[i] = np.random.default_rng(i)
+        core.reset_plants([i], sc)
+    obs = core.observe()
+    agree, size, guard = [], [], []
+    k0 = round(train.HeldOutComfort.DISCARD_S * core.cfg.control_hz)
+    for k in range(core.cfg.max_episode_steps):
+        p = pol.act(obs)
+        correction = (p - core.p_opt) / BAR
+        if k >= k0:
+            agree.append(np.sign(correction) == -np.sign(obs[:, 2] * obs[:, 0]))
+            size.append(np.abs(correction))
+        obs, _, _, _, info = core.step(core.action_from_pressure(p))
+        if k >= k0:
+            guard.append(info["guard_active"])
+    agree, size, guard = np.array(agree), np.array(size), np.array(guard)
+    classes = [sc["road_class"] for sc in scen]
+    print(f"{pol.name} on the held-out roads (after {train.HeldOutComfort.DISCARD_S:g} s)")
+    print("class  sign as -(acc*z)  mean |P - P_opt| [bar]  guard active")
+    for c in sorted(set(classes)):
+        sel = np.array([x == c for x in classes])
+        print(f"{c:>5}  {agree[:, sel].mean():16.2f}  {size[:, sel].mean():22.2f}  {guard[:, sel].mean():12.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
