@@ -99,7 +99,9 @@ def test_eval_runs_a_trained_agent_beside_the_baselines(tmp_path):
 
     run = tmp_path / "run"
     argv = ["--algo", "ppo", "--timesteps", "512", "--n-envs", "2", "--out", str(run), "--no-progress"]
-    args = train.parse_args([*argv, "--eval-freq", "512", "--eval-episode-s", "6", "--hyperparams", "n_steps:256"])
+    args = train.parse_args(
+        [*argv, "--eval-freq", "512", "--eval-episode-s", "6", "--hyperparams", "n_steps:256", "batch_size:256"]
+    )
     train.train(args)
     out = tmp_path / "eval"
     assert nss_eval.main(["--policy", str(run / "final_model.zip"), "--quick", "--out", str(out)]) == 0
