@@ -25,13 +25,19 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 
+REPEATS = 3  #: each timing is the best of this many (the machine is shared: a slow repeat is another tenant's)
+
+
 def timed_steps(step, n: int) -> float:
-    """Calls per second of ``step`` over ``n`` calls (after one warm-up call)."""
+    """Calls per second of ``step`` over ``n`` calls (after one warm-up call), best of ``REPEATS``."""
     step()
-    t0 = time.perf_counter()
-    for _ in range(n):
-        step()
-    return n / (time.perf_counter() - t0)
+    best = 0.0
+    for _ in range(REPEATS):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            step()
+        best = max(best, n / (time.perf_counter() - t0))
+    return best
 
 
 def single_env(n: int) -> dict:
@@ -88,10 +94,13 @@ def ppo(total: int, n_envs: int) -> dict:
         ("NSSSeat-v0", NSSSeatSB3VecEnv(num_envs=n_envs)),
         ("Pendulum-v1", make_vec_env("Pendulum-v1", n_envs=n_envs, seed=0)),
     ):
-        model = PPO("MlpPolicy", env, n_steps=256, batch_size=256, seed=0, device="cpu", verbose=0)
-        t0 = time.perf_counter()
-        model.learn(total_timesteps=total)
-        out[name] = model.num_timesteps / (time.perf_counter() - t0)
+        best = 0.0
+        for _ in range(2):  # best of two (a shared machine), each a fresh model
+            model = PPO("MlpPolicy", env, n_steps=256, batch_size=256, seed=0, device="cpu", verbose=0)
+            t0 = time.perf_counter()
+            model.learn(total_timesteps=total)
+            best = max(best, model.num_timesteps / (time.perf_counter() - t0))
+        out[name] = best
     out["ratio"] = out["NSSSeat-v0"] / out["Pendulum-v1"]
     return out
 
