@@ -387,3 +387,12 @@ def test_guard_overrides_only_where_it_says():
     assert all(v > 0 for v in seen.values()), seen
     with pytest.raises(ValueError, match="guard=True needs action_mode='residual'"):
         gym.make("NSSSeat-v0", guard=True)
+
+
+def test_every_argument_is_in_the_docstring_table():
+    from dataclasses import fields
+
+    from nss_gym.envs.core import EnvConfig
+
+    doc = NSSSeatEnv.__doc__
+    assert [f.name for f in fields(EnvConfig) if f"| {f.name} |" not in doc] == []

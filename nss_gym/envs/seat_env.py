@@ -120,6 +120,7 @@ class NSSSeatEnv(gym.Env):
     | guard_shock_m_s2 | float | 2.0 | floor acceleration above which the guard commands the optimum [m/s^2] |
     | reward_reference_m_s2 | float | 0.315 | a_ref of the reward [m/s^2] |
     | reward_per_road | bool | False | a_ref per road class instead: the passive optimum's Wk rms on it [m/s^2] |
+    | reward_baseline | str | "none" | "passive": the comfort term against a passive twin on the same road |
     | end_stop_penalty | float | 1.0 | penalty per step fully on an end stop [-] |
     | travel_penalty | float | 0.0 | weight of ((abs(z_s) - soft limit) / (40 mm - soft limit))^2 per step [-] |
     | travel_soft_limit_mm | float | 30.0 | where the travel penalty starts [mm], below the +-40 mm end stops |
