@@ -499,6 +499,8 @@ def train(args, extra_callbacks=()) -> dict:
         saved = out / "checkpoints" / f"interrupted_{model.num_timesteps}_steps.zip"
         saved.parent.mkdir(parents=True, exist_ok=True)
         save_with_stats(model, saved)
+        if hasattr(model, "save_replay_buffer"):  # SAC: what --resume needs to go on learning off-policy
+            model.save_replay_buffer(trained.replay_buffer_path(saved))
         print(f"\ninterrupted at {model.num_timesteps} steps: saved {saved} (+ its VecNormalize statistics)")
         print(f"resume with: python train.py --resume {saved} --timesteps {total}")
     else:

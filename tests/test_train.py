@@ -96,6 +96,7 @@ def test_ctrl_c_saves_a_checkpoint_that_resumes(tmp_path):
     assert res["interrupted"] and 600 <= res["steps"] < 5000
     saved = out / "checkpoints" / f"interrupted_{res['steps']}_steps.zip"
     assert saved.is_file() and trained.vecnormalize_path(saved).is_file()
+    assert trained.replay_buffer_path(saved).is_file()  # SAC resumes with its replay buffer
     res2 = train.train(train.parse_args(["--resume", str(saved), "--timesteps", "1200", *TINY]))
     assert res2["steps"] >= 1200 and not res2["interrupted"]
 
