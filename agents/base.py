@@ -7,11 +7,9 @@ command on its [-1, 1] scale (:meth:`nss_gym.envs.core.SeatCore.action_from_pres
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
 
-from nss_gym.isolator import optimum_pressure, stiffness_derivatives, stiffness_per_pascal
+from nss_gym.isolator import optimum_pressure_pa, stiffness_derivatives, stiffness_per_pascal
 from nss_gym.params import BAR, IsolatorParams
 from nss_gym.pneumatics import air_spring_area
 from nss_gym.sim import OBS_FIELDS, Plant, observation_array
@@ -60,12 +58,8 @@ class PassiveOptimum(ConstantPressurePolicy):
     name = "passive-optimum"
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        return np.array([_optimum_pa(round(float(m), 9), self.params) for m in masses_from_obs(obs, self.params)])
-
-
-@lru_cache(maxsize=4096)
-def _optimum_pa(mass_kg: float, params: IsolatorParams) -> float:
-    return optimum_pressure(mass_kg, params).p0_pa
+        masses = masses_from_obs(obs, self.params)
+        return np.array([optimum_pressure_pa(round(float(m), 9), self.params) for m in masses])
 
 
 class NoNSS(ConstantPressurePolicy):

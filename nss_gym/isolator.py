@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -288,6 +289,12 @@ def optimum_pressure(mass_kg: float, params: IsolatorParams | None = None) -> Op
         residual_n_per_m=k,
         residual_slope_n_per_m2=dk,
     )
+
+
+@lru_cache(maxsize=4096)
+def optimum_pressure_pa(mass_kg: float, params: IsolatorParams | None = None) -> float:
+    """:func:`optimum_pressure` [Pa abs] alone, cached per (mass, params): for controllers and env resets."""
+    return optimum_pressure(float(mass_kg), params).p0_pa
 
 
 # --- calibration of the air-spring curve to the paper's optimum --------------------

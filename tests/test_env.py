@@ -244,7 +244,7 @@ def test_sensor_noise_and_weighted_observation_options():
 
 def test_residual_action_zero_is_the_passive_optimum():
     """action_mode="residual": a = 0 is the paper's fixed optimum for the mass, step for step."""
-    from nss_gym.envs.core import optimum_pressure_pa
+    from nss_gym.isolator import optimum_pressure_pa
 
     opts = {"road_class": "C", "mass_kg": 82.0}
     res, ab = gym.make("NSSSeat-v0", action_mode="residual"), gym.make("NSSSeat-v0")

@@ -14,12 +14,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numpy as np
 
 from .. import comfort, kernel, road
-from ..isolator import levelling_pressure_pa, optimum_pressure
+from ..isolator import levelling_pressure_pa, optimum_pressure_pa
 from ..params import BAR
 from ..sim import (
     OBS_FIELDS,
@@ -550,9 +549,3 @@ class SeatCore:
         obs = obs.astype(np.float32)
         self._sensors = obs  # what the guard reads (never handed out: the caller gets a fresh array below)
         return obs.copy()
-
-
-@lru_cache(maxsize=4096)
-def optimum_pressure_pa(mass_kg: float, params) -> float:
-    """The paper's optimum PLA pressure (Eqs 14-15) for a mass [kg], in Pa abs (cached: Newton per mass)."""
-    return optimum_pressure(float(mass_kg), params).p0_pa
