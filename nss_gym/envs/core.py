@@ -146,7 +146,6 @@ class EnvConfig:
             raise ValueError(f"residual_range_bar must be within [0.05, 10] bar, got {self.residual_range_bar}")
         if not isinstance(self.guard, bool | np.bool_):
             raise ValueError(f"guard must be a bool, got {self.guard!r}")
-        lim_mm = 1e3 * self.plant.isolator.end_stop.travel_limit_m
         if self.guard and self.action_mode != "residual":
             raise ValueError("guard=True needs action_mode='residual' (it acts about the fixed optimum)")
         if not (0.0 < self.guard_travel_mm <= lim_mm and 0.0 <= self.guard_horizon_s <= 1.0):
@@ -313,25 +312,12 @@ class SeatCore:
     def reset_plants(self, idx, options: dict | None = None) -> None:
         """Reset plants ``idx`` (array of indices), drawing from their own generators."""
         opts = check_options(options, self.cfg)
-        iso = self.cfg.plant.isolator
         for i in np.atleast_1d(idx):
             rng = self.rngs[i]
             if rng is None:
                 raise RuntimeError("seed the plant's generator before resetting it")
             sc = self.draw_scenario(rng, opts)
-            self.scenario[i] = sc
-            self.mass[i] = sc["mass_kg"]
-            self.ps0[i] = levelling_pressure_pa(sc["mass_kg"], iso)
-            self.p_opt[i] = optimum_pressure_pa(sc["mass_kg"], iso)
-            if self.cfg.reward_per_road:
-                self.a_ref[i] = ROAD_REFERENCE_M_S2[sc["road_class"]]
-            self.roads[i] = self.make_road(sc)
-            self.x[i] = static_state(self.roads[i, :1], self.plant.car)[0]  # at rest on the road under it
-            self.pressure[i] = self.pa  # the PLAs start vented; the valve fills them
-            self.steps[i] = 0
-            self.aw[i] = 0.0
-            self._obs4_valid[i] = False
-            self._trace[i] = 0.0
+            self._start(i, sc, self.make_road(sc))
         self.filter.reset(np.isin(self._rows, np.atleast_1d(idx)))
         if self.twin is not None:  # the passive twin starts the same episode on the same road
             self.twin.start_like(self, idx)
@@ -339,17 +325,25 @@ class SeatCore:
     def start_like(self, other: SeatCore, idx) -> None:
         """Start plants ``idx`` on ``other``'s scenarios and roads (the passive twin of ``reward_baseline``)."""
         for i in np.atleast_1d(idx):
-            sc = other.scenario[i]
-            self.scenario[i] = sc
-            self.mass[i], self.ps0[i], self.p_opt[i] = other.mass[i], other.ps0[i], other.p_opt[i]
-            self.roads[i] = other.roads[i]
-            self.x[i] = other.x[i]
-            self.pressure[i] = self.pa
-            self.steps[i] = 0
-            self.aw[i] = 0.0
-            self._obs4_valid[i] = False
-            self._trace[i] = 0.0
+            self._start(i, other.scenario[i], other.roads[i])
         self.filter.reset(np.isin(self._rows, np.atleast_1d(idx)))
+
+    def _start(self, i: int, sc: dict, road_i: np.ndarray) -> None:
+        """Plant ``i`` at rest at the start of scenario ``sc`` on road ``road_i`` (the caller resets the filter)."""
+        iso = self.cfg.plant.isolator
+        self.scenario[i] = sc
+        self.mass[i] = sc["mass_kg"]
+        self.ps0[i] = levelling_pressure_pa(sc["mass_kg"], iso)
+        self.p_opt[i] = optimum_pressure_pa(sc["mass_kg"], iso)
+        if self.cfg.reward_per_road:
+            self.a_ref[i] = ROAD_REFERENCE_M_S2[sc["road_class"]]
+        self.roads[i] = road_i
+        self.x[i] = static_state(self.roads[i, :1], self.plant.car)[0]  # at rest on the road under it
+        self.pressure[i] = self.pa  # the PLAs start vented; the valve fills them
+        self.steps[i] = 0
+        self.aw[i] = 0.0
+        self._obs4_valid[i] = False
+        self._trace[i] = 0.0
 
     # --- stepping ------------------------------------------------------------------
     def command_pa(self, action) -> np.ndarray:
