@@ -107,9 +107,8 @@ def load_hyperparams(path: Path, algo: str, env_id: str) -> dict:
         raise UsageError(f"{path} has no section {algo}: {env_id}:") from None
 
 
-def resolve(hp: dict, algo_cls, overrides: dict) -> dict:
-    """The yml section with the overrides applied, checked against the algorithm's constructor."""
-    hp = {**hp, **overrides}
+def resolve(hp: dict, algo_cls) -> dict:
+    """The hyperparameters (yml section with the overrides applied), checked against the algorithm's constructor."""
     valid = set(inspect.signature(algo_cls.__init__).parameters) - {"self", "env", "policy", "device", "seed"}
     unknown = set(hp) - valid - set(OWN_KEYS)
     if unknown:
@@ -198,64 +197,58 @@ def make_envs(
     return venv, eval_env
 
 
-def passive_reference(eval_kwargs: dict, episode_s: float) -> float:
-    """Mean held-out episode return of the paper's fixed optimum pressure (no guard): the line to pass."""
-    from agents import get_policy
-    from nss_gym.envs import NSSSeatSB3VecEnv
+def validation_core(env_kwargs: dict, episode_s: float):
+    """An env core of train.py's held-out scenarios (one plant each), with ``env_kwargs`` and clean sensors."""
+    from nss_gym.envs.core import EnvConfig, SeatCore
 
-    kw = {**eval_kwargs, "episode_s": episode_s, "guard": False}
-    scen = validation_scenarios(kw.get("road_classes", "ABCD"))
-    core = NSSSeatSB3VecEnv(len(scen), scenarios=scen, **kw).core
-    for i, sc in enumerate(scen):
-        core.rngs[i] = np.random.default_rng(i)
+    kw = {**env_kwargs, "episode_s": episode_s}
+    kw.pop("sensor_noise", None)  # judged on clean sensors, like eval.py
+    scenarios = validation_scenarios(kw.get("road_classes", "ABCD"))
+    return SeatCore(len(scenarios), EnvConfig(**kw)), scenarios
+
+
+def restart(core, scenarios: list[dict]) -> np.ndarray:
+    """Start every plant of ``core`` on its held-out scenario; return the first observation."""
+    for i, sc in enumerate(scenarios):
+        core.rngs[i] = np.random.default_rng(i)  # draws nothing: the scenario pins everything
         core.reset_plants([i], sc)
-    pol = get_policy("passive-optimum", core.cfg.plant.isolator)
-    total = np.zeros(core.n)
-    obs = core.observe()
-    for _ in range(core.cfg.max_episode_steps):
-        obs, r, *_ = core.step(core.action_from_pressure(pol.act(obs)))
-        total += r
-    return float(total.mean())
+    return core.observe()
 
 
 class HeldOutComfort:
     """The result the agent is judged by, on the held-out roads: Wk rms per cell (after ``DISCARD_S``) against
-    the passive optimum's on the same road [%], and their mean over the cells."""
+    the passive optimum's on the same road [%], and their mean over the cells. The passive optimum (the paper's
+    seat, unguarded) runs once, in the constructor; its mean episode return is ``passive_return``."""
 
     DISCARD_S = 5.0
 
     def __init__(self, env_kwargs: dict, episode_s: float):
         from agents import get_policy
-        from nss_gym.envs.core import EnvConfig, SeatCore
 
-        kw = {**env_kwargs, "episode_s": episode_s}
-        kw.pop("sensor_noise", None)  # judged on clean sensors, like eval.py
-        self.scenarios = validation_scenarios(kw.get("road_classes", "ABCD"))
-        self.core = SeatCore(len(self.scenarios), EnvConfig(**kw))
-        passive = SeatCore(len(self.scenarios), EnvConfig(**{**kw, "guard": False}))  # the paper's seat, unguarded
-        pol = get_policy("passive-optimum", self.core.cfg.plant.isolator)
-        self.passive = self.rms(lambda obs: passive.action_from_pressure(pol.act(obs)), passive)
+        self.core, self.scenarios = validation_core(env_kwargs, episode_s)
+        passive, _ = validation_core({**env_kwargs, "guard": False}, episode_s)
+        pol = get_policy("passive-optimum", passive.cfg.plant.isolator)
+        self.passive, self.passive_return = self.run(lambda obs: passive.action_from_pressure(pol.act(obs)), passive)
 
-    def rms(self, act, core=None) -> np.ndarray:
+    def run(self, act, core=None) -> tuple[np.ndarray, float]:
+        """One held-out episode per plant under ``act(obs) -> action``: (Wk rms per plant, mean return)."""
         core = core or self.core
-        for i, sc in enumerate(self.scenarios):
-            core.rngs[i] = np.random.default_rng(i)
-            core.reset_plants([i], sc)
+        obs = restart(core, self.scenarios)
         k0 = round(self.DISCARD_S * core.cfg.control_hz)
-        sq = np.zeros(core.n)
-        obs = core.observe()
+        sq, ret = np.zeros(core.n), np.zeros(core.n)
         for k in range(core.cfg.max_episode_steps):
-            obs, _, _, _, info = core.step(act(obs))
+            obs, r, _, _, info = core.step(act(obs))
+            ret += r
             if k >= k0:
                 sq += info["aw_rms_step_m_s2"] ** 2
-        return np.sqrt(sq / (core.cfg.max_episode_steps - k0))
+        return np.sqrt(sq / (core.cfg.max_episode_steps - k0)), float(ret.mean())
 
     def change_pct(self, model, vecnorm) -> np.ndarray:
         def act(obs):
             x = vecnorm.normalize_obs(obs) if vecnorm is not None else obs
             return model.predict(x, deterministic=True)[0]
 
-        return 100.0 * (self.rms(act) / self.passive - 1.0)
+        return 100.0 * (self.run(act)[0] / self.passive - 1.0)
 
 
 def comfort_callback(judge: HeldOutComfort, out: Path):
@@ -386,7 +379,7 @@ def train(args, extra_callbacks=()) -> dict:
         out = args.out or Path("runs") / f"{algo}-seed{args.seed}"
         seed = args.seed
     algo_cls = getattr(sb3, algo.upper())
-    hp = resolve(hp, algo_cls, {})
+    hp = resolve(hp, algo_cls)
     n_envs = args.n_envs or int(hp.get("n_envs", 8))
     total = args.timesteps or int(float(hp.get("n_timesteps", 100_000)))
     env_kwargs = dict(hp.get("env_kwargs", {}))
@@ -402,8 +395,8 @@ def train(args, extra_callbacks=()) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     venv, eval_env = make_envs(n_envs, env_kwargs, normalize, seed, gamma, args.eval_episode_s, deploy)
-    reference = passive_reference({**env_kwargs, **deploy}, args.eval_episode_s)
     judge = HeldOutComfort({**env_kwargs, **deploy}, args.eval_episode_s)
+    reference = judge.passive_return  # the line the agent's held-out return must pass
 
     if args.resume is not None:
         model = algo_cls.load(args.resume, device="cpu")

@@ -27,22 +27,24 @@ PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 PRETRAINED = {f"{a}-pretrained": PRETRAINED_DIR / a / "model.zip" for a in ALGOS}
 
 
-def vecnormalize_path(model_path: Path) -> Path:
-    """Where the VecNormalize statistics of a saved model lie (the naming of ``train.py`` and SB3's checkpoints)."""
+def _beside(model_path: Path, kind: str) -> Path:
+    """A file saved with a model: ``X.zip`` -> ``X_<kind>.pkl``; SB3's checkpoint ``P_N_steps.zip`` ->
+    ``P_<kind>_N_steps.pkl`` (CheckpointCallback's naming)."""
     model_path = Path(model_path)
     m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", model_path.name)
     if m:
-        return model_path.with_name(f"{m.group(1)}_vecnormalize_{m.group(2)}_steps.pkl")
-    return model_path.with_name(model_path.stem + "_vecnormalize.pkl")
+        return model_path.with_name(f"{m.group(1)}_{kind}_{m.group(2)}_steps.pkl")
+    return model_path.with_name(f"{model_path.stem}_{kind}.pkl")
+
+
+def vecnormalize_path(model_path: Path) -> Path:
+    """Where the VecNormalize statistics of a saved model lie (the naming of ``train.py`` and SB3's checkpoints)."""
+    return _beside(model_path, "vecnormalize")
 
 
 def replay_buffer_path(model_path: Path) -> Path:
     """SAC's replay buffer beside a checkpoint (SB3's CheckpointCallback naming); resuming SAC reloads it."""
-    model_path = Path(model_path)
-    m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", model_path.name)
-    if m:
-        return model_path.with_name(f"{m.group(1)}_replay_buffer_{m.group(2)}_steps.pkl")
-    return model_path.with_name(model_path.stem + "_replay_buffer.pkl")
+    return _beside(model_path, "replay_buffer")
 
 
 def find_run_file(model_path: Path) -> Path | None:

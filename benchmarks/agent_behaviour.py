@@ -17,20 +17,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import train
 from agents.trained import trained_policy
-from nss_gym.envs.core import EnvConfig, SeatCore
 from nss_gym.params import BAR
 
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     pol = trained_policy(argv[0] if argv else "ppo-pretrained")
-    scen = train.validation_scenarios()
-    core = SeatCore(len(scen), EnvConfig(**{**pol.env_kwargs, "episode_s": 20.0}))
+    core, scen = train.validation_core(pol.env_kwargs, 20.0)
     pol.bind(core)
-    for i, sc in enumerate(scen):
-        core.rngs[i] = np.random.default_rng(i)
-        core.reset_plants([i], sc)
-    obs = core.observe()
+    obs = train.restart(core, scen)
     agree, size, guard = [], [], []
     k0 = round(train.HeldOutComfort.DISCARD_S * core.cfg.control_hz)
     for k in range(core.cfg.max_episode_steps):

@@ -172,4 +172,4 @@ def test_hyperparams_file_has_rl_zoo_layout():
     for algo in ("ppo", "sac"):
         hp = doc[algo]["NSSSeat-v0"]
         assert {"n_envs", "n_timesteps", "policy"} <= set(hp)
-        train.resolve(hp, getattr(sb3, algo.upper()), {})  # raises on a key the algorithm does not take
+        train.resolve(hp, getattr(sb3, algo.upper()))  # raises on a key the algorithm does not take
