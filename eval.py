@@ -261,7 +261,8 @@ def main(argv=None) -> int:
     except ValueError as e:
         print(f"eval.py: error: {e}", file=sys.stderr)
         return 2
-    factory = controller_factory(policy) if not trained else controller_factory(get_policy("passive-optimum"))
+    # the conventional seat ignores the PLA pressure: a constant controller keeps it on the compiled loop
+    conv_factory = controller_factory(get_policy("passive-optimum", params.isolator))
     compare = COMPARE_WITH if trained else ()
 
     from tqdm import tqdm
@@ -274,14 +275,14 @@ def main(argv=None) -> int:
     others = {}
     with tqdm(total=total, unit="sample", unit_scale=True, desc="simulating", file=sys.stderr) as bar:
         conv = ("conventional",)
-        r0 = study.run_road_study(factory, cfg, params, masses=masses, seats=conv, progress=bar.update)
-        b0 = study.run_bump_study(factory, cfg, params, masses=masses, seats=conv, progress=bar.update)
+        r0 = study.run_road_study(conv_factory, cfg, params, masses=masses, seats=conv, progress=bar.update)
+        b0 = study.run_bump_study(conv_factory, cfg, params, masses=masses, seats=conv, progress=bar.update)
         if args.engine == "env":
             r_pol = rollout.run_road_study(policy, cfg, params, masses=masses, progress=bar.update)
             r = merge(r0, r_pol)
             b = merge(b0, rollout.run_bump_study(policy, cfg, params, masses=masses, progress=bar.update))
         else:
-            nss = ("nss",)
+            nss, factory = ("nss",), controller_factory(policy)
             r = merge(r0, study.run_road_study(factory, cfg, params, masses=masses, seats=nss, progress=bar.update))
             b = merge(b0, study.run_bump_study(factory, cfg, params, masses=masses, seats=nss, progress=bar.update))
         for name in compare:

@@ -62,17 +62,17 @@ class NSSSeatSB3VecEnv(VecEnv):
         cols = {k: v.tolist() if isinstance(v, np.ndarray) else [v] * self.num_envs for k, v in info.items()}
         keys = list(cols)
         rows = zip(*(cols[k] for k in keys), strict=True)
-        infos: list[dict] = [dict(zip(keys, row, strict=True)) for row in rows]  # one column conversion per key
-        for i in np.flatnonzero(done):
+        infos: list[dict] = [  # one column conversion per key; the episode's scenario dict, built at its reset
+            {**dict(zip(keys, row, strict=True)), "scenario": sc}
+            for row, sc in zip(rows, self._scenario_info, strict=True)
+        ]
+        idx = np.flatnonzero(done)
+        for i in idx:
             infos[i]["terminal_observation"] = obs[i].copy()
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-        for i, d in enumerate(infos):
-            d["scenario"] = self._scenario_info[i]
-        idx = np.flatnonzero(done)
+            self.core.reset_plants([i], self._pinned(i, None))
+            self._scenario_info[i] = scenario_info(self.core.scenario[i])
         if idx.size:
-            for i in idx:
-                self.core.reset_plants([i], self._pinned(i, None))
-                self._scenario_info[i] = scenario_info(self.core.scenario[i])
             obs = self.core.observe()
         return obs, reward.astype(np.float32), done, infos
 
