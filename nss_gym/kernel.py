@@ -97,33 +97,6 @@ def _deriv(x, z0, z0d, p0, ps0, m, nss, acc7, bd, bv, bs, jb, c, out):
     out[15] = f / m
 
 
-def _rk4_rest(xi, k1, zm, zb, zd, p0, ps0, m, nss, acc7, bd, bv, bs, jb, c, h, k2, k3, k4, tmp):
-    """RK4 stages 2-4 from the first stage ``k1`` (sim.step for one plant and one sample); ``xi`` in place."""
-    for q in range(16):
-        tmp[q] = xi[q] + 0.5 * h * k1[q]
-    _deriv(tmp, zm, zd, p0, ps0, m, nss, acc7, bd, bv, bs, jb, c, k2)
-    for q in range(16):
-        tmp[q] = xi[q] + 0.5 * h * k2[q]
-    _deriv(tmp, zm, zd, p0, ps0, m, nss, acc7, bd, bv, bs, jb, c, k3)
-    for q in range(16):
-        tmp[q] = xi[q] + h * k3[q]
-    _deriv(tmp, zb, zd, p0, ps0, m, nss, acc7, bd, bv, bs, jb, c, k4)
-    for q in range(16):
-        xi[q] = xi[q] + (h / 6.0) * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q])
-
-
-def _readings(xi, xdot, jb):
-    """Seat travel z_s [m], its rate [m/s] and the floor acceleration [m/s^2] (sim.outputs for one plant)."""
-    zb = 0.0
-    zbd = 0.0
-    floor = 0.0
-    for k in range(7):
-        zb += jb[k] * xi[k]
-        zbd += jb[k] * xi[8 + k]
-        floor += jb[k] * xdot[8 + k]
-    return xi[7] - zb, xi[15] - zbd, floor
-
-
 def _plant_step(i, x, roads, k0, n_sub, fs, pressure, cmd, alpha, sos, fst, mass, ps0, nss,
                 acc7, bd, bv, bs, jb, c, sq, peak, contact, rec_acc, rec_aw, record, obs4):  # fmt: skip
     h = 1.0 / fs
@@ -152,7 +125,17 @@ def _plant_step(i, x, roads, k0, n_sub, fs, pressure, cmd, alpha, sos, fst, mass
             zb[w] = b
             zd[w] = (b - a) * fs
         _deriv(xi, za, zd, p, ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k1)
-        _rk4_rest(xi, k1, zm, zb, zd, p, ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, h, k2, k3, k4, tmp)
+        for q in range(16):
+            tmp[q] = xi[q] + 0.5 * h * k1[q]
+        _deriv(tmp, zm, zd, p, ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k2)
+        for q in range(16):
+            tmp[q] = xi[q] + 0.5 * h * k2[q]
+        _deriv(tmp, zm, zd, p, ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k3)
+        for q in range(16):
+            tmp[q] = xi[q] + h * k3[q]
+        _deriv(tmp, zb, zd, p, ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k4)
+        for q in range(16):
+            xi[q] = xi[q] + (h / 6.0) * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q])
         # streaming Wk (transposed direct form II), input: the seat acceleration at the sample's start
         y = k1[15]
         acc_in = y
@@ -181,9 +164,15 @@ def _plant_step(i, x, roads, k0, n_sub, fs, pressure, cmd, alpha, sos, fst, mass
         za[w] = roads[i, kn, w]
         zd[w] = (roads[i, kn, w] - roads[i, kn - 1, w]) * fs
     _deriv(xi, za, zd, p, ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k1)
-    zs, zsd, floor = _readings(xi, k1, jb)
-    obs4[i, 0] = zs
-    obs4[i, 1] = zsd
+    zbn = 0.0
+    zbdn = 0.0
+    floor = 0.0
+    for k in range(7):
+        zbn += jb[k] * xi[k]
+        zbdn += jb[k] * xi[8 + k]
+        floor += jb[k] * k1[8 + k]
+    obs4[i, 0] = xi[7] - zbn
+    obs4[i, 1] = xi[15] - zbdn
     obs4[i, 2] = k1[15]
     obs4[i, 3] = floor
     sq[i] = s_sq
@@ -232,15 +221,31 @@ def _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, acc7, bd, 
             zm[w] = 0.5 * (a + b)
             zb[w] = b
         _deriv(xi, za, zd, p0[i], ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k1)
-        zs, zsd, floor = _readings(xi, k1, jb)
-        zs_rec[i, k] = zs
-        zsd_rec[i, k] = zsd
+        zbn = 0.0
+        zbdn = 0.0
+        floor = 0.0
+        for q in range(7):
+            zbn += jb[q] * xi[q]
+            zbdn += jb[q] * xi[8 + q]
+            floor += jb[q] * k1[8 + q]
+        zs_rec[i, k] = xi[7] - zbn
+        zsd_rec[i, k] = xi[15] - zbdn
         acc_rec[i, k] = k1[15]
         floor_rec[i, k] = floor
-        stop_rec[i, k] = abs(zs) > lim
+        stop_rec[i, k] = abs(xi[7] - zbn) > lim
         if last:
             break
-        _rk4_rest(xi, k1, zm, zb, zd, p0[i], ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, h, k2, k3, k4, tmp)
+        for q in range(16):
+            tmp[q] = xi[q] + 0.5 * h * k1[q]
+        _deriv(tmp, zm, zd, p0[i], ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k2)
+        for q in range(16):
+            tmp[q] = xi[q] + 0.5 * h * k2[q]
+        _deriv(tmp, zm, zd, p0[i], ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k3)
+        for q in range(16):
+            tmp[q] = xi[q] + h * k3[q]
+        _deriv(tmp, zb, zd, p0[i], ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k4)
+        for q in range(16):
+            xi[q] = xi[q] + (h / 6.0) * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q])
     for q in range(16):
         x0[i, q] = xi[q]
 
@@ -256,8 +261,6 @@ if HAVE_NUMBA:
     _jit = numba.njit(cache=True, fastmath=False)
     _seat_force = _jit(_seat_force)
     _deriv = _jit(_deriv)
-    _rk4_rest = _jit(_rk4_rest)
-    _readings = _jit(_readings)
     _plant_step = _jit(_plant_step)
     control_step_serial = _jit(_control_step_serial)
 
