@@ -192,7 +192,12 @@ def _control_step_serial(x, roads, k0, n_sub, fs, pressure, cmd, alpha, sos, fst
 
 def _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, acc7, bd, bv, bs, jb, c,
                     zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
-    """sim.simulate for one plant at a constant pressure: RK4 over the whole road, observables per sample."""
+    """sim.simulate for one plant at a constant pressure: RK4 over the whole road, observables per sample.
+
+    Its RK4 stages and sensor readings repeat _plant_step's on purpose: factored into shared jitted helpers
+    (even with inline="always") the env step ran 5-25 % slower in A/B timings. tests/test_kernel.py holds both
+    loops to the numpy reference at every step and sample, so the copies cannot drift apart unseen.
+    """
     h = 1.0 / fs
     r = road_index[i]
     n_t = roads.shape[1]
