@@ -1,9 +1,23 @@
-"""A compiled (numba) twin of the env core's control step: the same plant, one fused loop per plant.
+"""A compiled (numba) twin of the plant's RK4 step and of the env core's control step.
 
 The readable reference is :mod:`nss_gym.sim` (RK4 of Eq 7 with the seat force of :mod:`nss_gym.isolator`)
-plus the valve and Wk filter of :mod:`nss_gym.envs.core`. This kernel transcribes that step into scalar code
-so numba can compile it; ``tests/test_kernel.py`` runs both side by side and holds them equal at every step
-of a rollout. Pure numpy stays the fallback when numba is not installed.
+plus the valve, Wk filter, observation and reward of :mod:`nss_gym.envs.core`. ``tests/test_kernel.py`` runs
+both side by side and holds them equal at every step of a rollout. Pure numpy stays the fallback when numba
+is not installed.
+
+**RK4 as linear maps.** The car (Eqs 6-9) is linear; the seat force f(z_s, z_s') is the plant's only
+nonlinearity, and it reads the state only through the seat travel and its rate (Eq 9). So one RK4 step of
+:func:`nss_gym.sim.step` -- the same four stages, the same arithmetic in exact arithmetic -- is
+
+    y_i     = Y_i w + sum_{j<i} y_ij f_j,   f_i = f(y_i),    i = 1..4  (the stage's z_s, z_s'; y_1 = C x)
+    x_{k+1} = M w + sum_i m_i f_i
+
+with ``w = [x_k (16), z0_k (4), z0_k+1 (4)]`` the state and the road samples at both ends of the step (the
+road is linear in between). :func:`rk4_maps` builds Y, M, y_ij and m_i once by running the stages of
+``sim.step`` symbolically, on unit inputs; the compiled loop then does one 24 x 24 matrix product and four
+seat-force evaluations per plant sample, instead of four 16-state derivative evaluations. The maps carry
+the passenger mass only through the seat row of Eq 7 (z_p'' = f / m), so the f-coefficients are stored as
+``car part + (1/m) * seat part`` and combined per plant.
 """
 
 from __future__ import annotations
@@ -19,13 +33,91 @@ try:
 except ImportError:  # pragma: no cover - exercised only without numba
     HAVE_NUMBA = False
 
+N_W = 24  #: inputs of the maps: x (16), z0 at the step's start (4) and end (4)
+#: Rows of the map: x_{k+1} (0-15), stage travel and rate y_2, y_3, y_4 (16-21), floor acceleration (22), unused.
+ROW_Y, ROW_FLOOR = 16, 22
+#: Layout of ``env_step``'s per-plant output row (float64; flags as 0/1).
+OUT_FIELDS = (
+    "reward", "terminated", "truncated", "aw_rms_step_m_s2", "seat_acc_peak_m_s2", "comfort_cost", "aw_sq_sum",
+    "end_stop_cost", "end_stop", "zs_m", "pla_pressure_bar", "pla_command_bar", "guard_active",
+)  # fmt: skip
+#: ``env_step``'s configuration vector (float64), in this order; see :meth:`nss_gym.envs.core.SeatCore`.
+CFG_FIELDS = (
+    "residual", "pa", "pmax", "residual_range_pa", "guard", "guard_travel_mm", "guard_horizon_s",
+    "guard_stiffen_pa", "guard_shock_m_s2", "end_stop_penalty", "travel_penalty", "soft_limit_m", "limit_m",
+    "peak_penalty", "twin", "weighted_obs", "alpha", "max_steps", "fs_hz", "failure_reward",
+)  # fmt: skip
+
+
+def rk4_maps(car, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One RK4 step of Eq 7 (:func:`nss_gym.sim.step`, one substep of ``dt_s``) as linear maps (see the module doc).
+
+    Returns ``(GT, Gf, Gs)``: GT (24 x 24) the map of w, transposed (column r of the rows above is GT[:, r]);
+    Gf and Gs (4 x 24) the coefficients of the stage forces f_1..f_4: the car's part (the seat's reaction on
+    the car, Eq 7) and the part per 1/m (the seat row), so a plant of mass m uses ``Gf + Gs / m``.
+    """
+    n_dof = car.seat_row.shape[0]
+    n = 2 * (n_dof + 1)  # [q, z_p, q', z_p']
+    a = np.zeros((n, n))
+    a[: n // 2, n // 2 :] = np.eye(n // 2)
+    a[n // 2 : n - 1, :n_dof] = car.a[n_dof:, :n_dof]
+    a[n // 2 : n - 1, n // 2 : n - 1] = car.a[n_dof:, n_dof:]
+    b_disp = np.zeros((n, 4))
+    b_vel = np.zeros((n, 4))
+    b_disp[n // 2 : n - 1] = car.b_disp[n_dof:]
+    b_vel[n // 2 : n - 1] = car.b_vel[n_dof:]
+    travel = np.zeros((2, n))  # Eq 9: z_s = z_p - J_b q and its rate
+    travel[0, :n_dof], travel[0, n_dof] = -car.seat_row, 1.0
+    travel[1, n // 2 : n - 1], travel[1, n - 1] = -car.seat_row, 1.0
+    h, fs = dt_s, 1.0 / dt_s
+    n_in = N_W + 4
+
+    def unit(lo: int, k: int) -> np.ndarray:
+        u = np.zeros((k, n_in))
+        u[:, lo : lo + k] = np.eye(k)
+        return u
+
+    x0, za, zb = unit(0, n), unit(n, 4), unit(n + 4, 4)
+    f = [unit(N_W + i, 1) for i in range(4)]
+    zd = (zb - za) * fs  # the road's rate over the step (sim.step)
+    zm = za + (zb - za) * 0.5
+
+    def maps(e: np.ndarray) -> np.ndarray:
+        def deriv(x, z0, fi):  # sim.derivatives with the seat force as an input
+            return a @ x + b_disp @ z0 + b_vel @ zd + e[:, None] @ fi
+
+        k1 = deriv(x0, za, f[0])
+        x2 = x0 + 0.5 * h * k1
+        k2 = deriv(x2, zm, f[1])
+        x3 = x0 + 0.5 * h * k2
+        k3 = deriv(x3, zm, f[2])
+        x4 = x0 + h * k3
+        k4 = deriv(x4, zb, f[3])
+        rows = np.zeros((N_W, n_in))
+        rows[:n] = x0 + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        rows[ROW_Y : ROW_Y + 6] = np.concatenate([travel @ x2, travel @ x3, travel @ x4])
+        rows[ROW_FLOOR] = car.seat_row @ k1[n // 2 : n - 1]  # the cabin floor under the seat, at the step's start
+        return rows
+
+    e_car = np.zeros(n)
+    e_car[n // 2 : n - 1] = car.b_seat[n_dof:]
+    e_seat = np.zeros(n)
+    e_seat[n - 1] = 1.0
+    car_part, seat_part = maps(e_car), maps(e_seat)
+    return (
+        np.ascontiguousarray(car_part[:, :N_W].T),
+        np.ascontiguousarray(car_part[:, N_W:].T),
+        np.ascontiguousarray(seat_part[:, N_W:].T),
+    )
+
 
 def pack(plant) -> tuple[np.ndarray, ...]:
-    """The kernel's constants for a :class:`nss_gym.sim.Plant`: car matrices and seat scalars (SI)."""
+    """The kernel's constants for a :class:`nss_gym.sim.Plant`: the RK4 maps, J_b and the seat scalars (SI)."""
     p = plant.params
+    if p.substeps != 1:
+        raise ValueError(f"the kernel integrates one RK4 step per plant sample: substeps must be 1, got {p.substeps}")
     iso, a, pla, es, conv = p.isolator, p.isolator.air_spring, p.isolator.pla, p.isolator.end_stop, p.conventional
     two_pi_f = 2.0 * math.pi * iso.damping_frequency_hz
-    car = plant.car
     seat = np.array(
         [
             a.area_m2, a.area_slope_per_m, a.area_curvature_per_m2, a.volume_m3, a.polytropic_index,
@@ -37,14 +129,8 @@ def pack(plant) -> tuple[np.ndarray, ...]:
             conv.stiffness_n_per_m, conv.damping_n_s_per_m,
         ]
     )  # fmt: skip
-    return (
-        np.ascontiguousarray(car.a[7:]),  # (7, 14) accelerations from [q, q']
-        np.ascontiguousarray(car.b_disp[7:]),
-        np.ascontiguousarray(car.b_vel[7:]),
-        np.ascontiguousarray(car.b_seat[7:]),
-        np.ascontiguousarray(car.seat_row),
-        seat,
-    )
+    gt, gf, gs = rk4_maps(plant.car, p.dt_s)
+    return gt, gf, gs, np.ascontiguousarray(plant.car.seat_row, dtype=float), seat
 
 
 def _seat_force(zs, zsd, p0, ps0, m, nss, c):
@@ -76,69 +162,93 @@ def _seat_force(zs, zsd, p0, ps0, m, nss, c):
     return f
 
 
-def _deriv(x, z0, z0d, p0, ps0, m, nss, acc7, bd, bv, bs, jb, c, out):
-    zb = 0.0
-    zbd = 0.0
-    for k in range(7):
-        zb += jb[k] * x[k]
-        zbd += jb[k] * x[8 + k]
-    zs = x[7] - zb
-    zsd = x[15] - zbd
-    f = _seat_force(zs, zsd, p0, ps0, m, nss, c)
-    for k in range(7):
-        out[k] = x[8 + k]
-        acc = bs[k] * f
-        for j in range(7):
-            acc += acc7[k, j] * x[j] + acc7[k, 7 + j] * x[8 + j]
-        for w in range(4):
-            acc += bd[k, w] * z0[w] + bv[k, w] * z0d[w]
-        out[8 + k] = acc
-    out[7] = x[15]
-    out[15] = f / m
+def _force_coefficients(gf, gs, m):
+    """The stage-force coefficients of a plant of mass ``m`` [kg]: Gf + Gs / m (4 x 24)."""
+    inv_m = 1.0 / m
+    out = np.empty((4, N_W))
+    for q in range(4):
+        for r in range(N_W):
+            out[q, r] = gf[q, r] + inv_m * gs[q, r]
+    return out
 
 
-def _plant_step(i, x, roads, k0, n_sub, fs, pressure, cmd, alpha, sos, fst, mass, ps0, nss,
-                acc7, bd, bv, bs, jb, c, sq, peak, contact, rec_acc, rec_aw, record, obs4):  # fmt: skip
-    h = 1.0 / fs
-    xi = x[i].copy()
-    k1 = np.empty(16)
-    k2 = np.empty(16)
-    k3 = np.empty(16)
-    k4 = np.empty(16)
-    tmp = np.empty(16)
-    za = np.empty(4)
-    zm = np.empty(4)
-    zb = np.empty(4)
-    zd = np.empty(4)
+def _rk4_sample(w, o, gt, fc, p, ps0, m, nss, jb, c):
+    """One RK4 step of one plant by the maps: ``w`` = [x, z0_k, z0_k+1] in, x_{k+1} written to w[:16].
+
+    Returns f_1, the seat force at the step's start; o[ROW_FLOOR] + fc[0, ROW_FLOOR] f_1 is then the floor
+    acceleration there.
+    """
+    for r in range(N_W):
+        o[r] = 0.0
+    for q in range(N_W):
+        wq = w[q]
+        for r in range(N_W):
+            o[r] += gt[q, r] * wq
+    zs = w[7]
+    zsd = w[15]
+    for q in range(7):
+        zs -= jb[q] * w[q]
+        zsd -= jb[q] * w[8 + q]
+    f1 = _seat_force(zs, zsd, p, ps0, m, nss, c)
+    f2 = _seat_force(o[16] + fc[0, 16] * f1, o[17] + fc[0, 17] * f1, p, ps0, m, nss, c)
+    f3 = _seat_force(
+        o[18] + fc[0, 18] * f1 + fc[1, 18] * f2, o[19] + fc[0, 19] * f1 + fc[1, 19] * f2, p, ps0, m, nss, c
+    )
+    f4 = _seat_force(
+        o[20] + fc[0, 20] * f1 + fc[1, 20] * f2 + fc[2, 20] * f3,
+        o[21] + fc[0, 21] * f1 + fc[1, 21] * f2 + fc[2, 21] * f3,
+        p, ps0, m, nss, c,
+    )  # fmt: skip
+    for r in range(16):
+        w[r] = o[r] + fc[0, r] * f1 + fc[1, r] * f2 + fc[2, r] * f3 + fc[3, r] * f4
+    return f1
+
+
+def _readings(w, o, gt, fc, z_now, z_prev, p, ps0, m, nss, jb, c, out4):
+    """What the sensors read at state w[:16] on road sample ``z_now`` (rate from ``z_prev``): z_s, z_s', z_p'',
+    floor acceleration (SeatCore's observation; sim.outputs). Overwrites w[16:] and o."""
+    for q in range(4):
+        w[16 + q] = z_now[q]
+        w[20 + q] = 2.0 * z_now[q] - z_prev[q]  # so the map's road rate is (z_now - z_prev) * fs
+    acc_floor = 0.0
+    for q in range(N_W):
+        acc_floor += gt[q, ROW_FLOOR] * w[q]
+    zs = w[7]
+    zsd = w[15]
+    for q in range(7):
+        zs -= jb[q] * w[q]
+        zsd -= jb[q] * w[8 + q]
+    f = _seat_force(zs, zsd, p, ps0, m, nss, c)
+    out4[0] = zs
+    out4[1] = zsd
+    out4[2] = f / m
+    out4[3] = acc_floor + fc[0, ROW_FLOOR] * f
+
+
+def _env_plant(i, x, roads, k0, n_sub, pressure, cmd, sos, fst, mass, ps0, nss, gt, gf, gs, jb, c, alpha,
+               rec_acc, rec_aw, record, out4):  # fmt: skip
+    """Plant i over one control step (the valve, RK4 and Wk per sample). Returns (sum a_w^2, peak |z_p''|,
+    samples on an end stop, a_w); the sensors' readings at the new state go to out4."""
+    fc = _force_coefficients(gf, gs, mass[i])
+    w = np.empty(N_W)
+    o = np.empty(N_W)
+    for q in range(16):
+        w[q] = x[i, q]
     p = pressure[i]
+    m = mass[i]
     lim = c[17]
     s_sq = 0.0
     s_peak = 0.0
     s_contact = 0.0
+    y = 0.0
     for j in range(n_sub):
-        p += alpha * (cmd[i] - p)
-        for w in range(4):
-            a = roads[i, k0 + j, w]
-            b = roads[i, k0 + j + 1, w]
-            za[w] = a
-            zm[w] = 0.5 * (a + b)
-            zb[w] = b
-            zd[w] = (b - a) * fs
-        _deriv(xi, za, zd, p, ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k1)
-        for q in range(16):
-            tmp[q] = xi[q] + 0.5 * h * k1[q]
-        _deriv(tmp, zm, zd, p, ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k2)
-        for q in range(16):
-            tmp[q] = xi[q] + 0.5 * h * k2[q]
-        _deriv(tmp, zm, zd, p, ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k3)
-        for q in range(16):
-            tmp[q] = xi[q] + h * k3[q]
-        _deriv(tmp, zb, zd, p, ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k4)
-        for q in range(16):
-            xi[q] = xi[q] + (h / 6.0) * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q])
-        # streaming Wk (transposed direct form II), input: the seat acceleration at the sample's start
-        y = k1[15]
-        acc_in = y
+        p += alpha * (cmd - p)
+        for q in range(4):
+            w[16 + q] = roads[i, k0 + j, q]
+            w[20 + q] = roads[i, k0 + j + 1, q]
+        acc_in = _rk4_sample(w, o, gt, fc, p, ps0[i], m, nss[i], jb, c) / m  # z_p'' at the sample's start
+        # streaming Wk (transposed direct form II, comfort.StreamingFilter)
+        y = acc_in
         for s in range(sos.shape[0]):
             out = sos[s, 0] * y + fst[s, 0, i]
             fst[s, 0, i] = sos[s, 1] * y - sos[s, 4] * out + fst[s, 1, i]
@@ -147,149 +257,201 @@ def _plant_step(i, x, roads, k0, n_sub, fs, pressure, cmd, alpha, sos, fst, mass
         s_sq += y * y
         if abs(acc_in) > s_peak:
             s_peak = abs(acc_in)
-        zbn = 0.0
-        for k in range(7):
-            zbn += jb[k] * xi[k]
-        if abs(xi[7] - zbn) > lim:
+        zs = w[7]
+        for q in range(7):
+            zs -= jb[q] * w[q]
+        if abs(zs) > lim:
             s_contact += 1.0
         if record:
             rec_acc[i, j] = acc_in
             rec_aw[i, j] = y
     for q in range(16):
-        x[i, q] = xi[q]
+        x[i, q] = w[q]
     pressure[i] = p
-    # what the sensors read at the new state (SeatCore.observe): derivative with the next road sample
     kn = k0 + n_sub
-    for w in range(4):
-        za[w] = roads[i, kn, w]
-        zd[w] = (roads[i, kn, w] - roads[i, kn - 1, w]) * fs
-    _deriv(xi, za, zd, p, ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k1)
-    zbn = 0.0
-    zbdn = 0.0
-    floor = 0.0
-    for k in range(7):
-        zbn += jb[k] * xi[k]
-        zbdn += jb[k] * xi[8 + k]
-        floor += jb[k] * k1[8 + k]
-    obs4[i, 0] = xi[7] - zbn
-    obs4[i, 1] = xi[15] - zbdn
-    obs4[i, 2] = k1[15]
-    obs4[i, 3] = floor
-    sq[i] = s_sq
-    peak[i] = s_peak
-    contact[i] = s_contact
-    return y
+    _readings(w, o, gt, fc, roads[i, kn], roads[i, kn - 1], p, ps0[i], m, nss[i], jb, c, out4)
+    return s_sq, s_peak, s_contact, y
 
 
-def _control_step_serial(x, roads, k0, n_sub, fs, pressure, cmd, alpha, sos, fst, mass, ps0, nss,
-                         acc7, bd, bv, bs, jb, c, sq, peak, contact, aw, rec_acc, rec_aw, record, active,
-                         obs4):  # fmt: skip
-    for i in range(x.shape[0]):
+def _env_row(i, action, active, x, roads, steps, n_sub, pressure, sos, fst, aw, mass, ps0, nss, p_opt, a_ref,
+             sensors, noise, twin_sq, twin_peak, trace, trace_pos, gt, gf, gs, jb, c, cfg, lo, hi, obs, out,
+             rec_acc, rec_aw, record):  # fmt: skip
+    """SeatCore.step for plant i: command, plant step, observation, reward and info row (OUT_FIELDS)."""
+    d = obs.shape[1]
+    if not active[i]:  # just reset: its observation is the one taken at the reset
+        for q in range(d):
+            obs[i, q] = sensors[i, q]
+        return
+    pa, pmax = cfg[1], cfg[2]
+    a = min(max(action[i], -1.0), 1.0)
+    guard_active = 0.0
+    if cfg[0] != 0.0:  # residual: the passive optimum + a * residual range
+        p = p_opt[i] + a * cfg[3]
+        if cfg[4] != 0.0:  # the guard, on the sensors' last readings (float32, as SeatCore.guarded)
+            zs_mm, zs_dot, floor = sensors[i, 0], sensors[i, 1], sensors[i, 3]
+            ahead = zs_mm + np.float32(1e3) * zs_dot * np.float32(cfg[6])
+            outward = abs(ahead) > np.float32(cfg[5]) and zs_mm * zs_dot > 0
+            if outward:
+                p = min(p, p_opt[i] - cfg[7])
+            shock = abs(floor) > np.float32(cfg[8])
+            if shock:
+                p = p_opt[i]
+            guard_active = 1.0 if (outward or shock) else 0.0
+        p = min(max(p, pa), pmax)
+    else:
+        p = pa + 0.5 * (a + 1.0) * (pmax - pa)
+    out4 = np.empty(4)
+    sq, peak, contact, y = _env_plant(i, x, roads, steps[i] * n_sub, n_sub, pressure, p, sos, fst, mass, ps0, nss,
+                                      gt, gf, gs, jb, c, cfg[16], rec_acc, rec_aw, record, out4)  # fmt: skip
+    aw[i] = y
+    steps[i] += 1
+    trace[i, trace_pos] = y
+    # the observation (sim.OBS_FIELDS units), float32, and the failure check (SeatCore.step)
+    vals = np.empty(d)
+    vals[0] = out4[0] * 1e3
+    vals[1] = out4[1]
+    vals[2] = out4[2]
+    vals[3] = out4[3]
+    vals[4] = pressure[i] / 1e5
+    vals[5] = ps0[i] / 1e5
+    if d > 6:
+        vals[6] = y
+    failed = False
+    for q in range(16):
+        if not math.isfinite(x[i, q]):
+            failed = True
+    for q in range(d):
+        v = np.float32(vals[q] + noise[i, q])
+        if not (v >= lo[q] and v <= hi[q]):
+            failed = True
+        obs[i, q] = v
+    if failed:  # report it with a finite, in-bounds observation
+        for q in range(d):
+            v = obs[i, q]
+            if math.isnan(v):
+                v = np.float32(0.0)
+            obs[i, q] = min(max(v, lo[q]), hi[q])
+    for q in range(d):
+        sensors[i, q] = obs[i, q]
+    # the reward
+    comfort = (sq - twin_sq[i] if cfg[14] != 0.0 else sq) / n_sub / a_ref[i] ** 2
+    stop = cfg[9] * contact / n_sub
+    if cfg[10] > 0:
+        excess = max(abs(out4[0]) - cfg[11], 0.0) / (cfg[12] - cfg[11])
+        stop = stop + cfg[10] * excess**2
+    if cfg[13] > 0:
+        stop = stop + cfg[13] * max(peak - twin_peak[i], 0.0) / a_ref[i]
+    reward = cfg[19] if failed else -(comfort + stop)
+    vals_out = (reward, 1.0 if failed else 0.0, 1.0 if steps[i] >= cfg[17] else 0.0, math.sqrt(sq / n_sub),
+                peak, comfort, sq, stop, 1.0 if contact > 0 else 0.0, out4[0], pressure[i] / 1e5, p / 1e5,
+                guard_active)  # fmt: skip
+    for k in range(len(vals_out)):
+        out[i, k] = vals_out[k]
+
+
+def _env_check(action, active, steps, max_steps):
+    """0 if every active plant can step; 1 if an action is not finite; 2 if a plant is past its episode's end."""
+    for i in range(action.shape[0]):
         if active[i]:
-            aw[i] = _plant_step(i, x, roads, k0[i], n_sub, fs, pressure, cmd, alpha, sos, fst, mass, ps0, nss,
-                                acc7, bd, bv, bs, jb, c, sq, peak, contact, rec_acc, rec_aw, record, obs4)  # fmt: skip
+            if not math.isfinite(action[i]):
+                return 1
+            if steps[i] >= max_steps:
+                return 2
+    return 0
 
 
-def _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, acc7, bd, bv, bs, jb, c,
+def _env_step_serial(action, active, x, roads, steps, n_sub, pressure, sos, fst, aw, mass, ps0, nss, p_opt, a_ref,
+                     sensors, noise, twin_sq, twin_peak, trace, trace_pos, gt, gf, gs, jb, c, cfg, lo, hi, obs, out,
+                     rec_acc, rec_aw, record):  # fmt: skip
+    status = _env_check(action, active, steps, cfg[17])
+    if status:
+        return status
+    for i in range(action.shape[0]):
+        _env_row(i, action, active, x, roads, steps, n_sub, pressure, sos, fst, aw, mass, ps0, nss, p_opt, a_ref,
+                 sensors, noise, twin_sq, twin_peak, trace, trace_pos, gt, gf, gs, jb, c, cfg, lo, hi, obs, out,
+                 rec_acc, rec_aw, record)  # fmt: skip
+    return 0
+
+
+def _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, jb, c,
                     zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
-    """sim.simulate for one plant at a constant pressure: RK4 over the whole road, observables per sample.
-
-    Its RK4 stages and sensor readings repeat _plant_step's on purpose: factored into shared jitted helpers
-    (even with inline="always") the env step ran 5-25 % slower in A/B timings. tests/test_kernel.py holds both
-    loops to the numpy reference at every step and sample, so the copies cannot drift apart unseen.
-    """
-    h = 1.0 / fs
+    """sim.simulate for one plant at a constant pressure: RK4 over the whole road, observables per sample."""
     r = road_index[i]
     n_t = roads.shape[1]
-    xi = x0[i].copy()
-    k1 = np.empty(16)
-    k2 = np.empty(16)
-    k3 = np.empty(16)
-    k4 = np.empty(16)
-    tmp = np.empty(16)
-    za = np.empty(4)
-    zm = np.empty(4)
-    zb = np.empty(4)
-    zd = np.empty(4)
+    fc = _force_coefficients(gf, gs, mass[i])
+    w = np.empty(N_W)
+    o = np.empty(N_W)
+    out4 = np.empty(4)
+    m = mass[i]
     lim = c[17]
-    for k in range(n_t):
-        last = k + 1 >= n_t
-        for w in range(4):
-            a = roads[r, k, w]
-            if last:
-                zd[w] = (a - roads[r, k - 1, w]) * fs
-                b = a
-            else:
-                b = roads[r, k + 1, w]
-                zd[w] = (b - a) * fs
-            za[w] = a
-            zm[w] = 0.5 * (a + b)
-            zb[w] = b
-        _deriv(xi, za, zd, p0[i], ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k1)
-        zbn = 0.0
-        zbdn = 0.0
-        floor = 0.0
-        for q in range(7):
-            zbn += jb[q] * xi[q]
-            zbdn += jb[q] * xi[8 + q]
-            floor += jb[q] * k1[8 + q]
-        zs_rec[i, k] = xi[7] - zbn
-        zsd_rec[i, k] = xi[15] - zbdn
-        acc_rec[i, k] = k1[15]
-        floor_rec[i, k] = floor
-        stop_rec[i, k] = abs(xi[7] - zbn) > lim
-        if last:
-            break
-        for q in range(16):
-            tmp[q] = xi[q] + 0.5 * h * k1[q]
-        _deriv(tmp, zm, zd, p0[i], ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k2)
-        for q in range(16):
-            tmp[q] = xi[q] + 0.5 * h * k2[q]
-        _deriv(tmp, zm, zd, p0[i], ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k3)
-        for q in range(16):
-            tmp[q] = xi[q] + h * k3[q]
-        _deriv(tmp, zb, zd, p0[i], ps0[i], mass[i], nss[i], acc7, bd, bv, bs, jb, c, k4)
-        for q in range(16):
-            xi[q] = xi[q] + (h / 6.0) * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q])
     for q in range(16):
-        x0[i, q] = xi[q]
+        w[q] = x0[i, q]
+    for k in range(n_t):
+        if k + 1 >= n_t:  # the last sample: its readings only (the road's rate from the sample before)
+            _readings(w, o, gt, fc, roads[r, k], roads[r, k - 1], p0[i], ps0[i], m, nss[i], jb, c, out4)
+            zs_rec[i, k], zsd_rec[i, k], acc_rec[i, k], floor_rec[i, k] = out4[0], out4[1], out4[2], out4[3]
+            stop_rec[i, k] = abs(out4[0]) > lim
+            break
+        for q in range(4):
+            w[16 + q] = roads[r, k, q]
+            w[20 + q] = roads[r, k + 1, q]
+        zs = w[7]
+        zsd = w[15]
+        for q in range(7):
+            zs -= jb[q] * w[q]
+            zsd -= jb[q] * w[8 + q]
+        zs_rec[i, k] = zs
+        zsd_rec[i, k] = zsd
+        stop_rec[i, k] = abs(zs) > lim
+        f1 = _rk4_sample(w, o, gt, fc, p0[i], ps0[i], m, nss[i], jb, c)
+        acc_rec[i, k] = f1 / m
+        floor_rec[i, k] = o[ROW_FLOOR] + fc[0, ROW_FLOOR] * f1
+    for q in range(16):
+        x0[i, q] = w[q]
 
 
-def _simulate_serial(x0, roads, road_index, p0, fs, ps0, mass, nss, acc7, bd, bv, bs, jb, c,
+def _simulate_serial(x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, jb, c,
                      zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
     for i in range(x0.shape[0]):
-        _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, acc7, bd, bv, bs, jb, c,
+        _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, jb, c,
                         zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec)  # fmt: skip
 
 
 if HAVE_NUMBA:
-    _jit = numba.njit(cache=True, fastmath=False)
+    _jit = numba.njit(cache=True)
     _seat_force = _jit(_seat_force)
-    _deriv = _jit(_deriv)
-    _plant_step = _jit(_plant_step)
-    control_step_serial = _jit(_control_step_serial)
+    _force_coefficients = _jit(_force_coefficients)
+    _rk4_sample = _jit(_rk4_sample)
+    _readings = _jit(_readings)
+    _env_plant = _jit(_env_plant)
+    _env_row = _jit(_env_row)
+    _env_check = _jit(_env_check)
+    env_step_serial = _jit(_env_step_serial)
 
     @numba.njit(cache=True, parallel=True)
-    def control_step_parallel(x, roads, k0, n_sub, fs, pressure, cmd, alpha, sos, fst, mass, ps0, nss,
-                              acc7, bd, bv, bs, jb, c, sq, peak, contact, aw, rec_acc, rec_aw, record,
-                              active, obs4):  # fmt: skip
-        for i in numba.prange(x.shape[0]):
-            if active[i]:
-                aw[i] = _plant_step(i, x, roads, k0[i], n_sub, fs, pressure, cmd, alpha, sos, fst, mass, ps0, nss,
-                                    acc7, bd, bv, bs, jb, c, sq, peak, contact, rec_acc, rec_aw, record,
-                                    obs4)  # fmt: skip
+    def env_step_parallel(action, active, x, roads, steps, n_sub, pressure, sos, fst, aw, mass, ps0, nss, p_opt,
+                          a_ref, sensors, noise, twin_sq, twin_peak, trace, trace_pos, gt, gf, gs, jb, c, cfg, lo, hi,
+                          obs, out, rec_acc, rec_aw, record):  # fmt: skip
+        status = _env_check(action, active, steps, cfg[17])
+        if status:
+            return status
+        for i in numba.prange(action.shape[0]):
+            _env_row(i, action, active, x, roads, steps, n_sub, pressure, sos, fst, aw, mass, ps0, nss, p_opt, a_ref,
+                     sensors, noise, twin_sq, twin_peak, trace, trace_pos, gt, gf, gs, jb, c, cfg, lo, hi, obs, out,
+                     rec_acc, rec_aw, record)  # fmt: skip
+        return 0
 
     _simulate_plant = _jit(_simulate_plant)
     simulate_serial = _jit(_simulate_serial)
 
     @numba.njit(cache=True, parallel=True)
-    def simulate_parallel(x0, roads, road_index, p0, fs, ps0, mass, nss, acc7, bd, bv, bs, jb, c,
+    def simulate_parallel(x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, jb, c,
                           zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
         for i in numba.prange(x0.shape[0]):
-            _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, acc7, bd, bv, bs, jb, c,
+            _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, jb, c,
                             zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec)  # fmt: skip
 else:  # pragma: no cover
-    control_step_serial = control_step_parallel = simulate_serial = simulate_parallel = None
+    env_step_serial = env_step_parallel = simulate_serial = simulate_parallel = None
 
 #: Batches at least this large use the multi-threaded kernel (below it, threading costs more than it gives).
 PARALLEL_FROM = 64

@@ -129,15 +129,11 @@ def wheel_inputs_from_tracks(tracks: np.ndarray, dx: float, n_steps: int, wheelb
     if grid[-1] < x[-1] + wheelbase_m:
         raise ValueError("tracks too short for n_steps plus the wheelbase")
     left, right = tracks[0], tracks[1]
-    return np.stack(
-        [
-            np.interp(x + wheelbase_m, grid, left),
-            np.interp(x + wheelbase_m, grid, right),
-            np.interp(x, grid, left),
-            np.interp(x, grid, right),
-        ],
-        axis=-1,
-    )
+    out = np.empty((n_steps, 4))
+    out[:, 0] = np.interp(x + wheelbase_m, grid, left)
+    out[:, 1] = np.interp(x + wheelbase_m, grid, right)
+    out[:, 2:] = tracks[:, :n_steps].T  # the rear wheels sit on the grid points (what np.interp returns there)
+    return out
 
 
 def random_road(

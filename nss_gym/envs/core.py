@@ -218,18 +218,29 @@ def check_options(options: dict | None, cfg: EnvConfig) -> dict:
 
 
 class SeatCore:
-    """N NSS seats, each with its own scenario, road, valve and Wk filter."""
+    """N NSS seats, each with its own scenario, road, valve and Wk filter.
 
-    def __init__(self, n: int, cfg: EnvConfig):
+    Two backends step it, held equal by ``tests/test_kernel.py``: the readable numpy reference
+    (:meth:`_advance_numpy`, on :func:`nss_gym.sim.step`) and its compiled twin
+    (:func:`nss_gym.kernel.env_step_serial`), which does the command, the plant, the observation and the reward
+    in one call.
+    """
+
+    def __init__(self, n: int, cfg: EnvConfig, *, eager_optimum: bool = False):
         self.n, self.cfg = int(n), cfg
         p = cfg.plant
         iso = p.isolator
         self.pa = iso.ambient_pressure_pa
         self.pmax = cfg.max_pressure_bar * BAR
+        self.residual_range_pa = cfg.residual_range_bar * BAR
         self.alpha = 1.0 - math.exp(-p.dt_s / cfg.valve_time_constant_s)  # exact first-order lag per sample
         self.mass = np.full(self.n, 75.0)
         self.ps0 = np.array([levelling_pressure_pa(75.0, iso)] * self.n)
-        self.p_opt = np.full(self.n, optimum_pressure_pa(75.0, iso))  # the passive optimum per plant [Pa abs]
+        #: the passive optimum per plant [Pa abs]: solved at reset where the step needs it (residual actions, the
+        #: passive twin), else on first use of :attr:`p_opt` (a Newton solve per new mass, Eqs 14-15)
+        self._p_opt = np.full(self.n, optimum_pressure_pa(75.0, iso))
+        self._p_opt_stale = np.zeros(self.n, dtype=bool)
+        self._eager_optimum = eager_optimum or cfg.action_mode == "residual"
         self.a_ref = np.full(self.n, cfg.reward_reference_m_s2)  # the reward's a_ref per plant [m/s^2]
         self.plant = Plant(
             params=p, batch=Batch(self.mass, np.ones(self.n, dtype=bool), self.ps0), car=build_car(p.car, p.mount)
@@ -244,21 +255,34 @@ class SeatCore:
         self.scenario = [dict() for _ in range(self.n)]
         self.rngs: list[np.random.Generator | None] = [None] * self.n
         self._rows = np.arange(self.n)
-        self._sensors = np.zeros((self.n, cfg.obs_dim), dtype=np.float32)  # the last observation
-        self.guard_active = np.zeros(self.n, dtype=bool)
+        self._all = np.ones(self.n, dtype=bool)
+        self._zeros = np.zeros(self.n)
+        self._sensors = np.zeros((self.n, cfg.obs_dim), dtype=np.float32)  # the last observation of each plant
+        self._no_noise = np.zeros((self.n, cfg.obs_dim))
         #: ``reward_baseline="passive"``: the same plants on the same roads at the fixed optimum pressure
         self.twin = None
         if cfg.reward_baseline == "passive":
             from dataclasses import replace
 
             self.twin = SeatCore(
-                self.n, replace(cfg, reward_baseline="none", peak_penalty=0.0, sensor_noise=False, guard=False)
+                self.n,
+                replace(cfg, reward_baseline="none", peak_penalty=0.0, sensor_noise=False, guard=False),
+                eager_optimum=True,
             )
         self.use_kernel = cfg.backend == "numba" or (cfg.backend == "auto" and kernel.HAVE_NUMBA)
         self._packed = kernel.pack(self.plant)
+        lim = iso.end_stop.travel_limit_m
+        cfg_values = {
+            "residual": cfg.action_mode == "residual", "pa": self.pa, "pmax": self.pmax,
+            "residual_range_pa": self.residual_range_pa, "guard": cfg.guard, "guard_travel_mm": cfg.guard_travel_mm,
+            "guard_horizon_s": cfg.guard_horizon_s, "guard_stiffen_pa": cfg.guard_stiffen_bar * BAR,
+            "guard_shock_m_s2": cfg.guard_shock_m_s2, "end_stop_penalty": cfg.end_stop_penalty,
+            "travel_penalty": cfg.travel_penalty, "soft_limit_m": 1e-3 * cfg.travel_soft_limit_mm, "limit_m": lim,
+            "peak_penalty": cfg.peak_penalty, "twin": self.twin is not None, "weighted_obs": cfg.weighted_obs,
+            "alpha": self.alpha, "max_steps": cfg.max_episode_steps, "fs_hz": p.fs_hz, "failure_reward": FAILURE_REWARD,
+        }  # fmt: skip
+        self._cfg_vector = np.array([float(cfg_values[k]) for k in kernel.CFG_FIELDS])
         self._obs_lo, self._obs_hi = cfg.obs_bounds()  # fixed for the env's life: not rebuilt every step
-        self._obs4 = np.zeros((self.n, 4))  # the kernel's sensor readings after its step: z_s, z_s', z_p'', z_b''
-        self._obs4_valid = np.zeros(self.n, dtype=bool)
         self._trace = np.zeros((self.n, 250))  # ring buffer: the last 250 steps of a_w, for rendering
         self._trace_pos = 0
         #: When True, ``step`` keeps the step's per-sample seat acceleration and a_w in ``samples``.
@@ -267,6 +291,15 @@ class SeatCore:
             "seat_acc_m_s2": np.zeros((self.n, cfg.samples_per_step)),
             "aw_m_s2": np.zeros((self.n, cfg.samples_per_step)),
         }
+
+    @property
+    def p_opt(self) -> np.ndarray:
+        """The passive optimum PLA pressure for each plant's passenger (Eqs 14-15) [Pa abs]."""
+        if self._p_opt_stale.any():
+            for i in np.flatnonzero(self._p_opt_stale):
+                self._p_opt[i] = optimum_pressure_pa(float(self.mass[i]), self.cfg.plant.isolator)
+            self._p_opt_stale[:] = False
+        return self._p_opt
 
     # --- scenarios -----------------------------------------------------------------
     def draw_scenario(self, rng: np.random.Generator, options: dict) -> dict:
@@ -310,31 +343,37 @@ class SeatCore:
         return z[: self.n_samples]
 
     def reset_plants(self, idx, options: dict | None = None) -> None:
-        """Reset plants ``idx`` (array of indices), drawing from their own generators."""
+        """Reset plants ``idx`` (array of indices), drawing from their own generators, and take their first
+        observation (what :meth:`observe` returns for them until they step)."""
         opts = check_options(options, self.cfg)
-        for i in np.atleast_1d(idx):
+        idx = np.atleast_1d(idx)
+        for i in idx:
             rng = self.rngs[i]
             if rng is None:
                 raise RuntimeError("seed the plant's generator before resetting it")
             sc = self.draw_scenario(rng, opts)
             self._start(i, sc, self.make_road(sc))
-        self.filter.reset(np.isin(self._rows, np.atleast_1d(idx)))
+        self._started(idx)
         if self.twin is not None:  # the passive twin starts the same episode on the same road
             self.twin.start_like(self, idx)
 
     def start_like(self, other: SeatCore, idx) -> None:
         """Start plants ``idx`` on ``other``'s scenarios and roads (the passive twin of ``reward_baseline``)."""
-        for i in np.atleast_1d(idx):
+        idx = np.atleast_1d(idx)
+        for i in idx:
             self._start(i, other.scenario[i], other.roads[i])
-        self.filter.reset(np.isin(self._rows, np.atleast_1d(idx)))
+        self._started(idx)
 
     def _start(self, i: int, sc: dict, road_i: np.ndarray) -> None:
-        """Plant ``i`` at rest at the start of scenario ``sc`` on road ``road_i`` (the caller resets the filter)."""
+        """Plant ``i`` at rest at the start of scenario ``sc`` on road ``road_i`` (then :meth:`_started`)."""
         iso = self.cfg.plant.isolator
         self.scenario[i] = sc
         self.mass[i] = sc["mass_kg"]
         self.ps0[i] = levelling_pressure_pa(sc["mass_kg"], iso)
-        self.p_opt[i] = optimum_pressure_pa(sc["mass_kg"], iso)
+        if self._eager_optimum:
+            self._p_opt[i] = optimum_pressure_pa(sc["mass_kg"], iso)
+        else:
+            self._p_opt_stale[i] = True
         if self.cfg.reward_per_road:
             self.a_ref[i] = ROAD_REFERENCE_M_S2[sc["road_class"]]
         self.roads[i] = road_i
@@ -342,8 +381,15 @@ class SeatCore:
         self.pressure[i] = self.pa  # the PLAs start vented; the valve fills them
         self.steps[i] = 0
         self.aw[i] = 0.0
-        self._obs4_valid[i] = False
         self._trace[i] = 0.0
+
+    def _started(self, idx: np.ndarray) -> None:
+        """After :meth:`_start` of plants ``idx``: their Wk filters at rest and their first observation."""
+        mask = np.isin(self._rows, idx)
+        self.filter.reset(mask)
+        zs, zs_dot, acc, floor = self._readings()
+        obs = self._observation(zs, zs_dot, acc, floor, self._draw_noise(mask))
+        self._sensors[mask] = obs[mask]
 
     # --- stepping ------------------------------------------------------------------
     def command_pa(self, action) -> np.ndarray:
@@ -356,15 +402,19 @@ class SeatCore:
         a = np.asarray(action, dtype=np.float64).reshape(self.n, -1)[:, 0]
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {action!r}")
-        a = np.clip(a, -1.0, 1.0)
-        if self.cfg.action_mode == "residual":
-            p = self.p_opt + a * self.cfg.residual_range_bar * BAR
-            if self.cfg.guard:
-                p = self.guarded(p)
-            return np.clip(p, self.pa, self.pmax)
-        return self.pa + 0.5 * (a + 1.0) * (self.pmax - self.pa)
+        return self._command(np.clip(a, -1.0, 1.0))[0]
 
-    def guarded(self, p: np.ndarray) -> np.ndarray:
+    def _command(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(command [Pa abs], guard active) for actions ``a`` already within [-1, 1]."""
+        if self.cfg.action_mode == "residual":
+            p = self.p_opt + a * self.residual_range_pa
+            active = np.zeros(self.n, dtype=bool)
+            if self.cfg.guard:
+                p, active = self.guarded(p)
+            return np.clip(p, self.pa, self.pmax), active
+        return self.pa + 0.5 * (a + 1.0) * (self.pmax - self.pa), np.zeros(self.n, dtype=bool)
+
+    def guarded(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The guard (``guard=True``), on the sensors' last readings (the observation the action answers):
 
         * travel: where z_s + z_s' * ``guard_horizon_s`` lies beyond +-``guard_travel_mm`` and the seat moves
@@ -372,6 +422,8 @@ class SeatCore:
           end stop, which the 50 ms valve could not do in time once there);
         * shock: where the floor acceleration exceeds ``guard_shock_m_s2`` (a bump), the command is P_opt,
           the paper's seat, whose bump peaks the agent must not exceed.
+
+        Returns the guarded command [Pa abs] and where the guard acted.
         """
         cfg = self.cfg
         zs_mm, zs_dot, floor = self._sensors[:, 0], self._sensors[:, 1], self._sensors[:, 3]
@@ -379,28 +431,18 @@ class SeatCore:
         outward = (np.abs(ahead) > cfg.guard_travel_mm) & (zs_mm * zs_dot > 0)
         p = np.where(outward, np.minimum(p, self.p_opt - cfg.guard_stiffen_bar * BAR), p)
         shock = np.abs(floor) > cfg.guard_shock_m_s2
-        self.guard_active = outward | shock
-        return np.where(shock, self.p_opt, p)
+        return np.where(shock, self.p_opt, p), outward | shock
 
     def _save(self, rows) -> tuple:
         return (
             self.x[rows].copy(),
             self.pressure[rows].copy(),
             self.filter.state[:, :, rows].copy(),
-            self.steps[rows].copy(),
             self.aw[rows].copy(),
-            self._trace[rows].copy(),
         )
 
     def _restore(self, rows, saved: tuple) -> None:
-        (
-            self.x[rows],
-            self.pressure[rows],
-            self.filter.state[:, :, rows],
-            self.steps[rows],
-            self.aw[rows],
-            self._trace[rows],
-        ) = saved
+        self.x[rows], self.pressure[rows], self.filter.state[:, :, rows], self.aw[rows] = saved
 
     def action_from_pressure(self, pressure_pa) -> np.ndarray:
         """The action (N x 1) whose command is ``pressure_pa``, clipped to what the action can reach
@@ -415,63 +457,116 @@ class SeatCore:
     def step(self, action, active=None):
         """Advance the plants one control step. Returns obs (float32), reward, terminated, truncated, info.
 
-        ``active`` (bool, N): plants left out keep their state (they were just reset, say); their
-        reward and flags are then meaningless and the caller overwrites them.
+        ``active`` (bool, N): plants left out keep their state (they were just reset, say) and report the
+        observation of their reset; their reward and flags are then meaningless and the caller overwrites them.
         """
-        frozen = None if active is None else np.flatnonzero(~np.asarray(active, dtype=bool))
-        saved = self._save(frozen) if frozen is not None and frozen.size else None
-        cmd = self.command_pa(action)
-        n_sub = self.cfg.samples_per_step
+        obs, out = self._advance(action, active)
+        cols = out.T.copy()
+        info = {k: cols[j] for j, k in enumerate(kernel.OUT_FIELDS) if j >= 3}
+        info["end_stop"] = info["end_stop"] > 0
+        info["guard_active"] = info["guard_active"] > 0
+        return obs, cols[0], cols[1] > 0, cols[2] > 0, info
+
+    def step_single(self, action):
+        """:meth:`step` for a core of one plant, in Python scalars: (obs (6,), reward, terminated, truncated, info)."""
+        obs, out = self._advance(action, None)
+        vals = out[0].tolist()
+        info = dict(zip(INFO_KEYS, vals[3:], strict=True))
+        info["end_stop"] = vals[8] > 0
+        info["guard_active"] = vals[12] > 0
+        return obs[0], vals[0], vals[1] > 0, vals[2] > 0, info
+
+    def _advance(self, action, active) -> tuple[np.ndarray, np.ndarray]:
+        """One control step of the plants ``active`` (all if None): (obs (N x d, float32), out (N x OUT_FIELDS))."""
+        a = np.asarray(action, dtype=np.float64).reshape(self.n, -1)[:, 0]
+        act = self._all if active is None else np.asarray(active, dtype=bool)
+        if self.twin is not None:  # checked before the twin steps, so a refused step leaves both untouched
+            self._check_step(a, act)
+            twin_out = self.twin._advance(self.twin.action_from_pressure(self.twin.p_opt), active)[1]
+            twin_sq, twin_peak = twin_out[:, 6].copy(), twin_out[:, 4].copy()
+        else:
+            twin_sq = twin_peak = self._zeros
+        noise = self._draw_noise(act)
         if self.use_kernel:
-            sq, peak, contact = self._step_kernel(cmd, active)
+            obs, out = self._advance_kernel(a, act, noise, twin_sq, twin_peak)
         else:
-            sq, peak, contact = self._step_numpy(cmd)
-        self.steps += 1
+            self._check_step(a, act)
+            obs, out = self._advance_numpy(a, act, noise, twin_sq, twin_peak)
+        self._trace_pos = (self._trace_pos + 1) % self._trace.shape[1]
+        return obs, out
+
+    def _check_step(self, a: np.ndarray, act: np.ndarray) -> None:
+        if not np.all(np.isfinite(a[act])):
+            raise ValueError(f"action must be finite, got {a!r}")
+        if np.any(act & (self.steps >= self.cfg.max_episode_steps)):
+            raise RuntimeError("a plant past the end of its episode was stepped; reset it first")
+
+    def _draw_noise(self, rows: np.ndarray) -> np.ndarray:
+        """Sensor noise (N x d) for the plants ``rows`` (bool), from their own generators; zeros if it is off."""
+        if not self.cfg.sensor_noise:
+            return self._no_noise
+        std = np.array(NOISE_STD + ((0.02,) if self.cfg.weighted_obs else ()))
+        noise = np.zeros_like(self._no_noise)
+        for i in np.flatnonzero(rows):
+            noise[i] = self.rngs[i].normal(0.0, std)
+        return noise
+
+    def _advance_kernel(self, a, act, noise, twin_sq, twin_peak):
+        """The compiled twin of :meth:`_advance_numpy` (:func:`nss_gym.kernel.env_step_serial`)."""
+        obs = np.empty((self.n, self.cfg.obs_dim), dtype=np.float32)
+        out = np.zeros((self.n, len(kernel.OUT_FIELDS)))
+        fn = kernel.env_step_parallel if self.n >= kernel.PARALLEL_FROM else kernel.env_step_serial
+        status = fn(np.ascontiguousarray(a), act, self.x, self.roads, self.steps, self.cfg.samples_per_step,
+                    self.pressure, self.filter.sos, self.filter.state, self.aw, self.mass, self.ps0,
+                    self.plant.batch.nss, self._p_opt, self.a_ref, self._sensors, noise, twin_sq, twin_peak,
+                    self._trace, self._trace_pos, *self._packed, self._cfg_vector, self._obs_lo, self._obs_hi, obs,
+                    out, self.samples["seat_acc_m_s2"], self.samples["aw_m_s2"], self.record)  # fmt: skip
+        if status:
+            self._check_step(a, act)  # raises the error the kernel found, before anything moved
+        return obs, out
+
+    def _advance_numpy(self, a, act, noise, twin_sq, twin_peak):
+        """The readable reference: command, :func:`nss_gym.sim.step` per plant sample with the valve and Wk
+        filter beside it, then the observation and reward (the layout of ``kernel.OUT_FIELDS``)."""
         cfg = self.cfg
-        peak_cost = 0.0
-        if self.twin is not None:  # the passive optimum on the same road: its cost does not depend on the action
-            twin_info = self.twin.step(self.twin.action_from_pressure(self.twin.p_opt), active)[4]
-            sq_rel = sq - twin_info["aw_sq_sum"]
-            if cfg.peak_penalty > 0:  # a peak seat acceleration above the passive seat's (a bump, say)
-                peak_cost = cfg.peak_penalty * np.maximum(peak - twin_info["seat_acc_peak_m_s2"], 0.0) / self.a_ref
-        else:
-            sq_rel = sq
-        comfort_cost = sq_rel / n_sub / self.a_ref**2
+        n_sub = cfg.samples_per_step
+        frozen = np.flatnonzero(~act)
+        saved = self._save(frozen) if frozen.size else None
+        cmd, guard_active = self._command(np.clip(a, -1.0, 1.0))
+        sq, peak, contact = self._step_numpy(cmd)
+        comfort_cost = (sq - twin_sq if self.twin is not None else sq) / n_sub / self.a_ref**2
         stop_cost = cfg.end_stop_penalty * contact / n_sub
+        zs = seat_travel(self.x, self.plant.car)[0]
         if cfg.travel_penalty > 0:  # a soft wall before the end stops: travel beyond the soft limit
             lim = cfg.plant.isolator.end_stop.travel_limit_m
             soft = 1e-3 * cfg.travel_soft_limit_mm
-            excess = np.maximum(np.abs(self._travel()) - soft, 0.0) / (lim - soft)
+            excess = np.maximum(np.abs(zs) - soft, 0.0) / (lim - soft)
             stop_cost = stop_cost + cfg.travel_penalty * excess**2
-        stop_cost = stop_cost + peak_cost
+        if cfg.peak_penalty > 0:  # a peak seat acceleration above the passive seat's (a bump, say)
+            stop_cost = stop_cost + cfg.peak_penalty * np.maximum(peak - twin_peak, 0.0) / self.a_ref
         reward = -(comfort_cost + stop_cost)
-        truncated = self.steps >= self.cfg.max_episode_steps
-        self._trace[:, self._trace_pos] = self.aw
-        self._trace_pos = (self._trace_pos + 1) % self._trace.shape[1]
+        self.steps[act] += 1
+        self._trace[act, self._trace_pos] = self.aw[act]
         if saved is not None:
             self._restore(frozen, saved)
-        obs = self.observe()
+        obs = self._observation(*self._readings(), noise)
         lo, hi = self._obs_lo, self._obs_hi
         terminated = ~(np.all(np.isfinite(self.x), axis=1) & np.all((obs >= lo) & (obs <= hi), axis=1))
         if terminated.any():  # a physical failure: report it with a finite, in-bounds observation
             obs = np.clip(np.nan_to_num(obs, nan=0.0), lo, hi)
             reward = np.where(terminated, FAILURE_REWARD, reward)
-        info = {
-            "aw_rms_step_m_s2": np.sqrt(sq / n_sub),
-            "seat_acc_peak_m_s2": peak,
-            "comfort_cost": comfort_cost,
-            "aw_sq_sum": sq,
-            "end_stop_cost": stop_cost,
-            "end_stop": contact > 0,
-            "zs_m": self._travel(),
-            "pla_pressure_bar": self.pressure / BAR,
-            "pla_command_bar": cmd / BAR,
-            "guard_active": self.guard_active.copy(),
-        }
-        return obs, reward, terminated, truncated, info
+        obs[~act] = self._sensors[~act]
+        self._sensors[act] = obs[act]
+        out = np.column_stack(
+            [
+                reward, terminated, self.steps >= cfg.max_episode_steps, np.sqrt(sq / n_sub), peak, comfort_cost,
+                sq, stop_cost, contact > 0, zs, self.pressure / BAR, cmd / BAR, guard_active,
+            ]
+        ).astype(float)  # fmt: skip
+        return obs, out
 
     def _step_numpy(self, cmd):
-        """The readable reference: :func:`nss_gym.sim.step` per plant sample, the valve and Wk filter beside it."""
+        """:func:`nss_gym.sim.step` per plant sample, the valve and Wk filter beside it."""
         k = self.steps * self.cfg.samples_per_step
         sq = np.zeros(self.n)
         peak = np.zeros(self.n)
@@ -490,56 +585,31 @@ class SeatCore:
             contact += np.abs(seat_travel(self.x, self.plant.car)[0]) > lim
         return sq, peak, contact
 
-    def _step_kernel(self, cmd, active):
-        """The compiled twin of :meth:`_step_numpy` (``nss_gym.kernel``); plants left out are not touched."""
-        act = np.ones(self.n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
-        if np.any(act & (self.steps >= self.cfg.max_episode_steps)):
-            raise RuntimeError("a plant past the end of its episode was stepped; reset it first")
-        sq, peak, contact = np.zeros(self.n), np.zeros(self.n), np.zeros(self.n)
-        fn = kernel.control_step_parallel if self.n >= kernel.PARALLEL_FROM else kernel.control_step_serial
-        fn(self.x, self.roads, self.steps * self.cfg.samples_per_step, self.cfg.samples_per_step,
-           self.cfg.plant.fs_hz, self.pressure, cmd, self.alpha, self.filter.sos, self.filter.state,
-           self.mass, self.ps0, self.plant.batch.nss, *self._packed, sq, peak, contact, self.aw,
-           self.samples["seat_acc_m_s2"], self.samples["aw_m_s2"], self.record, act, self._obs4)  # fmt: skip
-        self._obs4_valid = act
-        return sq, peak, contact
-
-    def observe(self) -> np.ndarray:
-        if self.use_kernel and self._obs4_valid.all():
-            return self._finish_obs(self._obs4[:, 0], self._obs4[:, 1], self._obs4[:, 2], self._obs4[:, 3])
+    def _readings(self):
+        """What the sensors read now (sim.outputs): z_s [m], z_s' [m/s], z_p'' and floor acceleration [m/s^2]."""
         zs_idx = self.steps * self.cfg.samples_per_step
         z0 = self.roads[self._rows, np.minimum(zs_idx, self.n_samples - 1)]
         z0_prev = self.roads[self._rows, np.maximum(zs_idx - 1, 0)]
         xdot, _ = derivatives(self.x, z0, (z0 - z0_prev) * self.cfg.plant.fs_hz, self.pressure, self.plant)
         zs, zs_dot = seat_travel(self.x, self.plant.car)
-        floor = xdot[:, 8:15] @ self.plant.car.seat_row
-        if self.use_kernel and self._obs4_valid.any():  # rows the kernel just stepped: its readings
-            v = self._obs4_valid
-            zs, zs_dot = np.where(v, self._obs4[:, 0], zs), np.where(v, self._obs4[:, 1], zs_dot)
-            acc, floor = np.where(v, self._obs4[:, 2], xdot[:, 15]), np.where(v, self._obs4[:, 3], floor)
-        else:
-            acc = xdot[:, 15]
-        return self._finish_obs(zs, zs_dot, acc, floor)
+        return zs, zs_dot, xdot[:, 15], xdot[:, 8:15] @ self.plant.car.seat_row
+
+    def _observation(self, zs, zs_dot, acc, floor, noise) -> np.ndarray:
+        """The observation (N x d, float32) of the readings, with ``noise`` (N x d) added."""
+        obs = sensor_observation(zs, zs_dot, acc, floor, self.pressure, self.ps0)
+        if self.cfg.weighted_obs:
+            obs = np.concatenate([obs, self.aw[:, None]], axis=1)
+        return (obs + noise).astype(np.float32)
+
+    def observe(self) -> np.ndarray:
+        """Each plant's last observation (N x d, float32; a fresh array): that of its last step or reset."""
+        return self._sensors.copy()
 
     @property
     def trace(self) -> np.ndarray:
         """a_w at the end of each of the last 250 control steps (N x 250), oldest first [m/s^2]."""
         return np.roll(self._trace, -self._trace_pos, axis=1)
 
-    def _travel(self) -> np.ndarray:
-        """Seat travel z_s [m] now (the kernel's reading where it has one)."""
-        if self.use_kernel and self._obs4_valid.all():
-            return self._obs4[:, 0].copy()
-        zs = seat_travel(self.x, self.plant.car)[0]
-        return np.where(self._obs4_valid, self._obs4[:, 0], zs) if self.use_kernel else zs
 
-    def _finish_obs(self, zs, zs_dot, acc, floor) -> np.ndarray:
-        obs = sensor_observation(zs, zs_dot, acc, floor, self.pressure, self.ps0)
-        if self.cfg.weighted_obs:
-            obs = np.concatenate([obs, self.aw[:, None]], axis=1)
-        if self.cfg.sensor_noise:
-            std = np.array(NOISE_STD + ((0.02,) if self.cfg.weighted_obs else ()))
-            obs = obs + np.stack([self.rngs[i].normal(0.0, std) for i in range(self.n)])
-        obs = obs.astype(np.float32)
-        self._sensors = obs  # what the guard reads (never handed out: the caller gets a fresh array below)
-        return obs.copy()
+#: The info keys of :meth:`SeatCore.step` (the tail of ``kernel.OUT_FIELDS``).
+INFO_KEYS = kernel.OUT_FIELDS[3:]

@@ -161,15 +161,16 @@ class NSSSeatEnv(gym.Env):
     def step(self, action):
         if not self._ready:
             raise RuntimeError("call reset() before step()")
-        obs, reward, terminated, truncated, info = self._core.step(np.asarray(action, dtype=np.float64).reshape(1, -1))
-        out = {k: (v[0].item() if np.ndim(v) else v) for k, v in info.items()}
-        out.update(self._info())
-        if terminated[0] or truncated[0]:
+        obs, reward, terminated, truncated, info = self._core.step_single(action)
+        info["scenario"] = dict(self._scenario)
+        info["aw_m_s2"] = float(self._core.aw[0])
+        if terminated or truncated:
             self._ready = False
-        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), out
+        return obs, reward, terminated, truncated, info
 
     def _info(self) -> dict:
-        return {"scenario": scenario_info(self._core.scenario[0]), "aw_m_s2": float(self._core.aw[0])}
+        self._scenario = scenario_info(self._core.scenario[0])  # the episode's, built once at its reset
+        return {"scenario": dict(self._scenario), "aw_m_s2": float(self._core.aw[0])}
 
     def render(self):
         if self.render_mode != "rgb_array":
