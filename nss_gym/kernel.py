@@ -39,7 +39,7 @@ ROW_Y, ROW_FLOOR = 16, 22
 #: Layout of ``env_step``'s per-plant output row (float64; flags as 0/1).
 OUT_FIELDS = (
     "reward", "terminated", "truncated", "aw_rms_step_m_s2", "seat_acc_peak_m_s2", "comfort_cost", "aw_sq_sum",
-    "end_stop_cost", "end_stop", "zs_m", "pla_pressure_bar", "pla_command_bar", "guard_active",
+    "end_stop_cost", "end_stop", "zs_m", "pla_pressure_bar", "pla_command_bar", "guard_active", "aw_m_s2",
 )  # fmt: skip
 #: ``env_step``'s configuration vector (float64), in this order; see :meth:`nss_gym.envs.core.SeatCore`.
 CFG_FIELDS = (
@@ -133,19 +133,57 @@ def pack(plant) -> tuple[np.ndarray, ...]:
     return gt, gf, gs, np.ascontiguousarray(plant.car.seat_row, dtype=float), seat
 
 
+N_SEAT = 23  #: seat scalars in :func:`pack`'s last array
+#: Per-plant values of ``env_step`` (rows of its ``plant`` array).
+PLANT_ROWS = ("mass_kg", "ps0_pa", "p_opt_pa", "a_ref_m_s2", "pla_pressure_pa", "aw_m_s2", "nss")
+
+
+def env_constants(packed, cfg_vector, sos, obs_lo, obs_hi) -> np.ndarray:
+    """Everything ``env_step`` reads and never writes, in one flat float64 array (one argument, not nine):
+    [GT (24 x 24), Gf, Gs (4 x 24 each), J_b (7), seat scalars, CFG_FIELDS, Wk sections (n x 6), obs low, high]."""
+    gt, gf, gs, jb, seat = packed
+    if jb.shape != (7,) or seat.shape != (N_SEAT,) or cfg_vector.shape != (len(CFG_FIELDS),):
+        raise ValueError("env_constants: unexpected shapes")
+    parts = (gt, gf, gs, jb, seat, cfg_vector, sos, obs_lo, obs_hi)
+    return np.concatenate([np.asarray(v, dtype=np.float64).ravel() for v in parts])
+
+
+def _unpack_constants(k, n_sections, d):
+    """Views of :func:`env_constants`' parts (the obs bounds as float32, the observation's own type)."""
+    o = 0
+    gt = k[o : o + N_W * N_W].reshape((N_W, N_W))
+    o += N_W * N_W
+    gf = k[o : o + 4 * N_W].reshape((4, N_W))
+    o += 4 * N_W
+    gs = k[o : o + 4 * N_W].reshape((4, N_W))
+    o += 4 * N_W
+    jb = k[o : o + 7]
+    o += 7
+    c = k[o : o + N_SEAT]
+    o += N_SEAT
+    cfg = k[o : o + len(CFG_FIELDS)]
+    o += len(CFG_FIELDS)
+    sos = k[o : o + 6 * n_sections].reshape((n_sections, 6))
+    o += 6 * n_sections
+    lo = k[o : o + d].astype(np.float32)
+    hi = k[o + d : o + 2 * d].astype(np.float32)
+    return gt, gf, gs, jb, c, cfg, sos, lo, hi
+
+
 def _seat_force(zs, zsd, p0, ps0, m, nss, c):
     """Force of the seat suspension on the seat [N] (sim.seat_force for one plant)."""
     if nss:
         a0, a1, a2, v0, ns, cs, pa, g = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]
         ap, d0, n, c1, e2, vs, l0, fg, vg = c[8], c[9], c[10], c[11], c[12], c[13], c[14], c[15], c[16]
         area = a0 * (1.0 + a1 * zs + a2 * zs * zs)
-        vol = v0 + a0 * (zs + a1 * zs * zs / 2.0 + a2 * zs * zs * zs / 3.0)
-        f_s = (ps0 * (v0 / vol) ** ns - pa) * area - cs * zsd  # Eq 2
+        dv = a0 * (zs + a1 * zs * zs / 2.0 + a2 * zs * zs * zs / 3.0)  # V - V0
+        f_s = (ps0 * math.exp(-ns * math.log1p(dv / v0)) - pa) * area - cs * zsd  # Eq 2: (V0 / V)^n
         s = math.sqrt(l0 * l0 + zs * zs)
+        inv_s = 1.0 / s
         d = s - l0  # Eq 5
-        dd = zs * zsd / s
-        f_pla = ap * (p0 * (d0 / (d0 + d)) ** n - pa) - c1 * dd - math.tanh(dd / vs) * e2 * (p0 - pa)  # Eq 4
-        f_nss = 2.0 * f_pla * zs / s  # Eq 3
+        dd = zs * zsd * inv_s
+        f_pla = ap * (p0 * math.exp(-n * math.log1p(d / d0)) - pa) - c1 * dd - math.tanh(dd / vs) * e2 * (p0 - pa)
+        f_nss = 2.0 * f_pla * zs * inv_s  # Eq 3
         f_r = m * g - f_s - f_nss  # Eq 11
         if fg != 0.0:
             f_r += fg * math.tanh(zsd / vg)
@@ -225,17 +263,16 @@ def _readings(w, o, gt, fc, z_now, z_prev, p, ps0, m, nss, jb, c, out4):
     out4[3] = acc_floor + fc[0, ROW_FLOOR] * f
 
 
-def _env_plant(i, x, roads, k0, n_sub, pressure, cmd, sos, fst, mass, ps0, nss, gt, gf, gs, jb, c, alpha,
-               rec_acc, rec_aw, record, out4):  # fmt: skip
+def _env_plant(i, x, roads, k0, n_sub, pressure, cmd, sos, fst, m, ps0, nss, gt, gf, gs, jb, c, alpha, rec, record,
+               out4):  # fmt: skip
     """Plant i over one control step (the valve, RK4 and Wk per sample). Returns (sum a_w^2, peak |z_p''|,
     samples on an end stop, a_w); the sensors' readings at the new state go to out4."""
-    fc = _force_coefficients(gf, gs, mass[i])
+    fc = _force_coefficients(gf, gs, m)
     w = np.empty(N_W)
     o = np.empty(N_W)
     for q in range(16):
         w[q] = x[i, q]
     p = pressure[i]
-    m = mass[i]
     lim = c[17]
     s_sq = 0.0
     s_peak = 0.0
@@ -246,7 +283,7 @@ def _env_plant(i, x, roads, k0, n_sub, pressure, cmd, sos, fst, mass, ps0, nss, 
         for q in range(4):
             w[16 + q] = roads[i, k0 + j, q]
             w[20 + q] = roads[i, k0 + j + 1, q]
-        acc_in = _rk4_sample(w, o, gt, fc, p, ps0[i], m, nss[i], jb, c) / m  # z_p'' at the sample's start
+        acc_in = _rk4_sample(w, o, gt, fc, p, ps0, m, nss, jb, c) / m  # z_p'' at the sample's start
         # streaming Wk (transposed direct form II, comfort.StreamingFilter)
         y = acc_in
         for s in range(sos.shape[0]):
@@ -263,21 +300,22 @@ def _env_plant(i, x, roads, k0, n_sub, pressure, cmd, sos, fst, mass, ps0, nss, 
         if abs(zs) > lim:
             s_contact += 1.0
         if record:
-            rec_acc[i, j] = acc_in
-            rec_aw[i, j] = y
+            rec[0, i, j] = acc_in
+            rec[1, i, j] = y
     for q in range(16):
         x[i, q] = w[q]
     pressure[i] = p
     kn = k0 + n_sub
-    _readings(w, o, gt, fc, roads[i, kn], roads[i, kn - 1], p, ps0[i], m, nss[i], jb, c, out4)
+    _readings(w, o, gt, fc, roads[i, kn], roads[i, kn - 1], p, ps0, m, nss, jb, c, out4)
     return s_sq, s_peak, s_contact, y
 
 
-def _env_row(i, action, active, x, roads, steps, n_sub, pressure, sos, fst, aw, mass, ps0, nss, p_opt, a_ref,
-             sensors, noise, twin_sq, twin_peak, trace, trace_pos, gt, gf, gs, jb, c, cfg, lo, hi, obs, out,
-             rec_acc, rec_aw, record):  # fmt: skip
+def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant, sensors, trace,
+             rec, gt, gf, gs, jb, c, cfg, sos, lo, hi):  # fmt: skip
     """SeatCore.step for plant i: command, plant step, observation, reward and info row (OUT_FIELDS)."""
     d = obs.shape[1]
+    n_sub = rec.shape[2]
+    m, ps0, p_opt, a_ref = plant[0, i], plant[1, i], plant[2, i], plant[3, i]
     if not active[i]:  # just reset: its observation is the one taken at the reset
         for q in range(d):
             obs[i, q] = sensors[i, q]
@@ -286,24 +324,24 @@ def _env_row(i, action, active, x, roads, steps, n_sub, pressure, sos, fst, aw, 
     a = min(max(action[i], -1.0), 1.0)
     guard_active = 0.0
     if cfg[0] != 0.0:  # residual: the passive optimum + a * residual range
-        p = p_opt[i] + a * cfg[3]
+        p = p_opt + a * cfg[3]
         if cfg[4] != 0.0:  # the guard, on the sensors' last readings (float32, as SeatCore.guarded)
             zs_mm, zs_dot, floor = sensors[i, 0], sensors[i, 1], sensors[i, 3]
             ahead = zs_mm + np.float32(1e3) * zs_dot * np.float32(cfg[6])
             outward = abs(ahead) > np.float32(cfg[5]) and zs_mm * zs_dot > 0
             if outward:
-                p = min(p, p_opt[i] - cfg[7])
+                p = min(p, p_opt - cfg[7])
             shock = abs(floor) > np.float32(cfg[8])
             if shock:
-                p = p_opt[i]
+                p = p_opt
             guard_active = 1.0 if (outward or shock) else 0.0
         p = min(max(p, pa), pmax)
     else:
         p = pa + 0.5 * (a + 1.0) * (pmax - pa)
     out4 = np.empty(4)
-    sq, peak, contact, y = _env_plant(i, x, roads, steps[i] * n_sub, n_sub, pressure, p, sos, fst, mass, ps0, nss,
-                                      gt, gf, gs, jb, c, cfg[16], rec_acc, rec_aw, record, out4)  # fmt: skip
-    aw[i] = y
+    sq, peak, contact, y = _env_plant(i, x, roads, steps[i] * n_sub, n_sub, plant[4], p, sos, fst, m, ps0,
+                                      plant[6, i] != 0.0, gt, gf, gs, jb, c, cfg[16], rec, record, out4)  # fmt: skip
+    plant[5, i] = y
     steps[i] += 1
     trace[i, trace_pos] = y
     # the observation (sim.OBS_FIELDS units), float32, and the failure check (SeatCore.step)
@@ -312,8 +350,8 @@ def _env_row(i, action, active, x, roads, steps, n_sub, pressure, sos, fst, aw, 
     vals[1] = out4[1]
     vals[2] = out4[2]
     vals[3] = out4[3]
-    vals[4] = pressure[i] / 1e5
-    vals[5] = ps0[i] / 1e5
+    vals[4] = plant[4, i] / 1e5
+    vals[5] = ps0 / 1e5
     if d > 6:
         vals[6] = y
     failed = False
@@ -334,17 +372,17 @@ def _env_row(i, action, active, x, roads, steps, n_sub, pressure, sos, fst, aw, 
     for q in range(d):
         sensors[i, q] = obs[i, q]
     # the reward
-    comfort = (sq - twin_sq[i] if cfg[14] != 0.0 else sq) / n_sub / a_ref[i] ** 2
+    comfort = (sq - twin[0, i] if cfg[14] != 0.0 else sq) / n_sub / a_ref**2
     stop = cfg[9] * contact / n_sub
     if cfg[10] > 0:
         excess = max(abs(out4[0]) - cfg[11], 0.0) / (cfg[12] - cfg[11])
         stop = stop + cfg[10] * excess**2
     if cfg[13] > 0:
-        stop = stop + cfg[13] * max(peak - twin_peak[i], 0.0) / a_ref[i]
+        stop = stop + cfg[13] * max(peak - twin[1, i], 0.0) / a_ref
     reward = cfg[19] if failed else -(comfort + stop)
     vals_out = (reward, 1.0 if failed else 0.0, 1.0 if steps[i] >= cfg[17] else 0.0, math.sqrt(sq / n_sub),
-                peak, comfort, sq, stop, 1.0 if contact > 0 else 0.0, out4[0], pressure[i] / 1e5, p / 1e5,
-                guard_active)  # fmt: skip
+                peak, comfort, sq, stop, 1.0 if contact > 0 else 0.0, out4[0], plant[4, i] / 1e5, p / 1e5,
+                guard_active, y)  # fmt: skip
     for k in range(len(vals_out)):
         out[i, k] = vals_out[k]
 
@@ -360,16 +398,16 @@ def _env_check(action, active, steps, max_steps):
     return 0
 
 
-def _env_step_serial(action, active, x, roads, steps, n_sub, pressure, sos, fst, aw, mass, ps0, nss, p_opt, a_ref,
-                     sensors, noise, twin_sq, twin_peak, trace, trace_pos, gt, gf, gs, jb, c, cfg, lo, hi, obs, out,
-                     rec_acc, rec_aw, record):  # fmt: skip
+def _env_step_serial(action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant, sensors,
+                     trace, rec, consts):  # fmt: skip
+    """SeatCore.step of every plant (see _env_row); returns _env_check's status, and steps nothing unless 0."""
+    gt, gf, gs, jb, c, cfg, sos, lo, hi = _unpack_constants(consts, fst.shape[0], obs.shape[1])
     status = _env_check(action, active, steps, cfg[17])
     if status:
         return status
     for i in range(action.shape[0]):
-        _env_row(i, action, active, x, roads, steps, n_sub, pressure, sos, fst, aw, mass, ps0, nss, p_opt, a_ref,
-                 sensors, noise, twin_sq, twin_peak, trace, trace_pos, gt, gf, gs, jb, c, cfg, lo, hi, obs, out,
-                 rec_acc, rec_aw, record)  # fmt: skip
+        _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant, sensors,
+                 trace, rec, gt, gf, gs, jb, c, cfg, sos, lo, hi)  # fmt: skip
     return 0
 
 
@@ -419,26 +457,26 @@ def _simulate_serial(x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, 
 
 if HAVE_NUMBA:
     _jit = numba.njit(cache=True)
-    _seat_force = _jit(_seat_force)
+    _seat_force = numba.njit(cache=True, inline="always")(_seat_force)  # ~2 % faster env step, measured
     _force_coefficients = _jit(_force_coefficients)
     _rk4_sample = _jit(_rk4_sample)
     _readings = _jit(_readings)
     _env_plant = _jit(_env_plant)
     _env_row = _jit(_env_row)
     _env_check = _jit(_env_check)
+    _unpack_constants = _jit(_unpack_constants)
     env_step_serial = _jit(_env_step_serial)
 
     @numba.njit(cache=True, parallel=True)
-    def env_step_parallel(action, active, x, roads, steps, n_sub, pressure, sos, fst, aw, mass, ps0, nss, p_opt,
-                          a_ref, sensors, noise, twin_sq, twin_peak, trace, trace_pos, gt, gf, gs, jb, c, cfg, lo, hi,
-                          obs, out, rec_acc, rec_aw, record):  # fmt: skip
+    def env_step_parallel(action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant,
+                          sensors, trace, rec, consts):  # fmt: skip
+        gt, gf, gs, jb, c, cfg, sos, lo, hi = _unpack_constants(consts, fst.shape[0], obs.shape[1])
         status = _env_check(action, active, steps, cfg[17])
         if status:
             return status
         for i in numba.prange(action.shape[0]):
-            _env_row(i, action, active, x, roads, steps, n_sub, pressure, sos, fst, aw, mass, ps0, nss, p_opt, a_ref,
-                     sensors, noise, twin_sq, twin_peak, trace, trace_pos, gt, gf, gs, jb, c, cfg, lo, hi, obs, out,
-                     rec_acc, rec_aw, record)  # fmt: skip
+            _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant, sensors,
+                     trace, rec, gt, gf, gs, jb, c, cfg, sos, lo, hi)  # fmt: skip
         return 0
 
     _simulate_plant = _jit(_simulate_plant)

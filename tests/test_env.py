@@ -126,6 +126,38 @@ def test_single_vector_and_sb3_forms_give_the_same_trajectories():
         np.testing.assert_allclose(st[:300, i], traj[:300], rtol=1e-5, atol=1e-6)
 
 
+def test_single_env_info_is_the_vector_envs_in_python_scalars():
+    """NSSSeatEnv builds its info key by key (SeatCore.step_single); it must say what the batched step says."""
+    env = NSSSeatEnv(**SHORT, action_mode="residual", guard=True, guard_travel_mm=5.0)
+    venv = NSSSeatVectorEnv(num_envs=1, **SHORT, action_mode="residual", guard=True, guard_travel_mm=5.0)
+    env.reset(seed=4)
+    venv.reset(seed=4)
+    rng = np.random.default_rng(2)
+    guarded = 0
+    for _ in range(60):
+        a = rng.uniform(-1, 1, 1).astype(np.float32)
+        obs, r, term, trunc, info = env.step(a)
+        v_obs, v_r, v_term, v_trunc, v_info = venv.step(a[None])
+        np.testing.assert_array_equal(obs, v_obs[0])
+        assert (r, term, trunc) == (v_r[0], v_term[0], v_trunc[0])
+        assert set(info) == set(v_info)
+        for key, value in info.items():
+            if key == "scenario":
+                assert value == v_info[key][0]
+            else:
+                assert type(value) in (float, bool) and value == v_info[key][0], key
+        guarded += info["guard_active"]
+    assert 0 < guarded < 60
+
+
+@pytest.mark.parametrize("action", [np.zeros(2, dtype=np.float32), [[0.1, 0.2]], "a", []])
+def test_an_action_of_the_wrong_size_or_kind_raises(action):
+    env = NSSSeatEnv(**SHORT)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must hold 1 number"):
+        env.step(action)
+
+
 def test_env_pickles_and_deepcopies():
     env = NSSSeatEnv(**SHORT)
     env.reset(seed=5)

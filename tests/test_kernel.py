@@ -20,6 +20,23 @@ def twin_cores(n, **kw):
     return cores
 
 
+def assert_same_step(out_r, out_f, on, core=None):
+    """Two backends' step results agree (to rounding: rtol 1e-9) on the plants ``on``. With a passive twin
+    (``core`` given), the comfort term is a difference of two nearly equal a_w^2 sums: it is held to rounding
+    of those sums, not of their difference."""
+    np.testing.assert_allclose(out_f[0], out_r[0], rtol=1e-6, atol=1e-6)  # float32 observations
+    cancel = 0.0
+    if core is not None and core.twin is not None:
+        cancel = 2e-9 * np.max(out_r[4]["aw_sq_sum"][on] / core.cfg.samples_per_step / core.a_ref[on] ** 2)
+    np.testing.assert_allclose(out_f[1][on], out_r[1][on], rtol=1e-9, atol=max(1e-12, cancel))
+    for flag in (2, 3):
+        np.testing.assert_array_equal(out_f[flag][on], out_r[flag][on])
+    assert set(out_f[4]) == set(out_r[4])
+    for key in out_r[4]:
+        atol = max(1e-12, cancel) if key == "comfort_cost" else 1e-12
+        np.testing.assert_allclose(out_f[4][key][on], out_r[4][key][on], rtol=1e-9, atol=atol, err_msg=key)
+
+
 @pytest.mark.parametrize("n", [3, 64])  # the serial kernel, and the threaded one from PARALLEL_FROM plants
 def test_kernel_equals_numpy_reference_at_every_step(n):
     ref, fast = twin_cores(n, mass_range_kg=(40.0, 150.0), bump_probability=0.5)
@@ -28,14 +45,73 @@ def test_kernel_equals_numpy_reference_at_every_step(n):
     for k in range(300 if n < 10 else 40):
         a = rng.uniform(-1.2, 1.2, (n, 1))
         active = None if k % 7 else rng.random(n) < 0.8
-        out_r, out_f = ref.step(a, active), fast.step(a, active)
         on = np.ones(n, dtype=bool) if active is None else active  # others: reward and info are the caller's
-        np.testing.assert_allclose(out_f[0], out_r[0], rtol=1e-6, atol=1e-6)  # float32 observations
-        np.testing.assert_allclose(out_f[1][on], out_r[1][on], rtol=1e-9, atol=1e-12)
+        assert_same_step(ref.step(a, active), fast.step(a, active), on)
         np.testing.assert_allclose(fast.x, ref.x, rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(fast.filter.state, ref.filter.state, rtol=1e-9, atol=1e-12)
-        for key in ("aw_rms_step_m_s2", "seat_acc_peak_m_s2", "end_stop", "pla_pressure_bar"):
-            np.testing.assert_allclose(out_f[4][key][on], out_r[4][key][on], rtol=1e-9, atol=1e-12)
+        np.testing.assert_array_equal(fast.steps, ref.steps)
+    np.testing.assert_allclose(fast.trace, ref.trace, rtol=1e-9, atol=1e-12)
+
+
+#: option sets, and the info flag each must be seen raising (so its branch is exercised)
+OPTION_SETS = {
+    "residual and guard": (
+        dict(action_mode="residual", guard=True, guard_travel_mm=8.0, guard_shock_m_s2=1.0),
+        "guard_active",
+    ),
+    "passive twin, penalties, per-road scale": (
+        dict(
+            action_mode="residual",
+            reward_baseline="passive",
+            travel_penalty=5.0,
+            travel_soft_limit_mm=5.0,
+            peak_penalty=2.0,
+            reward_per_road=True,
+        ),
+        "end_stop_cost",
+    ),
+    "noise and weighted observation": (dict(sensor_noise=True, weighted_obs=True), "noise"),
+}
+
+
+@pytest.mark.parametrize("options", list(OPTION_SETS))
+def test_kernel_equals_numpy_reference_with_every_option(options):
+    """Each branch of the compiled step (command modes, guard, twin, penalties, noise, weighted obs) against the
+    readable reference, step for step, with the branch seen acting."""
+    kwargs, flag = OPTION_SETS[options]
+    ref, fast = twin_cores(3, bump_probability=1.0, **kwargs)
+    rng = np.random.default_rng(1)
+    seen = False
+    for k in range(299):
+        a = rng.uniform(-1.2, 1.2, (3, 1))
+        active = None if k % 5 else np.array([True, False, True])
+        on = np.ones(3, dtype=bool) if active is None else active
+        out_r, out_f = ref.step(a, active), fast.step(a, active)
+        assert_same_step(out_r, out_f, on, ref)
+        if flag == "noise":  # the observed PLA pressure is off the true one by the transducer's noise
+            seen |= bool(np.abs(out_r[0][on, 4] - out_r[4]["pla_pressure_bar"][on]).max() > 1e-4)
+        else:
+            seen |= bool((out_r[4][flag][on] > 0).any())
+    np.testing.assert_allclose(fast.x, ref.x, rtol=1e-9, atol=1e-12)
+    assert seen, f"{flag} never raised: the branch was not exercised"
+
+
+@pytest.mark.parametrize("bad", ["nan", "far"])
+def test_kernel_reports_a_failed_plant_as_the_reference_does(bad):
+    """A plant whose state is no longer finite, or whose travel leaves the observation bounds, ends its episode
+    as terminated with the failure reward and an in-bounds observation, in both backends; the others go on."""
+    from nss_gym.envs.core import FAILURE_REWARD
+
+    ref, fast = twin_cores(2)
+    for core in (ref, fast):
+        core.x[1, 7] = np.nan if bad == "nan" else 0.5  # z_p: 500 mm of travel, beyond the +-200 mm bound
+    out_r, out_f = ref.step(np.zeros((2, 1))), fast.step(np.zeros((2, 1)))
+    assert_same_step(out_r, out_f, np.array([True, False]))
+    for obs, reward, terminated, _, _ in (out_r, out_f):
+        np.testing.assert_array_equal(terminated, [False, True])
+        assert reward[1] == FAILURE_REWARD and reward[0] != FAILURE_REWARD
+        lo, hi = fast.cfg.obs_bounds()
+        assert np.all(np.isfinite(obs)) and np.all((obs >= lo) & (obs <= hi))
 
 
 def test_kernel_refuses_to_step_past_the_episode():

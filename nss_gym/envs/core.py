@@ -234,23 +234,26 @@ class SeatCore:
         self.pmax = cfg.max_pressure_bar * BAR
         self.residual_range_pa = cfg.residual_range_bar * BAR
         self.alpha = 1.0 - math.exp(-p.dt_s / cfg.valve_time_constant_s)  # exact first-order lag per sample
-        self.mass = np.full(self.n, 75.0)
-        self.ps0 = np.array([levelling_pressure_pa(75.0, iso)] * self.n)
+        #: per plant (rows of kernel.PLANT_ROWS; the attributes below are views of its rows)
+        self._plant_values = np.zeros((len(kernel.PLANT_ROWS), self.n))
+        self.mass, self.ps0, self._p_opt, self.a_ref, self.pressure, self.aw, nss = self._plant_values
+        nss[:] = 1.0  # every seat of the env is an NSS seat
+        self.mass[:] = 75.0  # [kg]
+        self.ps0[:] = levelling_pressure_pa(75.0, iso)  # the levelled air-spring pressure [Pa abs]
         #: the passive optimum per plant [Pa abs]: solved at reset where the step needs it (residual actions, the
         #: passive twin), else on first use of :attr:`p_opt` (a Newton solve per new mass, Eqs 14-15)
-        self._p_opt = np.full(self.n, optimum_pressure_pa(75.0, iso))
+        self._p_opt[:] = optimum_pressure_pa(75.0, iso)
         self._p_opt_stale = np.zeros(self.n, dtype=bool)
         self._eager_optimum = eager_optimum or cfg.action_mode == "residual"
-        self.a_ref = np.full(self.n, cfg.reward_reference_m_s2)  # the reward's a_ref per plant [m/s^2]
+        self.a_ref[:] = cfg.reward_reference_m_s2  # the reward's a_ref per plant [m/s^2]
         self.plant = Plant(
             params=p, batch=Batch(self.mass, np.ones(self.n, dtype=bool), self.ps0), car=build_car(p.car, p.mount)
         )
         self.n_samples = cfg.max_episode_steps * cfg.samples_per_step + 1
         self.roads = np.zeros((self.n, self.n_samples, 4))
         self.x = np.zeros((self.n, 16))
-        self.pressure = np.full(self.n, self.pa)
+        self.pressure[:] = self.pa  # [Pa abs]
         self.filter = comfort.StreamingFilter(self.n, p.fs_hz)
-        self.aw = np.zeros(self.n)
         self.steps = np.zeros(self.n, dtype=np.int64)
         self.scenario = [dict() for _ in range(self.n)]
         self.rngs: list[np.random.Generator | None] = [None] * self.n
@@ -259,6 +262,7 @@ class SeatCore:
         self._zeros = np.zeros(self.n)
         self._sensors = np.zeros((self.n, cfg.obs_dim), dtype=np.float32)  # the last observation of each plant
         self._no_noise = np.zeros((self.n, cfg.obs_dim))
+        self._no_twin = np.zeros((2, self.n))
         #: ``reward_baseline="passive"``: the same plants on the same roads at the fixed optimum pressure
         self.twin = None
         if cfg.reward_baseline == "passive":
@@ -281,16 +285,28 @@ class SeatCore:
             "peak_penalty": cfg.peak_penalty, "twin": self.twin is not None, "weighted_obs": cfg.weighted_obs,
             "alpha": self.alpha, "max_steps": cfg.max_episode_steps, "fs_hz": p.fs_hz, "failure_reward": FAILURE_REWARD,
         }  # fmt: skip
-        self._cfg_vector = np.array([float(cfg_values[k]) for k in kernel.CFG_FIELDS])
         self._obs_lo, self._obs_hi = cfg.obs_bounds()  # fixed for the env's life: not rebuilt every step
         self._trace = np.zeros((self.n, 250))  # ring buffer: the last 250 steps of a_w, for rendering
         self._trace_pos = 0
         #: When True, ``step`` keeps the step's per-sample seat acceleration and a_w in ``samples``.
         self.record = False
-        self.samples = {
-            "seat_acc_m_s2": np.zeros((self.n, cfg.samples_per_step)),
-            "aw_m_s2": np.zeros((self.n, cfg.samples_per_step)),
-        }
+        self._recorded = np.zeros((2, self.n, cfg.samples_per_step))
+        self.samples = {"seat_acc_m_s2": self._recorded[0], "aw_m_s2": self._recorded[1]}
+        self._n_sub = cfg.samples_per_step
+        self._out_shape = (self.n, len(kernel.OUT_FIELDS))
+        self._obs_shape = (self.n, cfg.obs_dim)
+        if self.use_kernel:  # the kernel's arguments that stay the same arrays for the core's life (in place)
+            consts = kernel.env_constants(
+                self._packed,
+                np.array([float(cfg_values[k]) for k in kernel.CFG_FIELDS]),
+                self.filter.sos,
+                self._obs_lo,
+                self._obs_hi,
+            )
+            fn = kernel.env_step_parallel if self.n >= kernel.PARALLEL_FROM else kernel.env_step_serial
+            fixed = (self.x, self.roads, self.steps, self.filter.state, self._plant_values, self._sensors, self._trace,
+                     self._recorded, consts)  # fmt: skip
+            self._kernel_call = (fn, fixed)
 
     @property
     def p_opt(self) -> np.ndarray:
@@ -468,31 +484,52 @@ class SeatCore:
         return obs, cols[0], cols[1] > 0, cols[2] > 0, info
 
     def step_single(self, action):
-        """:meth:`step` for a core of one plant, in Python scalars: (obs (6,), reward, terminated, truncated, info)."""
+        """:meth:`step` for a core of one plant, in Python scalars: (obs (d,), reward, terminated, truncated, info).
+
+        The info dict is written out key by key (three times faster than from ``kernel.OUT_FIELDS`` by zip);
+        ``tests/test_env.py`` holds it equal to :meth:`step`'s.
+        """
         obs, out = self._advance(action, None)
-        vals = out[0].tolist()
-        info = dict(zip(INFO_KEYS, vals[3:], strict=True))
-        info["end_stop"] = vals[8] > 0
-        info["guard_active"] = vals[12] > 0
-        return obs[0], vals[0], vals[1] > 0, vals[2] > 0, info
+        reward, term, trunc, rms, peak, comfort, sq, stop, contact, zs, p_bar, cmd_bar, guard, aw = out[0].tolist()
+        info = {
+            "aw_rms_step_m_s2": rms,
+            "seat_acc_peak_m_s2": peak,
+            "comfort_cost": comfort,
+            "aw_sq_sum": sq,
+            "end_stop_cost": stop,
+            "end_stop": contact > 0,
+            "zs_m": zs,
+            "pla_pressure_bar": p_bar,
+            "pla_command_bar": cmd_bar,
+            "guard_active": guard > 0,
+            "aw_m_s2": aw,
+        }
+        return obs[0], reward, term > 0, trunc > 0, info
 
     def _advance(self, action, active) -> tuple[np.ndarray, np.ndarray]:
         """One control step of the plants ``active`` (all if None): (obs (N x d, float32), out (N x OUT_FIELDS))."""
-        a = np.asarray(action, dtype=np.float64).reshape(self.n, -1)[:, 0]
+        try:
+            a = np.ascontiguousarray(action, dtype=np.float64).reshape(self.n)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"action must hold {self.n} number(s), one per plant in [-1, 1], got {action!r}") from e
         act = self._all if active is None else np.asarray(active, dtype=bool)
         if self.twin is not None:  # checked before the twin steps, so a refused step leaves both untouched
             self._check_step(a, act)
             twin_out = self.twin._advance(self.twin.action_from_pressure(self.twin.p_opt), active)[1]
-            twin_sq, twin_peak = twin_out[:, 6].copy(), twin_out[:, 4].copy()
+            twin = np.stack([twin_out[:, 6], twin_out[:, 4]])  # its sum a_w^2 and peak |z_p''|
         else:
-            twin_sq = twin_peak = self._zeros
-        noise = self._draw_noise(act)
-        if self.use_kernel:
-            obs, out = self._advance_kernel(a, act, noise, twin_sq, twin_peak)
+            twin = self._no_twin
+        noise = self._draw_noise(act) if self.cfg.sensor_noise else self._no_noise
+        if self.use_kernel:  # the compiled twin of _advance_numpy (kernel.env_step_serial)
+            obs = np.empty(self._obs_shape, dtype=np.float32)
+            out = np.empty(self._out_shape)
+            fn, fixed = self._kernel_call
+            if fn(a, act, noise, twin, self._trace_pos, self.record, obs, out, *fixed):
+                self._check_step(a, act)  # raises the error the kernel found, before anything moved
         else:
             self._check_step(a, act)
-            obs, out = self._advance_numpy(a, act, noise, twin_sq, twin_peak)
-        self._trace_pos = (self._trace_pos + 1) % self._trace.shape[1]
+            obs, out = self._advance_numpy(a, act, noise, twin)
+        self._trace_pos = (self._trace_pos + 1) % 250
         return obs, out
 
     def _check_step(self, a: np.ndarray, act: np.ndarray) -> None:
@@ -511,21 +548,7 @@ class SeatCore:
             noise[i] = self.rngs[i].normal(0.0, std)
         return noise
 
-    def _advance_kernel(self, a, act, noise, twin_sq, twin_peak):
-        """The compiled twin of :meth:`_advance_numpy` (:func:`nss_gym.kernel.env_step_serial`)."""
-        obs = np.empty((self.n, self.cfg.obs_dim), dtype=np.float32)
-        out = np.zeros((self.n, len(kernel.OUT_FIELDS)))
-        fn = kernel.env_step_parallel if self.n >= kernel.PARALLEL_FROM else kernel.env_step_serial
-        status = fn(np.ascontiguousarray(a), act, self.x, self.roads, self.steps, self.cfg.samples_per_step,
-                    self.pressure, self.filter.sos, self.filter.state, self.aw, self.mass, self.ps0,
-                    self.plant.batch.nss, self._p_opt, self.a_ref, self._sensors, noise, twin_sq, twin_peak,
-                    self._trace, self._trace_pos, *self._packed, self._cfg_vector, self._obs_lo, self._obs_hi, obs,
-                    out, self.samples["seat_acc_m_s2"], self.samples["aw_m_s2"], self.record)  # fmt: skip
-        if status:
-            self._check_step(a, act)  # raises the error the kernel found, before anything moved
-        return obs, out
-
-    def _advance_numpy(self, a, act, noise, twin_sq, twin_peak):
+    def _advance_numpy(self, a, act, noise, twin):
         """The readable reference: command, :func:`nss_gym.sim.step` per plant sample with the valve and Wk
         filter beside it, then the observation and reward (the layout of ``kernel.OUT_FIELDS``)."""
         cfg = self.cfg
@@ -534,7 +557,7 @@ class SeatCore:
         saved = self._save(frozen) if frozen.size else None
         cmd, guard_active = self._command(np.clip(a, -1.0, 1.0))
         sq, peak, contact = self._step_numpy(cmd)
-        comfort_cost = (sq - twin_sq if self.twin is not None else sq) / n_sub / self.a_ref**2
+        comfort_cost = (sq - twin[0] if self.twin is not None else sq) / n_sub / self.a_ref**2
         stop_cost = cfg.end_stop_penalty * contact / n_sub
         zs = seat_travel(self.x, self.plant.car)[0]
         if cfg.travel_penalty > 0:  # a soft wall before the end stops: travel beyond the soft limit
@@ -543,7 +566,7 @@ class SeatCore:
             excess = np.maximum(np.abs(zs) - soft, 0.0) / (lim - soft)
             stop_cost = stop_cost + cfg.travel_penalty * excess**2
         if cfg.peak_penalty > 0:  # a peak seat acceleration above the passive seat's (a bump, say)
-            stop_cost = stop_cost + cfg.peak_penalty * np.maximum(peak - twin_peak, 0.0) / self.a_ref
+            stop_cost = stop_cost + cfg.peak_penalty * np.maximum(peak - twin[1], 0.0) / self.a_ref
         reward = -(comfort_cost + stop_cost)
         self.steps[act] += 1
         self._trace[act, self._trace_pos] = self.aw[act]
@@ -560,7 +583,7 @@ class SeatCore:
         out = np.column_stack(
             [
                 reward, terminated, self.steps >= cfg.max_episode_steps, np.sqrt(sq / n_sub), peak, comfort_cost,
-                sq, stop_cost, contact > 0, zs, self.pressure / BAR, cmd / BAR, guard_active,
+                sq, stop_cost, contact > 0, zs, self.pressure / BAR, cmd / BAR, guard_active, self.aw,
             ]
         ).astype(float)  # fmt: skip
         return obs, out
@@ -575,8 +598,8 @@ class SeatCore:
         for j in range(self.cfg.samples_per_step):
             self.pressure += self.alpha * (cmd - self.pressure)
             z_k, z_k1 = self.roads[self._rows, k + j], self.roads[self._rows, k + j + 1]
-            self.x, xdot = step(self.x, z_k, z_k1, self.pressure, self.plant)
-            self.aw = self.filter.step(xdot[:, 15])
+            self.x[:], xdot = step(self.x, z_k, z_k1, self.pressure, self.plant)  # in place: the kernel's arrays
+            self.aw[:] = self.filter.step(xdot[:, 15])
             sq += self.aw * self.aw
             peak = np.maximum(peak, np.abs(xdot[:, 15]))
             if self.record:

@@ -163,7 +163,6 @@ class NSSSeatEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         obs, reward, terminated, truncated, info = self._core.step_single(action)
         info["scenario"] = dict(self._scenario)
-        info["aw_m_s2"] = float(self._core.aw[0])
         if terminated or truncated:
             self._ready = False
         return obs, reward, terminated, truncated, info
