@@ -66,6 +66,7 @@ class NSSSeatVectorEnv(VectorEnv):
             if s is not None or self.core.rngs[i] is None:
                 self.core.rngs[i] = seeding.np_random(s)[0]
         self.core.reset_plants(np.arange(self.num_envs), options)
+        self._scenarios = [scenario_info(s) for s in self.core.scenario]  # built at each reset, not each step
         self.prev_done[:] = False
         self._ready = True
         return self.core.observe(), self._infos()
@@ -78,6 +79,8 @@ class NSSSeatVectorEnv(VectorEnv):
         idx = np.flatnonzero(done_before)
         if idx.size:
             self.core.reset_plants(idx)  # NEXT_STEP: the ended sub-envs start over instead of stepping
+            for i in idx:
+                self._scenarios[i] = scenario_info(self.core.scenario[i])
         obs, reward, terminated, truncated, info = self.core.step(actions, active=~done_before)
         if idx.size:
             reward[idx] = 0.0
@@ -88,7 +91,8 @@ class NSSSeatVectorEnv(VectorEnv):
         return obs, reward.astype(np.float64), terminated, truncated, info
 
     def _infos(self) -> dict:
-        return {"scenario": [scenario_info(s) for s in self.core.scenario], "aw_m_s2": self.core.aw.copy()}
+        # each sub-env's scenario dict is built at its reset and shared by the infos of its episode's steps
+        return {"scenario": list(self._scenarios), "aw_m_s2": self.core.aw.copy()}
 
     def render(self):
         if self.render_mode != "rgb_array":
