@@ -144,14 +144,79 @@ def accuracy(duration_s: float) -> dict:
     }
 
 
-def first_call() -> float:
+def first_call() -> dict:
+    """Seconds from a fresh process to the first step: with an empty numba cache (a fresh install: everything
+    compiles, into a temporary cache) and again with that cache (every later process)."""
     code = (
         "import time; t = time.perf_counter(); import numpy as np, gymnasium as gym, nss_gym; "
         "e = gym.make('NSSSeat-v0'); e.reset(seed=0); e.step(np.zeros(1, dtype=np.float32)); "
         "print(time.perf_counter() - t)"
     )
-    res = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, cwd=ROOT)
-    return float(res.stdout.strip().splitlines()[-1])
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for key in ("cold_s", "cached_s"):
+            res = subprocess.run(
+                [sys.executable, "-c", code], check=True, capture_output=True, text=True, cwd=ROOT, env=env
+            )
+            out[key] = float(res.stdout.strip().splitlines()[-1])
+    return out
+
+
+def kernel_breakdown(n_calls: int) -> dict:
+    """Where a single-env step's time goes [us per control step], from calls of the compiled step itself:
+    the whole step, the call alone (the plant left inactive), and the step with the NSS seat force swapped
+    for the conventional seat's linear one (so the difference is the 81 NSS seat-force evaluations: 4 RK4
+    stages x 20 samples + the sensors' reading). Plus one seat-force evaluation alone, in a compiled loop."""
+    import gymnasium as gym
+    import numba
+
+    import nss_gym  # noqa: F401
+    from nss_gym import kernel
+
+    env = gym.make("NSSSeat-v0")
+    env.reset(seed=0)
+    core = env.unwrapped._core
+    fn, fixed = core._kernel_call
+    a = np.array([0.41])
+    obs = np.empty(core._obs_shape, dtype=np.float32)
+    out = np.empty(core._out_shape)
+    on, off = np.ones(1, dtype=bool), np.zeros(1, dtype=bool)
+    nss_row = kernel.PLANT_ROWS.index("nss")
+
+    def call(active):
+        if core.steps[0] >= core.cfg.max_episode_steps:
+            core.steps[0] = 0
+        fn(a, active, core._no_noise, core._no_twin, 0, False, obs, out, *fixed)
+
+    res = {"step_us": 1e6 / timed_steps(lambda: call(on), n_calls)}
+    res["call_only_us"] = 1e6 / timed_steps(lambda: call(off), n_calls)
+    core._plant_values[nss_row] = 0.0
+    res["step_linear_seat_us"] = 1e6 / timed_steps(lambda: call(on), n_calls)
+    core._plant_values[nss_row] = 1.0
+    seat = kernel._seat_force
+    c = core._packed[-1]
+
+    @numba.njit
+    def many(n, c, ps0):  # independent evaluations: the throughput a batch of plants sees
+        s = 0.0
+        for k in range(n):
+            s += seat(0.005 + 1e-9 * k, 0.01, 6e5, ps0, 75.0, True, c)
+        return s
+
+    ps0 = float(core.ps0[0])
+    many(10, c, ps0)
+    best = min(_timeit(lambda: many(1_000_000, c, ps0)) for _ in range(REPEATS))
+    res["seat_force_ns"] = best * 1e3
+    per_step = 81 * res["seat_force_ns"] * 1e-3
+    res["vector_ceiling_env_steps_per_s"] = (os.cpu_count() or 1) * 1e6 / per_step
+    return res
+
+
+def _timeit(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
 
 
 def machine() -> dict:
@@ -186,7 +251,11 @@ def main(argv=None) -> int:
     res = {"machine": machine()}
     print("machine:", res["machine"])
     res["first_call_s"] = first_call()
-    print(f"first call (import, make, reset, step; fresh process): {res['first_call_s']:.2f} s   target <= 10 s")
+    f = res["first_call_s"]
+    print(
+        f"first call (import, make, reset, step; fresh process): {f['cold_s']:.2f} s with an empty numba cache, "
+        f"{f['cached_s']:.2f} s cached   target <= 10 s"
+    )
     res["single_env_steps_per_s"] = single_env(300 if q else 2000)
     s = res["single_env_steps_per_s"]
     print(
@@ -212,6 +281,15 @@ def main(argv=None) -> int:
         f"5. accuracy, {'10' if q else '20'} s class D, 75 kg: Wk rms rel. error vs solve_ivp (rtol 1e-9) "
         f"NSS {a['rel_err_vs_solve_ivp_nss']:.2e}, conventional {a['rel_err_vs_solve_ivp_conventional']:.2e}; "
         f"halving the step {a['rel_change_halving_step_nss']:.2e}   target <= 2e-3"
+    )
+    res["kernel_breakdown"] = kernel_breakdown(500 if q else 3000)
+    k = res["kernel_breakdown"]
+    print(
+        f"7. where a single-env step goes [us]: compiled step {k['step_us']:.2f} (of it the call alone "
+        f"{k['call_only_us']:.2f}; with a linear seat force instead of the NSS one {k['step_linear_seat_us']:.2f}); "
+        f"one NSS seat-force evaluation {k['seat_force_ns']:.0f} ns x 81 per step = "
+        f"{81e-3 * k['seat_force_ns']:.2f} us, so on {os.cpu_count()} cores the plant alone caps a batch at "
+        f"{k['vector_ceiling_env_steps_per_s']:,.0f} env-steps/s"
     )
     res["peak_memory_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"6. peak memory of this process: {res['peak_memory_mb']:.0f} MB")
