@@ -486,25 +486,11 @@ class SeatCore:
     def step_single(self, action):
         """:meth:`step` for a core of one plant, in Python scalars: (obs (d,), reward, terminated, truncated, info).
 
-        The info dict is written out key by key (three times faster than from ``kernel.OUT_FIELDS`` by zip);
-        ``tests/test_env.py`` holds it equal to :meth:`step`'s.
+        ``tests/test_env.py`` holds its info equal to :meth:`step`'s.
         """
         obs, out = self._advance(action, None)
-        reward, term, trunc, rms, peak, comfort, sq, stop, contact, zs, p_bar, cmd_bar, guard, aw = out[0].tolist()
-        info = {
-            "aw_rms_step_m_s2": rms,
-            "seat_acc_peak_m_s2": peak,
-            "comfort_cost": comfort,
-            "aw_sq_sum": sq,
-            "end_stop_cost": stop,
-            "end_stop": contact > 0,
-            "zs_m": zs,
-            "pla_pressure_bar": p_bar,
-            "pla_command_bar": cmd_bar,
-            "guard_active": guard > 0,
-            "aw_m_s2": aw,
-        }
-        return obs[0], reward, term > 0, trunc > 0, info
+        reward, term, trunc, info = info_from_row(out[0].tolist())
+        return obs[0], reward, term, trunc, info
 
     def _advance(self, action, active) -> tuple[np.ndarray, np.ndarray]:
         """One control step of the plants ``active`` (all if None): (obs (N x d, float32), out (N x OUT_FIELDS))."""
@@ -636,3 +622,26 @@ class SeatCore:
 
 #: The info keys of :meth:`SeatCore.step` (the tail of ``kernel.OUT_FIELDS``).
 INFO_KEYS = kernel.OUT_FIELDS[3:]
+
+
+def info_from_row(row: list) -> tuple[float, bool, bool, dict]:
+    """(reward, terminated, truncated, info) of one plant from its row of ``kernel.OUT_FIELDS`` (Python floats).
+
+    The dict is written out key by key: three times faster than ``dict(zip(INFO_KEYS, ...))``, and the single
+    env and the SB3 VecEnv build one per plant and step.
+    """
+    reward, term, trunc, rms, peak, comfort, sq, stop, contact, zs, p_bar, cmd_bar, guard, aw = row
+    info = {
+        "aw_rms_step_m_s2": rms,
+        "seat_acc_peak_m_s2": peak,
+        "comfort_cost": comfort,
+        "aw_sq_sum": sq,
+        "end_stop_cost": stop,
+        "end_stop": contact > 0,
+        "zs_m": zs,
+        "pla_pressure_bar": p_bar,
+        "pla_command_bar": cmd_bar,
+        "guard_active": guard > 0,
+        "aw_m_s2": aw,
+    }
+    return reward, term > 0, trunc > 0, info

@@ -14,7 +14,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env import VecEnv
 
-from .core import SeatCore, check_options
+from .core import SeatCore, check_options, info_from_row
 from .seat_env import make_config, observation_space, scenario_info
 
 
@@ -57,24 +57,24 @@ class NSSSeatSB3VecEnv(VecEnv):
         self._actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
 
     def step_wait(self):
-        obs, reward, terminated, truncated, info = self.core.step(self._actions)
-        done = terminated | truncated
-        cols = {k: v.tolist() if isinstance(v, np.ndarray) else [v] * self.num_envs for k, v in info.items()}
-        keys = list(cols)
-        rows = zip(*(cols[k] for k in keys), strict=True)
-        infos: list[dict] = [  # one column conversion per key; the episode's scenario dict, built at its reset
-            {**dict(zip(keys, row, strict=True)), "scenario": sc}
-            for row, sc in zip(rows, self._scenario_info, strict=True)
-        ]
+        obs, out = self.core._advance(self._actions, None)
+        reward = out[:, 0].astype(np.float32)
+        done = (out[:, 1] > 0) | (out[:, 2] > 0)
+        infos: list[dict] = []
+        for row, sc in zip(out.tolist(), self._scenario_info, strict=True):
+            _, terminated, truncated, info = info_from_row(row)
+            info["scenario"] = sc  # the episode's scenario dict, built at its reset
+            if terminated or truncated:
+                info["TimeLimit.truncated"] = truncated and not terminated
+            infos.append(info)
         idx = np.flatnonzero(done)
         for i in idx:
             infos[i]["terminal_observation"] = obs[i].copy()
-            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             self.core.reset_plants([i], self._pinned(i, None))
             self._scenario_info[i] = scenario_info(self.core.scenario[i])
         if idx.size:
             obs = self.core.observe()
-        return obs, reward.astype(np.float32), done, infos
+        return obs, reward, done, infos
 
     def _pinned(self, i: int, options: dict | None) -> dict | None:
         if self.scenarios is None:
