@@ -163,6 +163,22 @@ def first_call() -> dict:
     return out
 
 
+def env_memory() -> dict:
+    """Peak resident memory [MB] of a fresh process that makes the env, resets it and steps it 100 times."""
+    out = {}
+    for key, make in (
+        ("single", "e = gym.make('NSSSeat-v0'); a = np.zeros(1, dtype=np.float32)"),
+        ("vector_1024", "e = gym.make_vec('NSSSeat-v0', num_envs=1024); a = np.zeros((1024, 1), dtype=np.float32)"),
+    ):
+        code = (
+            f"import resource, numpy as np, gymnasium as gym, nss_gym; {make}; e.reset(seed=0); "
+            "[e.step(a) for _ in range(100)]; print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)"
+        )
+        res = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, cwd=ROOT)
+        out[key] = float(res.stdout.strip().splitlines()[-1])
+    return out
+
+
 def kernel_breakdown(n_calls: int) -> dict:
     """Where a single-env step's time goes [us per control step], from calls of the compiled step itself:
     the whole step, the call alone (the plant left inactive), and the step with the NSS seat force swapped
@@ -282,6 +298,13 @@ def main(argv=None) -> int:
         f"NSS {a['rel_err_vs_solve_ivp_nss']:.2e}, conventional {a['rel_err_vs_solve_ivp_conventional']:.2e}; "
         f"halving the step {a['rel_change_halving_step_nss']:.2e}   target <= 2e-3"
     )
+    res["peak_memory_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    res["env_peak_memory_mb"] = env_memory()
+    e = res["env_peak_memory_mb"]
+    print(
+        f"6. peak memory: this process (torch and SB3 included) {res['peak_memory_mb']:.0f} MB; a fresh process "
+        f"with the single env {e['single']:.0f} MB, with the vector env of 1024 plants {e['vector_1024']:.0f} MB"
+    )
     res["kernel_breakdown"] = kernel_breakdown(500 if q else 3000)
     k = res["kernel_breakdown"]
     print(
@@ -291,8 +314,6 @@ def main(argv=None) -> int:
         f"{81e-3 * k['seat_force_ns']:.2f} us, so on {os.cpu_count()} cores the plant alone caps a batch at "
         f"{k['vector_ceiling_env_steps_per_s']:,.0f} env-steps/s"
     )
-    res["peak_memory_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"6. peak memory of this process: {res['peak_memory_mb']:.0f} MB")
     if args.json:
         args.json.write_text(json.dumps(res, indent=2))
         print(f"wrote {args.json}")
