@@ -164,15 +164,16 @@ def first_call() -> dict:
 
 
 def env_memory() -> dict:
-    """Peak resident memory [MB] of a fresh process that makes the env, resets it and steps it 100 times."""
+    """Peak resident memory [MB] of a fresh process that makes the env, resets it and steps it 100 times (Linux)."""
     out = {}
     for key, make in (
         ("single", "e = gym.make('NSSSeat-v0'); a = np.zeros(1, dtype=np.float32)"),
         ("vector_1024", "e = gym.make_vec('NSSSeat-v0', num_envs=1024); a = np.zeros((1024, 1), dtype=np.float32)"),
     ):
-        code = (
-            f"import resource, numpy as np, gymnasium as gym, nss_gym; {make}; e.reset(seed=0); "
-            "[e.step(a) for _ in range(100)]; print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)"
+        code = (  # VmHWM, not ru_maxrss: the latter keeps the forking parent's peak across exec
+            f"import numpy as np, gymnasium as gym, nss_gym; {make}; e.reset(seed=0); "
+            "[e.step(a) for _ in range(100)]; "
+            "print(next(int(l.split()[1]) for l in open('/proc/self/status') if l.startswith('VmHWM')) / 1024)"
         )
         res = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, cwd=ROOT)
         out[key] = float(res.stdout.strip().splitlines()[-1])
