@@ -127,13 +127,17 @@ def pack(plant) -> tuple[np.ndarray, ...]:
             iso.geometry.joint_distance_m, iso.guide_friction_n, iso.guide_friction_smoothing_m_s,
             es.travel_limit_m, es.stiffness_n_per_m, es.damping_n_s_per_m, es.damping_ramp_m,
             conv.stiffness_n_per_m, conv.damping_n_s_per_m,
+            # reciprocals, so the seat force multiplies where the reference divides (a division's latency is
+            # ~3 multiplications', and the four stage forces are a chain): -4 % per env step, measured
+            1.0 / 3.0, 1.0 / a.volume_m3, 1.0 / pla.initial_displacement_m, 1.0 / pla.friction_smoothing_m_s,
+            1.0 / iso.guide_friction_smoothing_m_s,
         ]
     )  # fmt: skip
     gt, gf, gs = rk4_maps(plant.car, p.dt_s)
     return gt, gf, gs, np.ascontiguousarray(plant.car.seat_row, dtype=float), seat
 
 
-N_SEAT = 23  #: seat scalars in :func:`pack`'s last array
+N_SEAT = 28  #: seat scalars in :func:`pack`'s last array
 #: Per-plant values of ``env_step`` (rows of its ``plant`` array).
 PLANT_ROWS = ("mass_kg", "ps0_pa", "p_opt_pa", "a_ref_m_s2", "pla_pressure_pa", "aw_m_s2", "nss")
 
@@ -171,22 +175,28 @@ def _unpack_constants(k, n_sections, d):
 
 
 def _seat_force(zs, zsd, p0, ps0, m, nss, c):
-    """Force of the seat suspension on the seat [N] (sim.seat_force for one plant)."""
+    """Force of the seat suspension on the seat [N] (sim.seat_force for one plant).
+
+    The same expressions as :mod:`nss_gym.pneumatics`, rearranged for speed where exact arithmetic agrees:
+    (V0/V)^n as exp(-n log1p((V - V0)/V0)), divisions by constants as products with their reciprocals (c[23:]).
+    """
     if nss:
-        a0, a1, a2, v0, ns, cs, pa, g = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]
-        ap, d0, n, c1, e2, vs, l0, fg, vg = c[8], c[9], c[10], c[11], c[12], c[13], c[14], c[15], c[16]
+        a0, a1, a2, ns, cs, pa, g = c[0], c[1], c[2], c[4], c[5], c[6], c[7]
+        ap, n, c1, e2, l0, fg = c[8], c[10], c[11], c[12], c[14], c[15]
+        third, inv_v0, inv_d0, inv_vs, inv_vg = c[23], c[24], c[25], c[26], c[27]  # 1/3, 1/V0, 1/d0, 1/v_s, 1/v_g
         area = a0 * (1.0 + a1 * zs + a2 * zs * zs)
-        dv = a0 * (zs + a1 * zs * zs / 2.0 + a2 * zs * zs * zs / 3.0)  # V - V0
-        f_s = (ps0 * math.exp(-ns * math.log1p(dv / v0)) - pa) * area - cs * zsd  # Eq 2: (V0 / V)^n
+        dv = a0 * (zs + a1 * zs * zs * 0.5 + a2 * zs * zs * zs * third)  # V - V0
+        f_s = (ps0 * math.exp(-ns * math.log1p(dv * inv_v0)) - pa) * area - cs * zsd  # Eq 2: (V0 / V)^n
         s = math.sqrt(l0 * l0 + zs * zs)
         inv_s = 1.0 / s
         d = s - l0  # Eq 5
         dd = zs * zsd * inv_s
-        f_pla = ap * (p0 * math.exp(-n * math.log1p(d / d0)) - pa) - c1 * dd - math.tanh(dd / vs) * e2 * (p0 - pa)
+        f_pla = ap * (p0 * math.exp(-n * math.log1p(d * inv_d0)) - pa) - c1 * dd  # Eq 4: P0 (d0 / (d0 + d))^n
+        f_pla -= math.tanh(dd * inv_vs) * e2 * (p0 - pa)
         f_nss = 2.0 * f_pla * zs * inv_s  # Eq 3
         f_r = m * g - f_s - f_nss  # Eq 11
         if fg != 0.0:
-            f_r += fg * math.tanh(zsd / vg)
+            f_r += fg * math.tanh(zsd * inv_vg)
         f = -f_r
     else:
         f = -(c[21] * zs + c[22] * zsd)
