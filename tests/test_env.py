@@ -158,17 +158,24 @@ def test_an_action_of_the_wrong_size_or_kind_raises(action):
         env.step(action)
 
 
-def test_env_pickles_and_deepcopies():
-    env = NSSSeatEnv(**SHORT)
+@pytest.mark.parametrize("kwargs", [{}, {"action_mode": "residual", "reward_baseline": "passive"}])
+def test_env_pickles_and_deepcopies(kwargs):
+    """A clone steps as the original, and goes on doing so across a reset to another passenger (the core's
+    per-plant arrays are views the kernel shares: a clone must share them the same way)."""
+    env = NSSSeatEnv(**SHORT, **kwargs)
     env.reset(seed=5)
     env.step(np.array([0.1], dtype=np.float32))
     for clone in (lambda e: pickle.loads(pickle.dumps(e)), copy.deepcopy):
         twin = clone(env)
-        for _ in range(3):
+        for k in range(6):
+            if k == 3:
+                opts = {"mass_kg": 130.0, "road_class": "C", "road_seed": 7}
+                np.testing.assert_array_equal(env.reset(options=opts)[0], twin.reset(options=opts)[0])
             a = env.step(np.array([0.3], dtype=np.float32))
             b = twin.step(np.array([0.3], dtype=np.float32))
             np.testing.assert_array_equal(a[0], b[0])
-            assert a[1] == b[1]
+            assert a[1:4] == b[1:4] and a[4] == b[4]
+        assert twin.unwrapped._core.mass[0] == 130.0
 
 
 def test_options_set_the_scenario_exactly():

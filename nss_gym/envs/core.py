@@ -234,10 +234,12 @@ class SeatCore:
         self.pmax = cfg.max_pressure_bar * BAR
         self.residual_range_pa = cfg.residual_range_bar * BAR
         self.alpha = 1.0 - math.exp(-p.dt_s / cfg.valve_time_constant_s)  # exact first-order lag per sample
-        #: per plant (rows of kernel.PLANT_ROWS; the attributes below are views of its rows)
+        #: per plant (rows of kernel.PLANT_ROWS): mass, ps0, _p_opt, a_ref, pressure and aw are views of its rows
         self._plant_values = np.zeros((len(kernel.PLANT_ROWS), self.n))
-        self.mass, self.ps0, self._p_opt, self.a_ref, self.pressure, self.aw, nss = self._plant_values
-        nss[:] = 1.0  # every seat of the env is an NSS seat
+        self._plant_values[kernel.PLANT_ROWS.index("nss")] = 1.0  # every seat of the env is an NSS seat
+        self._recorded = np.zeros((2, self.n, cfg.samples_per_step))  # ``samples``: views of it
+        self._car = build_car(p.car, p.mount)
+        self._link_views()
         self.mass[:] = 75.0  # [kg]
         self.ps0[:] = levelling_pressure_pa(75.0, iso)  # the levelled air-spring pressure [Pa abs]
         #: the passive optimum per plant [Pa abs]: solved at reset where the step needs it (residual actions, the
@@ -246,9 +248,6 @@ class SeatCore:
         self._p_opt_stale = np.zeros(self.n, dtype=bool)
         self._eager_optimum = eager_optimum or cfg.action_mode == "residual"
         self.a_ref[:] = cfg.reward_reference_m_s2  # the reward's a_ref per plant [m/s^2]
-        self.plant = Plant(
-            params=p, batch=Batch(self.mass, np.ones(self.n, dtype=bool), self.ps0), car=build_car(p.car, p.mount)
-        )
         self.n_samples = cfg.max_episode_steps * cfg.samples_per_step + 1
         self.roads = np.zeros((self.n, self.n_samples, 4))
         self.x = np.zeros((self.n, 16))
@@ -290,8 +289,6 @@ class SeatCore:
         self._trace_pos = 0
         #: When True, ``step`` keeps the step's per-sample seat acceleration and a_w in ``samples``.
         self.record = False
-        self._recorded = np.zeros((2, self.n, cfg.samples_per_step))
-        self.samples = {"seat_acc_m_s2": self._recorded[0], "aw_m_s2": self._recorded[1]}
         self._n_sub = cfg.samples_per_step
         self._out_shape = (self.n, len(kernel.OUT_FIELDS))
         self._obs_shape = (self.n, cfg.obs_dim)
@@ -307,6 +304,23 @@ class SeatCore:
             fixed = (self.x, self.roads, self.steps, self.filter.state, self._plant_values, self._sensors, self._trace,
                      self._recorded, consts)  # fmt: skip
             self._kernel_call = (fn, fixed)
+
+    _VIEWS = ("mass", "ps0", "_p_opt", "a_ref", "pressure", "aw", "samples", "plant")
+
+    def _link_views(self) -> None:
+        """The per-plant attributes as views of the arrays the kernel reads, and the plant over them (at
+        construction, and again after unpickling or deepcopy, which do not keep views views)."""
+        self.mass, self.ps0, self._p_opt, self.a_ref, self.pressure, self.aw, _ = self._plant_values
+        self.samples = {"seat_acc_m_s2": self._recorded[0], "aw_m_s2": self._recorded[1]}
+        nss = np.ones(self.n, dtype=bool)
+        self.plant = Plant(params=self.cfg.plant, batch=Batch(self.mass, nss, self.ps0), car=self._car)
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._link_views()
 
     @property
     def p_opt(self) -> np.ndarray:
