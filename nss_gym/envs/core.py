@@ -258,7 +258,6 @@ class SeatCore:
         self.rngs: list[np.random.Generator | None] = [None] * self.n
         self._rows = np.arange(self.n)
         self._all = np.ones(self.n, dtype=bool)
-        self._zeros = np.zeros(self.n)
         self._sensors = np.zeros((self.n, cfg.obs_dim), dtype=np.float32)  # the last observation of each plant
         self._no_noise = np.zeros((self.n, cfg.obs_dim))
         self._no_twin = np.zeros((2, self.n))
@@ -289,7 +288,6 @@ class SeatCore:
         self._trace_pos = 0
         #: When True, ``step`` keeps the step's per-sample seat acceleration and a_w in ``samples``.
         self.record = False
-        self._n_sub = cfg.samples_per_step
         self._out_shape = (self.n, len(kernel.OUT_FIELDS))
         self._obs_shape = (self.n, cfg.obs_dim)
         if self.use_kernel:  # the kernel's arguments that stay the same arrays for the core's life (in place)
