@@ -36,7 +36,8 @@ except ImportError:  # pragma: no cover - exercised only without numba
 N_W = 24  #: inputs of the maps: x (16), z0 at the step's start (4) and end (4)
 #: Rows of the map: x_{k+1} (0-15), stage travel and rate y_2, y_3, y_4 (16-21), floor acceleration (22), unused.
 ROW_Y, ROW_FLOOR = 16, 22
-#: Layout of ``env_step``'s per-plant output row (float64; flags as 0/1).
+#: Layout of ``env_step``'s per-plant output row (float64; flags as 0/1). A plant left out of the step has
+#: zeros but for its travel, pressure (also as the command) and a_w as they stand.
 OUT_FIELDS = (
     "reward", "terminated", "truncated", "aw_rms_step_m_s2", "seat_acc_peak_m_s2", "comfort_cost", "aw_sq_sum",
     "end_stop_cost", "end_stop", "zs_m", "pla_pressure_bar", "pla_command_bar", "guard_active", "aw_m_s2",
@@ -326,9 +327,18 @@ def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roa
     d = obs.shape[1]
     n_sub = rec.shape[2]
     m, ps0, p_opt, a_ref = plant[0, i], plant[1, i], plant[2, i], plant[3, i]
-    if not active[i]:  # just reset: its observation is the one taken at the reset
+    if not active[i]:  # not stepped (just reset): the observation of its reset, an idle info row
         for q in range(d):
             obs[i, q] = sensors[i, q]
+        for k in range(out.shape[1]):
+            out[i, k] = 0.0
+        zs = x[i, 7]
+        for q in range(7):
+            zs -= jb[q] * x[i, q]
+        out[i, 9] = zs
+        out[i, 10] = plant[4, i] / 1e5
+        out[i, 11] = plant[4, i] / 1e5
+        out[i, 13] = plant[5, i]
         return
     pa, pmax = cfg[1], cfg[2]
     a = min(max(action[i], -1.0), 1.0)

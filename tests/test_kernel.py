@@ -45,8 +45,13 @@ def test_kernel_equals_numpy_reference_at_every_step(n):
     for k in range(300 if n < 10 else 40):
         a = rng.uniform(-1.2, 1.2, (n, 1))
         active = None if k % 7 else rng.random(n) < 0.8
-        on = np.ones(n, dtype=bool) if active is None else active  # others: reward and info are the caller's
-        assert_same_step(ref.step(a, active), fast.step(a, active), on)
+        out_r, out_f = ref.step(a, active), fast.step(a, active)
+        assert_same_step(out_r, out_f, np.ones(n, dtype=bool))  # the plants left out too: an idle row
+        if active is not None and not active.all():
+            idle = ~active
+            assert not out_f[1][idle].any() and not out_f[2][idle].any() and not out_f[3][idle].any()
+            assert not out_f[4]["aw_sq_sum"][idle].any()
+            np.testing.assert_array_equal(out_f[4]["pla_command_bar"][idle], out_f[4]["pla_pressure_bar"][idle])
         np.testing.assert_allclose(fast.x, ref.x, rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(fast.filter.state, ref.filter.state, rtol=1e-9, atol=1e-12)
         np.testing.assert_array_equal(fast.steps, ref.steps)

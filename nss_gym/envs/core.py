@@ -486,7 +486,8 @@ class SeatCore:
         """Advance the plants one control step. Returns obs (float32), reward, terminated, truncated, info.
 
         ``active`` (bool, N): plants left out keep their state (they were just reset, say) and report the
-        observation of their reset; their reward and flags are then meaningless and the caller overwrites them.
+        observation of their reset, a reward of 0, no flags, and an info of zeros but for their travel,
+        pressure (also as the command) and a_w as they stand.
         """
         obs, out = self._advance(action, active)
         cols = out.T.copy()
@@ -584,6 +585,11 @@ class SeatCore:
                 sq, stop_cost, contact > 0, zs, self.pressure / BAR, cmd / BAR, guard_active, self.aw,
             ]
         ).astype(float)  # fmt: skip
+        if frozen.size:  # not stepped: zeros but for the state as it stands (kernel.OUT_FIELDS)
+            out[frozen] = 0.0
+            out[frozen, 9] = seat_travel(self.x[frozen], self.plant.car)[0]
+            out[frozen, 10] = out[frozen, 11] = self.pressure[frozen] / BAR
+            out[frozen, 13] = self.aw[frozen]
         return obs, out
 
     def _step_numpy(self, cmd):
