@@ -126,6 +126,32 @@ def test_single_vector_and_sb3_forms_give_the_same_trajectories():
         np.testing.assert_allclose(st[:300, i], traj[:300], rtol=1e-5, atol=1e-6)
 
 
+def test_noisy_guarded_single_and_vector_envs_agree_across_an_episode_boundary():
+    """Sensor noise is drawn at reset (the first observation) and at each step from the plant's own generator,
+    and the guard reads the noisy sensors: sub-env i of the vector env must still be the single env seeded s+i."""
+    kw = dict(episode_s=6.0, sensor_noise=True, weighted_obs=True, action_mode="residual", guard=True)
+    n, seed = 2, 3
+    venv = NSSSeatVectorEnv(num_envs=n, **kw)
+    v_obs, _ = venv.reset(seed=seed)
+    singles = [NSSSeatEnv(**kw) for _ in range(n)]
+    for i, env in enumerate(singles):
+        np.testing.assert_array_equal(env.reset(seed=seed + i)[0], v_obs[i])
+    rng = np.random.default_rng(0)
+    ended = [False] * n
+    for _ in range(330):  # past the 300-step episode, into the next
+        a = rng.uniform(-1, 1, (n, 1)).astype(np.float32)
+        v_obs, v_r, _, _, _ = venv.step(a)
+        for i, env in enumerate(singles):
+            if ended[i]:  # the vector env spends this step on the reset (NEXT_STEP)
+                obs, _ = env.reset()
+                ended[i] = False
+            else:
+                obs, r, term, trunc, _ = env.step(a[i])
+                ended[i] = term or trunc
+                assert r == v_r[i]
+            np.testing.assert_array_equal(obs, v_obs[i])
+
+
 def test_single_env_info_is_the_vector_envs_in_python_scalars():
     """NSSSeatEnv builds its info key by key (SeatCore.step_single); it must say what the batched step says."""
     env = NSSSeatEnv(**SHORT, action_mode="residual", guard=True, guard_travel_mm=5.0)
