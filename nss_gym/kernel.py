@@ -42,6 +42,10 @@ OUT_FIELDS = (
     "reward", "terminated", "truncated", "aw_rms_step_m_s2", "seat_acc_peak_m_s2", "comfort_cost", "aw_sq_sum",
     "end_stop_cost", "end_stop", "zs_m", "pla_pressure_bar", "pla_command_bar", "guard_active", "aw_m_s2",
 )  # fmt: skip
+OUT_PEAK, OUT_SQ, OUT_ZS, OUT_PRESSURE, OUT_COMMAND, OUT_AW = (
+    OUT_FIELDS.index(k)
+    for k in ("seat_acc_peak_m_s2", "aw_sq_sum", "zs_m", "pla_pressure_bar", "pla_command_bar", "aw_m_s2")
+)
 #: ``env_step``'s configuration vector (float64), in this order; see :meth:`nss_gym.envs.core.SeatCore`.
 CFG_FIELDS = (
     "residual", "pa", "pmax", "residual_range_pa", "guard", "guard_travel_mm", "guard_horizon_s",
@@ -211,6 +215,16 @@ def _seat_force(zs, zsd, p0, ps0, m, nss, c):
     return f
 
 
+def _travel(x, jb):
+    """Eq 9: the seat travel z_s = z_p - J_b q and its rate, from a state laid out as sim's (x[:16])."""
+    zs = x[7]
+    zsd = x[15]
+    for q in range(7):
+        zs -= jb[q] * x[q]
+        zsd -= jb[q] * x[8 + q]
+    return zs, zsd
+
+
 def _force_coefficients(gf, gs, m):
     """The stage-force coefficients of a plant of mass ``m`` [kg]: Gf + Gs / m (4 x 24)."""
     inv_m = 1.0 / m
@@ -233,11 +247,7 @@ def _rk4_sample(w, o, gt, fc, p, ps0, m, nss, jb, c):
         wq = w[q]
         for r in range(N_W):
             o[r] += gt[q, r] * wq
-    zs = w[7]
-    zsd = w[15]
-    for q in range(7):
-        zs -= jb[q] * w[q]
-        zsd -= jb[q] * w[8 + q]
+    zs, zsd = _travel(w, jb)
     f1 = _seat_force(zs, zsd, p, ps0, m, nss, c)
     f2 = _seat_force(o[16] + fc[0, 16] * f1, o[17] + fc[0, 17] * f1, p, ps0, m, nss, c)
     f3 = _seat_force(
@@ -262,11 +272,7 @@ def _readings(w, o, gt, fc, z_now, z_prev, p, ps0, m, nss, jb, c, out4):
     acc_floor = 0.0
     for q in range(N_W):
         acc_floor += gt[q, ROW_FLOOR] * w[q]
-    zs = w[7]
-    zsd = w[15]
-    for q in range(7):
-        zs -= jb[q] * w[q]
-        zsd -= jb[q] * w[8 + q]
+    zs, zsd = _travel(w, jb)
     f = _seat_force(zs, zsd, p, ps0, m, nss, c)
     out4[0] = zs
     out4[1] = zsd
@@ -305,10 +311,7 @@ def _env_plant(i, x, roads, k0, n_sub, pressure, cmd, sos, fst, m, ps0, nss, gt,
         s_sq += y * y
         if abs(acc_in) > s_peak:
             s_peak = abs(acc_in)
-        zs = w[7]
-        for q in range(7):
-            zs -= jb[q] * w[q]
-        if abs(zs) > lim:
+        if abs(_travel(w, jb)[0]) > lim:
             s_contact += 1.0
         if record:
             rec[0, i, j] = acc_in
@@ -332,13 +335,10 @@ def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roa
             obs[i, q] = sensors[i, q]
         for k in range(out.shape[1]):
             out[i, k] = 0.0
-        zs = x[i, 7]
-        for q in range(7):
-            zs -= jb[q] * x[i, q]
-        out[i, 9] = zs
-        out[i, 10] = plant[4, i] / 1e5
-        out[i, 11] = plant[4, i] / 1e5
-        out[i, 13] = plant[5, i]
+        out[i, OUT_ZS] = _travel(x[i], jb)[0]
+        out[i, OUT_PRESSURE] = plant[4, i] / 1e5
+        out[i, OUT_COMMAND] = plant[4, i] / 1e5
+        out[i, OUT_AW] = plant[5, i]
         return
     pa, pmax = cfg[1], cfg[2]
     a = min(max(action[i], -1.0), 1.0)
@@ -453,11 +453,7 @@ def _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs
         for q in range(4):
             w[16 + q] = roads[r, k, q]
             w[20 + q] = roads[r, k + 1, q]
-        zs = w[7]
-        zsd = w[15]
-        for q in range(7):
-            zs -= jb[q] * w[q]
-            zsd -= jb[q] * w[8 + q]
+        zs, zsd = _travel(w, jb)
         zs_rec[i, k] = zs
         zsd_rec[i, k] = zsd
         stop_rec[i, k] = abs(zs) > lim
@@ -478,6 +474,7 @@ def _simulate_serial(x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, 
 if HAVE_NUMBA:
     _jit = numba.njit(cache=True)
     _seat_force = numba.njit(cache=True, inline="always")(_seat_force)  # ~2 % faster env step, measured
+    _travel = numba.njit(cache=True, inline="always")(_travel)
     _force_coefficients = _jit(_force_coefficients)
     _rk4_sample = _jit(_rk4_sample)
     _readings = _jit(_readings)

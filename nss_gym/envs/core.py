@@ -515,10 +515,10 @@ class SeatCore:
         if self.twin is not None:  # checked before the twin steps, so a refused step leaves both untouched
             self._check_step(a, act)
             twin_out = self.twin._advance(self.twin.action_from_pressure(self.twin.p_opt), active)[1]
-            twin = np.stack([twin_out[:, 6], twin_out[:, 4]])  # its sum a_w^2 and peak |z_p''|
+            twin = np.stack([twin_out[:, kernel.OUT_SQ], twin_out[:, kernel.OUT_PEAK]])  # sum a_w^2, peak |z_p''|
         else:
             twin = self._no_twin
-        noise = self._draw_noise(act) if self.cfg.sensor_noise else self._no_noise
+        noise = self._draw_noise(act)
         if self.use_kernel:  # the compiled twin of _advance_numpy (kernel.env_step_serial)
             obs = np.empty(self._obs_shape, dtype=np.float32)
             out = np.empty(self._out_shape)
@@ -587,9 +587,9 @@ class SeatCore:
         ).astype(float)  # fmt: skip
         if frozen.size:  # not stepped: zeros but for the state as it stands (kernel.OUT_FIELDS)
             out[frozen] = 0.0
-            out[frozen, 9] = seat_travel(self.x[frozen], self.plant.car)[0]
-            out[frozen, 10] = out[frozen, 11] = self.pressure[frozen] / BAR
-            out[frozen, 13] = self.aw[frozen]
+            out[frozen, kernel.OUT_ZS] = seat_travel(self.x[frozen], self.plant.car)[0]
+            out[frozen, kernel.OUT_PRESSURE] = out[frozen, kernel.OUT_COMMAND] = self.pressure[frozen] / BAR
+            out[frozen, kernel.OUT_AW] = self.aw[frozen]
         return obs, out
 
     def _step_numpy(self, cmd):
