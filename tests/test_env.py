@@ -100,6 +100,8 @@ def test_single_vector_and_sb3_forms_give_the_same_trajectories():
         traj, rew = singles[i]
         # the vector trajectory has the same observations in the same order (reset obs replace a step)
         np.testing.assert_allclose(vt[: len(traj), i], traj, rtol=1e-5, atol=1e-6)
+        after_end = [k for k in range(1, len(vr)) if vd[k - 1][i]]
+        assert after_end and all(vr[k, i] == 0.0 and not vd[k][i] for k in after_end)  # NEXT_STEP's reset step
         nonzero = [r for k, r in enumerate(vr[:, i]) if not (k > 0 and vd[k - 1][i])]
         np.testing.assert_allclose(nonzero[: len(rew)], rew, rtol=1e-6, atol=1e-9)
 

@@ -81,11 +81,8 @@ class NSSSeatVectorEnv(VectorEnv):
             self.core.reset_plants(idx)  # NEXT_STEP: the ended sub-envs start over instead of stepping
             for i in idx:
                 self._scenarios[i] = scenario_info(self.core.scenario[i])
+        # the sub-envs left out report reward 0 and no flags (SeatCore.step's idle rows)
         obs, reward, terminated, truncated, info = self.core.step(actions, active=~done_before)
-        if idx.size:
-            reward[idx] = 0.0
-            terminated[idx] = False
-            truncated[idx] = False
         self.prev_done = terminated | truncated
         info = {**info, **self._infos()}
         return obs, reward.astype(np.float64), terminated, truncated, info
