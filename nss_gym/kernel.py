@@ -50,8 +50,11 @@ OUT_PEAK, OUT_SQ, OUT_ZS, OUT_PRESSURE, OUT_COMMAND, OUT_AW = (
 CFG_FIELDS = (
     "residual", "pa", "pmax", "residual_range_pa", "guard", "guard_travel_mm", "guard_horizon_s",
     "guard_stiffen_pa", "guard_shock_m_s2", "end_stop_penalty", "travel_penalty", "soft_limit_m", "limit_m",
-    "peak_penalty", "twin", "weighted_obs", "alpha", "max_steps", "fs_hz", "failure_reward",
+    "peak_penalty", "twin", "alpha", "max_steps", "failure_reward",
 )  # fmt: skip
+(C_RESIDUAL, C_PA, C_PMAX, C_RANGE, C_GUARD, C_GUARD_TRAVEL, C_GUARD_HORIZON, C_GUARD_STIFFEN, C_GUARD_SHOCK,
+ C_STOP_PENALTY, C_TRAVEL_PENALTY, C_SOFT, C_LIMIT, C_PEAK_PENALTY, C_TWIN, C_ALPHA, C_MAX_STEPS,
+ C_FAILURE) = range(len(CFG_FIELDS))  # fmt: skip
 
 
 def rk4_maps(car, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -340,18 +343,18 @@ def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roa
         out[i, OUT_COMMAND] = plant[4, i] / 1e5
         out[i, OUT_AW] = plant[5, i]
         return
-    pa, pmax = cfg[1], cfg[2]
+    pa, pmax = cfg[C_PA], cfg[C_PMAX]
     a = min(max(action[i], -1.0), 1.0)
     guard_active = 0.0
-    if cfg[0] != 0.0:  # residual: the passive optimum + a * residual range
-        p = p_opt + a * cfg[3]
-        if cfg[4] != 0.0:  # the guard, on the sensors' last readings (float32, as SeatCore.guarded)
+    if cfg[C_RESIDUAL] != 0.0:  # residual: the passive optimum + a * residual range
+        p = p_opt + a * cfg[C_RANGE]
+        if cfg[C_GUARD] != 0.0:  # the guard, on the sensors' last readings (float32, as SeatCore.guarded)
             zs_mm, zs_dot, floor = sensors[i, 0], sensors[i, 1], sensors[i, 3]
-            ahead = zs_mm + np.float32(1e3) * zs_dot * np.float32(cfg[6])
-            outward = abs(ahead) > np.float32(cfg[5]) and zs_mm * zs_dot > 0
+            ahead = zs_mm + np.float32(1e3) * zs_dot * np.float32(cfg[C_GUARD_HORIZON])
+            outward = abs(ahead) > np.float32(cfg[C_GUARD_TRAVEL]) and zs_mm * zs_dot > 0
             if outward:
-                p = min(p, p_opt - cfg[7])
-            shock = abs(floor) > np.float32(cfg[8])
+                p = min(p, p_opt - cfg[C_GUARD_STIFFEN])
+            shock = abs(floor) > np.float32(cfg[C_GUARD_SHOCK])
             if shock:
                 p = p_opt
             guard_active = 1.0 if (outward or shock) else 0.0
@@ -359,8 +362,9 @@ def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roa
     else:
         p = pa + 0.5 * (a + 1.0) * (pmax - pa)
     out4 = np.empty(4)
-    sq, peak, contact, y = _env_plant(i, x, roads, steps[i] * n_sub, n_sub, plant[4], p, sos, fst, m, ps0,
-                                      plant[6, i] != 0.0, gt, gf, gs, jb, c, cfg[16], rec, record, out4)  # fmt: skip
+    nss = plant[6, i] != 0.0
+    sq, peak, contact, y = _env_plant(i, x, roads, steps[i] * n_sub, n_sub, plant[4], p, sos, fst, m, ps0, nss,
+                                      gt, gf, gs, jb, c, cfg[C_ALPHA], rec, record, out4)  # fmt: skip
     plant[5, i] = y
     steps[i] += 1
     trace[i, trace_pos] = y
@@ -392,15 +396,15 @@ def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roa
     for q in range(d):
         sensors[i, q] = obs[i, q]
     # the reward
-    comfort = (sq - twin[0, i] if cfg[14] != 0.0 else sq) / n_sub / a_ref**2
-    stop = cfg[9] * contact / n_sub
-    if cfg[10] > 0:
-        excess = max(abs(out4[0]) - cfg[11], 0.0) / (cfg[12] - cfg[11])
-        stop = stop + cfg[10] * excess**2
-    if cfg[13] > 0:
-        stop = stop + cfg[13] * max(peak - twin[1, i], 0.0) / a_ref
-    reward = cfg[19] if failed else -(comfort + stop)
-    vals_out = (reward, 1.0 if failed else 0.0, 1.0 if steps[i] >= cfg[17] else 0.0, math.sqrt(sq / n_sub),
+    comfort = (sq - twin[0, i] if cfg[C_TWIN] != 0.0 else sq) / n_sub / a_ref**2
+    stop = cfg[C_STOP_PENALTY] * contact / n_sub
+    if cfg[C_TRAVEL_PENALTY] > 0:
+        excess = max(abs(out4[0]) - cfg[C_SOFT], 0.0) / (cfg[C_LIMIT] - cfg[C_SOFT])
+        stop = stop + cfg[C_TRAVEL_PENALTY] * excess**2
+    if cfg[C_PEAK_PENALTY] > 0:
+        stop = stop + cfg[C_PEAK_PENALTY] * max(peak - twin[1, i], 0.0) / a_ref
+    reward = cfg[C_FAILURE] if failed else -(comfort + stop)
+    vals_out = (reward, 1.0 if failed else 0.0, 1.0 if steps[i] >= cfg[C_MAX_STEPS] else 0.0, math.sqrt(sq / n_sub),
                 peak, comfort, sq, stop, 1.0 if contact > 0 else 0.0, out4[0], plant[4, i] / 1e5, p / 1e5,
                 guard_active, y)  # fmt: skip
     for k in range(len(vals_out)):
@@ -422,7 +426,7 @@ def _env_step_serial(action, active, noise, twin, trace_pos, record, obs, out, x
                      trace, rec, consts):  # fmt: skip
     """SeatCore.step of every plant (see _env_row); returns _env_check's status, and steps nothing unless 0."""
     gt, gf, gs, jb, c, cfg, sos, lo, hi = _unpack_constants(consts, fst.shape[0], obs.shape[1])
-    status = _env_check(action, active, steps, cfg[17])
+    status = _env_check(action, active, steps, cfg[C_MAX_STEPS])
     if status:
         return status
     for i in range(action.shape[0]):
@@ -488,7 +492,7 @@ if HAVE_NUMBA:
     def env_step_parallel(action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant,
                           sensors, trace, rec, consts):  # fmt: skip
         gt, gf, gs, jb, c, cfg, sos, lo, hi = _unpack_constants(consts, fst.shape[0], obs.shape[1])
-        status = _env_check(action, active, steps, cfg[17])
+        status = _env_check(action, active, steps, cfg[C_MAX_STEPS])
         if status:
             return status
         for i in numba.prange(action.shape[0]):

@@ -280,8 +280,8 @@ class SeatCore:
             "guard_horizon_s": cfg.guard_horizon_s, "guard_stiffen_pa": cfg.guard_stiffen_bar * BAR,
             "guard_shock_m_s2": cfg.guard_shock_m_s2, "end_stop_penalty": cfg.end_stop_penalty,
             "travel_penalty": cfg.travel_penalty, "soft_limit_m": 1e-3 * cfg.travel_soft_limit_mm, "limit_m": lim,
-            "peak_penalty": cfg.peak_penalty, "twin": self.twin is not None, "weighted_obs": cfg.weighted_obs,
-            "alpha": self.alpha, "max_steps": cfg.max_episode_steps, "fs_hz": p.fs_hz, "failure_reward": FAILURE_REWARD,
+            "peak_penalty": cfg.peak_penalty, "twin": self.twin is not None, "alpha": self.alpha,
+            "max_steps": cfg.max_episode_steps, "failure_reward": FAILURE_REWARD,
         }  # fmt: skip
         self._obs_lo, self._obs_hi = cfg.obs_bounds()  # fixed for the env's life: not rebuilt every step
         self._trace = np.zeros((self.n, 250))  # ring buffer: the last 250 steps of a_w, for rendering
