@@ -148,6 +148,7 @@ def pack(plant) -> tuple[np.ndarray, ...]:
 N_SEAT = 28  #: seat scalars in :func:`pack`'s last array
 #: Per-plant values of ``env_step`` (rows of its ``plant`` array).
 PLANT_ROWS = ("mass_kg", "ps0_pa", "p_opt_pa", "a_ref_m_s2", "pla_pressure_pa", "aw_m_s2", "nss")
+P_MASS, P_PS0, P_OPT, P_AREF, P_PRESSURE, P_AW, P_NSS = range(len(PLANT_ROWS))
 
 
 def env_constants(packed, cfg_vector, sos, obs_lo, obs_hi) -> np.ndarray:
@@ -332,16 +333,16 @@ def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roa
     """SeatCore.step for plant i: command, plant step, observation, reward and info row (OUT_FIELDS)."""
     d = obs.shape[1]
     n_sub = rec.shape[2]
-    m, ps0, p_opt, a_ref = plant[0, i], plant[1, i], plant[2, i], plant[3, i]
+    m, ps0, p_opt, a_ref = plant[P_MASS, i], plant[P_PS0, i], plant[P_OPT, i], plant[P_AREF, i]
     if not active[i]:  # not stepped (just reset): the observation of its reset, an idle info row
         for q in range(d):
             obs[i, q] = sensors[i, q]
         for k in range(out.shape[1]):
             out[i, k] = 0.0
         out[i, OUT_ZS] = _travel(x[i], jb)[0]
-        out[i, OUT_PRESSURE] = plant[4, i] / 1e5
-        out[i, OUT_COMMAND] = plant[4, i] / 1e5
-        out[i, OUT_AW] = plant[5, i]
+        out[i, OUT_PRESSURE] = plant[P_PRESSURE, i] / 1e5
+        out[i, OUT_COMMAND] = plant[P_PRESSURE, i] / 1e5
+        out[i, OUT_AW] = plant[P_AW, i]
         return
     pa, pmax = cfg[C_PA], cfg[C_PMAX]
     a = min(max(action[i], -1.0), 1.0)
@@ -362,10 +363,10 @@ def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roa
     else:
         p = pa + 0.5 * (a + 1.0) * (pmax - pa)
     out4 = np.empty(4)
-    nss = plant[6, i] != 0.0
-    sq, peak, contact, y = _env_plant(i, x, roads, steps[i] * n_sub, n_sub, plant[4], p, sos, fst, m, ps0, nss,
+    nss = plant[P_NSS, i] != 0.0
+    sq, peak, contact, y = _env_plant(i, x, roads, steps[i] * n_sub, n_sub, plant[P_PRESSURE], p, sos, fst, m, ps0, nss,
                                       gt, gf, gs, jb, c, cfg[C_ALPHA], rec, record, out4)  # fmt: skip
-    plant[5, i] = y
+    plant[P_AW, i] = y
     steps[i] += 1
     trace[i, trace_pos] = y
     # the observation (sim.OBS_FIELDS units), float32, and the failure check (SeatCore.step)
@@ -374,7 +375,7 @@ def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roa
     vals[1] = out4[1]
     vals[2] = out4[2]
     vals[3] = out4[3]
-    vals[4] = plant[4, i] / 1e5
+    vals[4] = plant[P_PRESSURE, i] / 1e5
     vals[5] = ps0 / 1e5
     if d > 6:
         vals[6] = y
@@ -405,7 +406,7 @@ def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roa
         stop = stop + cfg[C_PEAK_PENALTY] * max(peak - twin[1, i], 0.0) / a_ref
     reward = cfg[C_FAILURE] if failed else -(comfort + stop)
     vals_out = (reward, 1.0 if failed else 0.0, 1.0 if steps[i] >= cfg[C_MAX_STEPS] else 0.0, math.sqrt(sq / n_sub),
-                peak, comfort, sq, stop, 1.0 if contact > 0 else 0.0, out4[0], plant[4, i] / 1e5, p / 1e5,
+                peak, comfort, sq, stop, 1.0 if contact > 0 else 0.0, out4[0], plant[P_PRESSURE, i] / 1e5, p / 1e5,
                 guard_active, y)  # fmt: skip
     for k in range(len(vals_out)):
         out[i, k] = vals_out[k]
