@@ -50,10 +50,10 @@ OUT_PEAK, OUT_SQ, OUT_ZS, OUT_PRESSURE, OUT_COMMAND, OUT_AW = (
 CFG_FIELDS = (
     "residual", "pa", "pmax", "residual_range_pa", "guard", "guard_travel_mm", "guard_horizon_s",
     "guard_stiffen_pa", "guard_shock_m_s2", "end_stop_penalty", "travel_penalty", "soft_limit_m", "limit_m",
-    "peak_penalty", "twin", "alpha", "max_steps", "failure_reward",
+    "peak_penalty", "twin", "max_steps", "failure_reward",
 )  # fmt: skip
 (C_RESIDUAL, C_PA, C_PMAX, C_RANGE, C_GUARD, C_GUARD_TRAVEL, C_GUARD_HORIZON, C_GUARD_STIFFEN, C_GUARD_SHOCK,
- C_STOP_PENALTY, C_TRAVEL_PENALTY, C_SOFT, C_LIMIT, C_PEAK_PENALTY, C_TWIN, C_ALPHA, C_MAX_STEPS,
+ C_STOP_PENALTY, C_TRAVEL_PENALTY, C_SOFT, C_LIMIT, C_PEAK_PENALTY, C_TWIN, C_MAX_STEPS,
  C_FAILURE) = range(len(CFG_FIELDS))  # fmt: skip
 
 
@@ -145,11 +145,12 @@ def pack(plant) -> tuple[np.ndarray, ...]:
 
 
 N_SEAT = 27  #: seat scalars in :func:`pack`'s last array
-#: Per-plant values of ``env_step`` (rows of its ``plant`` array); the last three are the plant's seat parameters
-#: (:func:`nss_gym.params.with_seat`: an ensemble member's), which override the seat scalars' (c[5], c[15], c[12]).
+#: Per-plant values of ``env_step`` (rows of its ``plant`` array); rows 7-9 are the plant's seat parameters
+#: (:func:`nss_gym.params.with_seat`: an ensemble member's), which override the seat scalars' (c[5], c[15], c[12]);
+#: the last is the valve's first-order lag per plant sample, 1 - exp(-dt / tau) (the episode's valve).
 PLANT_ROWS = ("mass_kg", "ps0_pa", "p_opt_pa", "a_ref_m_s2", "pla_pressure_pa", "aw_m_s2", "nss",
-              "seat_damping_n_per_m", "guide_friction_n", "pla_friction_area_m2")  # fmt: skip
-P_MASS, P_PS0, P_OPT, P_AREF, P_PRESSURE, P_AW, P_NSS, P_EPS_S, P_GUIDE, P_EPS_2 = range(len(PLANT_ROWS))
+              "seat_damping_n_per_m", "guide_friction_n", "pla_friction_area_m2", "valve_alpha")  # fmt: skip
+P_MASS, P_PS0, P_OPT, P_AREF, P_PRESSURE, P_AW, P_NSS, P_EPS_S, P_GUIDE, P_EPS_2, P_ALPHA = range(len(PLANT_ROWS))
 SEAT_ROWS = slice(P_EPS_S, P_EPS_2 + 1)  #: the plant rows of the seat parameters (as sim.Batch.seat)
 
 
@@ -372,7 +373,7 @@ def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roa
     ci[12] = plant[P_EPS_2, i]
     ci[15] = plant[P_GUIDE, i]
     sq, peak, contact, y = _env_plant(i, x, roads, steps[i] * n_sub, n_sub, plant[P_PRESSURE], p, sos, fst, m, ps0, nss,
-                                      gt, gf, gs, jb, ci, cfg[C_ALPHA], rec, record, out4)  # fmt: skip
+                                      gt, gf, gs, jb, ci, plant[P_ALPHA, i], rec, record, out4)  # fmt: skip
     plant[P_AW, i] = y
     steps[i] += 1
     trace[i, trace_pos] = y

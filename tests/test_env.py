@@ -209,7 +209,14 @@ def test_env_pickles_and_deepcopies(kwargs):
 def test_options_set_the_scenario_exactly():
     env = NSSSeatEnv()
     _, info = env.reset(seed=0, options={"road_class": "C", "speed_kmh": 55.0, "mass_kg": 82.5, "bump": True})
-    expected = {"road_class": "C", "speed_kmh": 55.0, "mass_kg": 82.5, "bump": True, "plant_index": None}
+    expected = {
+        "road_class": "C",
+        "speed_kmh": 55.0,
+        "mass_kg": 82.5,
+        "bump": True,
+        "plant_index": None,
+        "valve_time_constant_s": 0.05,
+    }
     assert info["scenario"] == expected
     obs, _ = env.reset(seed=0, options={"mass_kg": 75.0})
     assert obs[5] == pytest.approx(3.77, abs=0.01)  # the air spring is levelled for the mass
@@ -510,3 +517,33 @@ def test_road_scale_sets_the_iso_amplitude_of_the_episode_roads():
     for bad in ({"C": 3.0}, {"Z": 1.0}, [1.0], {"C": "1"}):
         with pytest.raises(ValueError, match="road_scale must map road classes"):
             NSSSeatEnv(road_scale=bad)
+
+
+def test_valve_lag_drawn_within_its_spread_or_chosen():
+    """valve_jitter draws each episode's valve lag within +-spread of nominal; the option pins it; the pressure's
+    step response follows the lag drawn (63 % of a step after one time constant)."""
+    env = NSSSeatEnv(episode_s=6.0, valve_jitter=0.5, action_mode="residual")
+    taus = []
+    for seed in range(20):
+        _, info = env.reset(seed=seed, options={"flat_road": True})
+        taus.append(info["scenario"]["valve_time_constant_s"])
+    assert 0.025 <= min(taus) < 0.035 and 0.065 < max(taus) <= 0.075
+    for tau in (0.025, 0.075):
+        _, info = env.reset(seed=0, options={"flat_road": True, "valve_time_constant_s": tau})
+        assert info["scenario"]["valve_time_constant_s"] == tau
+        core = env._core
+        p0, target = core.pressure[0], core.p_opt[0]
+        steps = round(tau * env.config.control_hz) if tau * env.config.control_hz >= 1 else 1
+        for _ in range(steps):
+            env.step(np.zeros(1))
+        t = steps / env.config.control_hz
+        expected = 1.0 - np.exp(-t / tau)
+        assert (core.pressure[0] - p0) / (target - p0) == pytest.approx(expected, abs=1e-3)
+    nominal = NSSSeatEnv(episode_s=6.0)
+    assert {nominal.reset(seed=s)[1]["scenario"]["valve_time_constant_s"] for s in range(3)} == {0.05}
+    for bad in (0.0, -0.01, 3.0, "0.05", True):
+        with pytest.raises(ValueError, match="valve_time_constant_s must be within"):
+            env.reset(seed=0, options={"valve_time_constant_s": bad})
+    for bad in (-0.1, 0.95, "0.5"):
+        with pytest.raises(ValueError, match="valve_jitter must be within"):
+            NSSSeatEnv(valve_jitter=bad)

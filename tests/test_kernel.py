@@ -164,3 +164,16 @@ def test_kernel_equals_numpy_reference_with_ensemble_members():
         a = rng.uniform(-1, 1, (6, 1))
         assert_same_step(ref.step(a), fast.step(a), np.ones(6, dtype=bool))
         np.testing.assert_allclose(fast.x, ref.x, rtol=1e-9, atol=1e-12)
+
+
+def test_kernel_equals_numpy_reference_with_per_plant_valves():
+    """Plants with their own valve lag (valve_jitter): the pressures part, alike in both backends."""
+    ref, fast = twin_cores(4, action_mode="residual", valve_jitter=0.5)
+    taus = [sc["valve_time_constant_s"] for sc in ref.scenario]
+    assert taus == [sc["valve_time_constant_s"] for sc in fast.scenario]
+    assert len(set(taus)) == 4
+    for _ in range(5):  # a step up from vented: the faster valve fills the PLAs sooner
+        out_r, out_f = ref.step(np.zeros((4, 1))), fast.step(np.zeros((4, 1)))
+        assert_same_step(out_r, out_f, np.ones(4, dtype=bool))
+    filled = (out_r[4]["pla_pressure_bar"] * 1e5 - ref.pa) / (ref.p_opt - ref.pa)  # of each plant's own optimum
+    assert np.all(np.diff(filled[np.argsort(taus)]) < 0)  # ordered by the valve's lag: slower valve, less filled

@@ -60,7 +60,12 @@ ROAD_REFERENCE_M_S2 = {
     "D": 0.459,
     **{c: 0.459 * 2.0 ** (k + 1) * math.sqrt(CLASS_SPEEDS_KMH[c] / 70.0) for k, c in enumerate("EFGH")},
 }
-OPTION_KEYS = ("road_class", "speed_kmh", "mass_kg", "bump", "road_seed", "bump_at_s", "flat_road", "plant_index")
+OPTION_KEYS = (
+    "road_class", "speed_kmh", "mass_kg", "bump", "road_seed", "bump_at_s", "flat_road", "plant_index",
+    "valve_time_constant_s",
+)  # fmt: skip
+#: Longest valve time constant the env takes [s] (a valve this slow no longer follows a 0.5 Hz seat motion).
+MAX_VALVE_TIME_CONSTANT_S = 2.0
 #: What ``plant`` names: the nominal calibrated plant, or a member of the plausible-plant ensemble per episode.
 PLANT_SETS = ("nominal", "ensemble")
 
@@ -76,6 +81,8 @@ class EnvConfig:
     episode_s: float = 20.0
     control_hz: float = 50.0
     valve_time_constant_s: float = 0.05
+    #: relative spread of the valve's time constant: each episode's is drawn uniformly within +-this of nominal
+    valve_jitter: float = 0.0
     max_pressure_bar: float = 8.0
     reward_reference_m_s2: float = 0.315
     reward_per_road: bool = False
@@ -140,8 +147,15 @@ class EnvConfig:
                 f"control_hz must be within [1, 500] Hz and divide the plant rate {self.plant.fs_hz:g} Hz, "
                 f"got {self.control_hz}"
             )
-        if not (0.0 < self.valve_time_constant_s <= 2.0):
-            raise ValueError(f"valve_time_constant_s must be within (0, 2] s, got {self.valve_time_constant_s}")
+        tau = self.valve_time_constant_s
+        if not (isinstance(tau, int | float) and 0.0 < tau <= MAX_VALVE_TIME_CONSTANT_S):
+            raise ValueError(f"valve_time_constant_s must be within (0, {MAX_VALVE_TIME_CONSTANT_S:g}] s, got {tau!r}")
+        j = self.valve_jitter
+        if not (isinstance(j, int | float) and 0.0 <= j <= 0.9 and tau * (1.0 + j) <= MAX_VALVE_TIME_CONSTANT_S):
+            raise ValueError(
+                f"valve_jitter must be within [0, 0.9] with valve_time_constant_s * (1 + valve_jitter) <= "
+                f"{MAX_VALVE_TIME_CONSTANT_S:g} s, got {j!r}"
+            )
         pa, pmax = iso.ambient_pressure_pa / BAR, iso.max_pla_pressure_pa / BAR
         if not (pa + 0.5 <= self.max_pressure_bar <= pmax):
             raise ValueError(
@@ -236,12 +250,24 @@ def check_options(options: dict | None, cfg: EnvConfig) -> dict:
         if cfg.plant_set != "ensemble":
             raise ValueError("plant_index needs the plant ensemble (plant='ensemble')")
         out["plant_index"] = ensemble.check_index(out["plant_index"])
+    if "valve_time_constant_s" in out:
+        tau = out["valve_time_constant_s"]
+        if not (isinstance(tau, int | float) and not isinstance(tau, bool) and 0.0 < tau <= MAX_VALVE_TIME_CONSTANT_S):
+            raise ValueError(f"valve_time_constant_s must be within (0, {MAX_VALVE_TIME_CONSTANT_S:g}] s, got {tau!r}")
+        out["valve_time_constant_s"] = float(tau)
     if "bump_at_s" in out:
         t = out["bump_at_s"]
         if not (isinstance(t, int | float) and 0.0 <= t <= cfg.episode_s - 1.0):
             raise ValueError(f"bump_at_s must be within [0, {cfg.episode_s - 1.0:g}] s, got {t!r}")
         out["bump"] = True
     return out
+
+
+def valve_alpha(time_constant_s: float, dt_s: float) -> float:
+    """The PLA valve, a first-order lag of ``time_constant_s``, over one plant sample ``dt_s``: the exact
+    discrete gain 1 - exp(-dt / tau) of p += alpha (p_cmd - p) [-]. (Chosen: the paper gives no valve model;
+    proportional pressure valves answer in 50-100 ms.)"""
+    return 1.0 - math.exp(-dt_s / time_constant_s)
 
 
 class SeatCore:
@@ -260,11 +286,11 @@ class SeatCore:
         self.pa = iso.ambient_pressure_pa
         self.pmax = cfg.max_pressure_bar * BAR
         self.residual_range_pa = cfg.residual_range_bar * BAR
-        self.alpha = 1.0 - math.exp(-p.dt_s / cfg.valve_time_constant_s)  # exact first-order lag per sample
         #: per plant (rows of kernel.PLANT_ROWS): mass, ps0, _p_opt, a_ref, pressure and aw are views of its rows
         self._plant_values = np.zeros((len(kernel.PLANT_ROWS), self.n))
         self._plant_values[kernel.PLANT_ROWS.index("nss")] = 1.0  # every seat of the env is an NSS seat
         self._plant_values[kernel.SEAT_ROWS] = np.array(seat_values(iso))[:, None]  # the nominal seat's
+        self._plant_values[kernel.P_ALPHA] = valve_alpha(cfg.valve_time_constant_s, p.dt_s)  # the nominal valve's
         self._recorded = np.zeros((2, self.n, cfg.samples_per_step))  # ``samples``: views of it
         self._car = build_car(p.car, p.mount)
         self._link_views()
@@ -308,7 +334,7 @@ class SeatCore:
             "guard_horizon_s": cfg.guard_horizon_s, "guard_stiffen_pa": cfg.guard_stiffen_bar * BAR,
             "guard_shock_m_s2": cfg.guard_shock_m_s2, "end_stop_penalty": cfg.end_stop_penalty,
             "travel_penalty": cfg.travel_penalty, "soft_limit_m": 1e-3 * cfg.travel_soft_limit_mm, "limit_m": lim,
-            "peak_penalty": cfg.peak_penalty, "twin": self.twin is not None, "alpha": self.alpha,
+            "peak_penalty": cfg.peak_penalty, "twin": self.twin is not None,
             "max_steps": cfg.max_episode_steps, "failure_reward": FAILURE_REWARD,
         }  # fmt: skip
         self._obs_lo, self._obs_hi = cfg.obs_bounds()  # fixed for the env's life: not rebuilt every step
@@ -331,7 +357,7 @@ class SeatCore:
                      self._recorded, consts)  # fmt: skip
             self._kernel_call = (fn, fixed)
 
-    _VIEWS = ("mass", "ps0", "_p_opt", "a_ref", "pressure", "aw", "seat", "samples", "plant")
+    _VIEWS = ("mass", "ps0", "_p_opt", "a_ref", "pressure", "aw", "seat", "valve_alpha", "samples", "plant")
 
     def _link_views(self) -> None:
         """The per-plant attributes as views of the arrays the kernel reads, and the plant over them (at
@@ -339,6 +365,8 @@ class SeatCore:
         self.mass, self.ps0, self._p_opt, self.a_ref, self.pressure, self.aw = self._plant_values[: kernel.P_NSS]
         #: each plant's seat parameters (3 x N, :func:`nss_gym.params.with_seat`): an ensemble member's, or nominal
         self.seat = self._plant_values[kernel.SEAT_ROWS]
+        #: each plant's valve lag per plant sample, 1 - exp(-dt / tau), tau its episode's valve time constant
+        self.valve_alpha = self._plant_values[kernel.P_ALPHA]
         self.samples = {"seat_acc_m_s2": self._recorded[0], "aw_m_s2": self._recorded[1]}
         nss = np.ones(self.n, dtype=bool)
         batch = Batch(self.mass, nss, self.ps0, seat=self.seat)
@@ -382,8 +410,13 @@ class SeatCore:
         member = options.get("plant_index")
         if cfg.plant_set == "ensemble" and member is None:
             member = int(rng.integers(ensemble.size()))
+        tau = options.get("valve_time_constant_s")
+        if tau is None:  # drawn only with a spread, so that runs without one keep their generator's sequence
+            j = cfg.valve_jitter
+            tau = cfg.valve_time_constant_s * (float(rng.uniform(1 - j, 1 + j)) if j > 0 else 1.0)
         return {
             "plant_index": member,
+            "valve_time_constant_s": float(tau),
             "road_class": c,
             "speed_kmh": float(v),
             "mass_kg": float(m),
@@ -434,6 +467,8 @@ class SeatCore:
         member = sc.get("plant_index")
         self.seat[:, i] = seat_values(iso) if member is None else ensemble.seat_values(member)
         self.mass[i] = sc["mass_kg"]
+        self.valve_alpha[i] = valve_alpha(sc.get("valve_time_constant_s", self.cfg.valve_time_constant_s),
+                                          self.cfg.plant.dt_s)  # fmt: skip
         self.ps0[i] = levelling_pressure_pa(sc["mass_kg"], iso)
         if self._eager_optimum:
             self._p_opt[i] = optimum_pressure_pa(sc["mass_kg"], iso)
@@ -637,7 +672,7 @@ class SeatCore:
         contact = np.zeros(self.n)
         lim = self.cfg.plant.isolator.end_stop.travel_limit_m
         for j in range(self.cfg.samples_per_step):
-            self.pressure += self.alpha * (cmd - self.pressure)
+            self.pressure += self.valve_alpha * (cmd - self.pressure)
             z_k, z_k1 = self.roads[self._rows, k + j], self.roads[self._rows, k + j + 1]
             self.x[:], xdot = step(self.x, z_k, z_k1, self.pressure, self.plant)  # in place: the kernel's arrays
             self.aw[:] = self.filter.step(xdot[:, 15])

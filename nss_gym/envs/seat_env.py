@@ -28,7 +28,7 @@ def observation_space(cfg: EnvConfig) -> spaces.Box:
 
 
 def scenario_info(sc: dict) -> dict:
-    return {k: sc[k] for k in ("road_class", "speed_kmh", "mass_kg", "bump", "plant_index")}
+    return {k: sc[k] for k in ("road_class", "speed_kmh", "mass_kg", "bump", "plant_index", "valve_time_constant_s")}
 
 
 class NSSSeatEnv(gym.Env):
@@ -92,7 +92,9 @@ class NSSSeatEnv(gym.Env):
     static equilibrium on the road under it, the PLAs start vented (ambient). ``reset(options=...)`` sets any of
     ``road_class``, ``speed_kmh``, ``mass_kg``, ``bump`` (bool), ``road_seed`` (the road realisation),
     ``bump_at_s`` (when the front wheels meet the bump), ``flat_road`` (bool: no random profile) and, with
-    ``plant="ensemble"``, ``plant_index`` (the member, 0 .. size - 1; drawn uniformly otherwise) exactly.
+    ``plant="ensemble"``, ``plant_index`` (the member, 0 .. size - 1; drawn uniformly otherwise) and
+    ``valve_time_constant_s`` (the episode's valve lag [s]; drawn within +-``valve_jitter`` otherwise) exactly.
+    ``info["scenario"]`` reports what was drawn: road class, speed, mass, bump, plant index, valve lag.
 
     ## Episode End
     Truncated after ``episode_s`` (default 20 s = 1000 steps; also the registered ``max_episode_steps``).
@@ -109,7 +111,8 @@ class NSSSeatEnv(gym.Env):
     | bump_probability | float | 0.0 | chance of an Eq 17 speed bump in an episode [-] |
     | episode_s | float | 20.0 | episode length [s] |
     | control_hz | float | 50.0 | control rate [Hz]; divides the 1 kHz plant rate |
-    | valve_time_constant_s | float | 0.05 | PLA valve lag [s] (proportional valves: 50-100 ms) |
+    | valve_time_constant_s | float | 0.05 | PLA valve lag [s] (proportional valves: 50-100 ms), within (0, 2] |
+    | valve_jitter | float | 0.0 | each episode's valve lag drawn uniformly within +-this fraction of nominal [-] |
     | max_pressure_bar | float | 8.0 | highest PLA pressure [bar abs], <= 11 (ISO 15552 rating) |
     | action_mode | str | "absolute" | "absolute": the action spans ambient..max_pressure_bar; "residual": the |
     | | | | passive optimum for the mass (read off the levelled air-spring pressure) + a * residual_range_bar |
