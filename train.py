@@ -149,6 +149,12 @@ def policy_kwargs(pk: dict | None) -> dict:
     return pk
 
 
+#: What the held-out judge (the EvalCallback that picks best_model.zip, and heldout.csv) fixes whatever the
+#: training randomises: the nominal plant, the nominal valve, clean sensors, so that every evaluation of a run
+#: is on the same plants and its figures compare across evaluations.
+JUDGED_ON = {"plant": "nominal", "valve_jitter": 0.0, "sensor_noise": False}
+
+
 def validation_scenarios(road_classes: str = "ABCD") -> list[dict]:
     """The held-out evaluation set: Table 2's cells on roads no training episode and no eval.py run uses."""
     from nss_gym.envs.core import CLASS_SPEEDS_KMH
@@ -179,7 +185,7 @@ def make_envs(
 
     try:
         venv = NSSSeatSB3VecEnv(n_envs, **env_kwargs)
-        kw = {**env_kwargs, **(deploy or {}), "episode_s": eval_episode_s}
+        kw = {**env_kwargs, **(deploy or {}), "episode_s": eval_episode_s, **JUDGED_ON}
         scen = validation_scenarios(kw.get("road_classes", "ABCD"))
         eval_env = NSSSeatSB3VecEnv(len(scen), scenarios=scen, **kw)
     except (TypeError, ValueError) as e:
@@ -201,8 +207,7 @@ def validation_core(env_kwargs: dict, episode_s: float):
     """An env core of train.py's held-out scenarios (one plant each), with ``env_kwargs`` and clean sensors."""
     from nss_gym.envs.core import EnvConfig, SeatCore
 
-    kw = {**env_kwargs, "episode_s": episode_s}
-    kw.pop("sensor_noise", None)  # judged on clean sensors, like eval.py
+    kw = {**env_kwargs, "episode_s": episode_s, **JUDGED_ON}
     scenarios = validation_scenarios(kw.get("road_classes", "ABCD"))
     return SeatCore(len(scenarios), EnvConfig(**kw)), scenarios
 

@@ -12,8 +12,12 @@
 #   action_mode residual      a = 0 is the paper's optimum: the agent starts at the baseline, not at 1 bar
 #   reward_baseline passive   a passive twin on the same road: the reward is what the pressure changed
 #   reward_per_road           every road class weighs alike (class D has 25x the Wk power of class A)
-#   end_stop/travel/peak penalties, bumps in half the episodes, masses 55-95 kg: the requirements besides
-#     comfort (no more end-stop contact, no higher bump peaks) and the edges of the 60-90 kg grid
+#   end_stop/travel/peak penalties, bumps in half the episodes: the requirements besides comfort (no more
+#     end-stop contact, no higher bump peaks)
+#   the unknowns (a controller for a real seat must work on the real seat): every member of the plausible-plant
+#     ensemble (plant: ensemble), the valve's lag within +-50 % of its 50 ms, speeds within +-20 % of each
+#     class's, masses 50-110 kg (beyond the 60-90 kg grid) and noisy sensors. The held-out judge of a run
+#     (best_model.zip, heldout.csv) is on the nominal plant and valve with clean sensors (train.JUDGED_ON).
 #   guard (deployed only)     the rule that keeps end-stop contacts and bump peaks at or below the passive
 #     seat's; training with it on learned far slower (-6 % against -19 % at 1.6M steps)
 ppo:
@@ -32,7 +36,11 @@ ppo:
       travel_soft_limit_mm: 25.0
       peak_penalty: 30.0
       bump_probability: 0.5
-      mass_range_kg: [55.0, 95.0]
+      mass_range_kg: [50.0, 110.0]
+      plant: ensemble
+      valve_jitter: 0.5
+      speed_jitter: 0.2
+      sensor_noise: true
     deploy_env_kwargs: {guard: true, travel_penalty: 0.0, peak_penalty: 0.0}
     n_steps: 256
     batch_size: 2048
@@ -60,7 +68,11 @@ sac:
       travel_soft_limit_mm: 25.0
       peak_penalty: 30.0
       bump_probability: 0.5
-      mass_range_kg: [55.0, 95.0]
+      mass_range_kg: [50.0, 110.0]
+      plant: ensemble
+      valve_jitter: 0.5
+      speed_jitter: 0.2
+      sensor_noise: true
     deploy_env_kwargs: {guard: true, travel_penalty: 0.0, peak_penalty: 0.0}
     learning_rate: 3.0e-4
     buffer_size: 1000000
