@@ -66,6 +66,16 @@ def parse_args(argv):
         action="store_true",
         help="also run the grids on every member of the plausible-plant ensemble (mean and range over them)",
     )
+    ap.add_argument(
+        "--no-held-out",
+        action="store_true",
+        help="a trained agent: skip the held-out conditions (55 / 105 kg, class E at 60 km/h, the valve at +-50 %%)",
+    )
+    ap.add_argument(
+        "--no-guard",
+        action="store_true",
+        help="a trained agent: run it without the deployment guard its run.yml switches on (guard=False)",
+    )
     ap.add_argument("--quick", action="store_true", help="smoke run: 12 s roads, one seed, 75 kg only")
     ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     ap.add_argument(
@@ -80,6 +90,8 @@ def parse_args(argv):
         ap.error(f"unknown --policy {args.policy!r}; valid choices: {valid}, or the path of a model .zip")
     if is_model_path(args.policy) and args.engine != "env":
         ap.error("a trained agent runs through the env core only (--engine env)")
+    if args.no_guard and not is_model_path(args.policy):
+        ap.error("--no-guard is for a trained agent (the baselines have no guard)")
     if not 1 <= args.seeds <= 100:
         ap.error(f"--seeds must be within [1, 100], got {args.seeds}")
     if not (math.isfinite(args.duration) and 10.0 <= args.duration <= 3600.0):
@@ -320,6 +332,61 @@ def grid_samples(cfg: study.StudyConfig, params: PlantParams, engine: str, n_com
     return total + n_compare * (n_road + n_bump_env)
 
 
+#: A trained agent's held-out conditions: passengers, a road class and valves it was never trained or judged on
+#: (training draws 50-110 kg at random, classes A-D, the valve within +-50 %; these are the fixed edges and beyond).
+HELD_OUT = (
+    ("mass 55 kg", {"masses": (55.0,)}),
+    ("mass 105 kg", {"masses": (105.0,)}),
+    ("class E at 60 km/h", {"classes": "E", "speeds_kmh": {"E": 60.0}}),
+    ("valve 25 ms (-50 %)", {"valve_time_constant_s": 0.025}),
+    ("valve 75 ms (+50 %)", {"valve_time_constant_s": 0.075}),
+)
+
+
+def cell_changes(a: dict, b: dict) -> list[float]:
+    """Per (class, mass) cell of two runs on the same cells: 100 (mean rms of ``a`` / mean rms of ``b`` - 1) [%]."""
+    out = []
+    for c, m in dict.fromkeys(zip(a["class"].tolist(), a["mass_kg"].tolist(), strict=True)):
+        sel = (a["class"] == c) & (a["mass_kg"] == m)
+        out.append(100.0 * (float(a["rms"][sel].mean()) / float(b["rms"][sel].mean()) - 1.0))
+    return out
+
+
+def run_held_out(policy, params: PlantParams, cfg: study.StudyConfig, masses, bar) -> list[dict]:
+    """The agent and passive-optimum on the :data:`HELD_OUT` conditions (the nominal plant, the study's roads):
+    per condition the mean and worst cell of the agent's change against passive-optimum, and both seats'
+    end-stop contacts."""
+    passive = get_policy("passive-optimum", params.isolator)
+    rows = []
+    for name, kw in HELD_OUT:
+        kw = {"masses": masses, **kw}
+        a = rollout.run_road_study(policy, cfg, params, progress=bar.update, **kw)
+        p = rollout.run_road_study(passive, cfg, params, progress=bar.update, **kw)
+        ch = cell_changes(a, p)
+        rows.append(
+            {
+                "condition": name,
+                "cells": len(ch),
+                "change_vs_passive_optimum_pct": float(np.mean(ch)),
+                "worst_cell_change_vs_passive_optimum_pct": float(np.max(ch)),
+                "end_stop_hits": int(np.sum(a["end_stop_hits"])),
+                "passive_end_stop_hits": int(np.sum(p["end_stop_hits"])),
+            }
+        )
+    return rows
+
+
+def print_held_out(rows: list[dict], policy: str) -> None:
+    print(f"\nHeld-out conditions (never trained on; the nominal plant): '{policy}' vs passive-optimum")
+    print(f"{'condition':>22} {'cells':>5} {'mean %':>8} {'worst cell %':>12} {'hits':>5} {'passive hits':>12}")
+    for r in rows:
+        print(
+            f"{r['condition']:>22} {r['cells']:5d} {r['change_vs_passive_optimum_pct']:+8.2f} "
+            f"{r['worst_cell_change_vs_passive_optimum_pct']:+12.2f} {r['end_stop_hits']:5d} "
+            f"{r['passive_end_stop_hits']:12d}"
+        )
+
+
 def ensemble_summary(grids: list[dict], seed_bases: list[int]) -> dict:
     """Per member, and per cell over the members: the tables' % changes (and an agent's gain, if any)."""
     out_members = []
@@ -349,6 +416,10 @@ def ensemble_summary(grids: list[dict], seed_bases: list[int]) -> dict:
                     "paper_change_pct": first["paper_change_pct"],
                 }
             )
+            if grids[0]["vs"] is not None:  # an agent's gain over the members in this cell: mean and worst member
+                gain = np.array([g["vs"][key][i]["change_vs_passive_optimum_pct"] for g in grids])
+                row["change_vs_passive_optimum_pct_mean"] = float(gain.mean())
+                row["change_vs_passive_optimum_pct_worst"] = float(gain.max())
             rows.append(row)
         return rows
 
@@ -366,11 +437,18 @@ def ensemble_summary(grids: list[dict], seed_bases: list[int]) -> dict:
 
 def print_ensemble(summary: dict, policy: str) -> None:
     print(f"\nAcross the {len(summary['members'])} plausible plants (nss_gym.ensemble), '{policy}' vs conventional:")
-    print(f"{'cell':>14} {'mean %':>8} {'range %':>16} {'paper %':>8}")
+    agent = "change_vs_passive_optimum_pct_mean" in summary["table2"][0]
+    head = f" {'vs passive: mean %':>18} {'worst member %':>14}" if agent else ""
+    print(f"{'cell':>14} {'mean %':>8} {'range %':>16} {'paper %':>8}{head}")
     for r in summary["table2"]:
         cell = f"{r['road_class']} {r['mass_kg']:.0f} kg"
         rng = f"{r['change_pct_min']:+.1f}..{r['change_pct_max']:+.1f}"
-        print(f"{cell:>14} {r['change_pct_mean']:+8.2f} {rng:>16} {r['paper_change_pct']:+8.2f}")
+        gain = (
+            f" {r['change_vs_passive_optimum_pct_mean']:+18.2f} {r['change_vs_passive_optimum_pct_worst']:+14.2f}"
+            if agent
+            else ""
+        )
+        print(f"{cell:>14} {r['change_pct_mean']:+8.2f} {rng:>16} {r['paper_change_pct']:+8.2f}{gain}")
     for r in summary["table3"]:
         cell = f"{r['speed_kmh']:.0f} km/h {r['mass_kg']:.0f} kg"
         rng = f"{r['change_pct_min']:+.1f}..{r['change_pct_max']:+.1f}"
@@ -407,7 +485,10 @@ def main(argv=None) -> int:
     except ValueError as e:
         print(f"eval.py: error: {e}", file=sys.stderr)
         return 2
+    if args.no_guard:
+        policy.env_kwargs["guard"] = False
     compare = COMPARE_WITH if trained else ()
+    held_out = trained and not args.no_held_out
     members = []
     if args.ensemble:
         for k, m in enumerate(ensemble.members()):
@@ -417,11 +498,13 @@ def main(argv=None) -> int:
     from tqdm import tqdm
 
     per_grid = grid_samples(cfg, params, args.engine, len(compare))
+    n_held = 2 * len(HELD_OUT) * round(cfg.duration_s * params.fs_hz) if held_out else 0
     print("(the first run compiles the simulator: ~20 s on 2 cores, cached after)", file=sys.stderr)
-    with tqdm(total=per_grid * (1 + len(members)), unit="sample", unit_scale=True, desc="simulating",
+    with tqdm(total=per_grid * (1 + len(members)) + n_held, unit="sample", unit_scale=True, desc="simulating",
               file=sys.stderr) as bar:  # fmt: skip
         g = run_grid(policy, params, cfg, masses, args.engine, compare, bar)
         grids = [run_grid(policy, p_k, c_k, masses, args.engine, compare, bar) for _, p_k, c_k in members]
+        held = run_held_out(policy, params, cfg, masses, bar) if held_out else None
     road, bump, others, vs = g["road"], g["bump"], g["others"], g["vs"]
     print_tables(args.policy, road, bump, cfg.seeds, cfg.base_seed)
     if vs is not None:
@@ -429,6 +512,8 @@ def main(argv=None) -> int:
     summary = ensemble_summary(grids, [b for b, _, _ in members]) if members else None
     if summary is not None:
         print_ensemble(summary, args.policy)
+    if held is not None:
+        print_held_out(held, args.policy)
 
     args.out.mkdir(parents=True, exist_ok=True)
     t2, t3 = provenance(cfg.base_seed)
@@ -448,11 +533,15 @@ def main(argv=None) -> int:
             "engine": args.engine,
         },
     }
+    if trained:
+        result["config"]["guard"] = bool(policy.env_kwargs.get("guard", False))
     if vs is not None:
         result["baselines"] = {k: {"road": v["road"], "bump": v["bump"]} for k, v in others.items()}
         result["vs_passive_optimum"] = vs
     if summary is not None:
         result["ensemble"] = summary
+    if held is not None:
+        result["held_out"] = held
     json_paths = [args.out / "results.json"] + ([args.json] if args.json else [])
     for p in json_paths:
         write_json(p, result)

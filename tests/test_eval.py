@@ -117,6 +117,22 @@ def test_eval_runs_a_trained_agent_beside_the_baselines(tmp_path):
     assert all(passive[r["road_class"]] == r["passive_optimum_rms"] for r in vs["road"])
     assert (out / "agent_pressure.png").read_bytes()[:4] == b"\x89PNG"
     assert (out / "table2_vs_passive.csv").is_file()
+    # the held-out conditions, each against passive-optimum on the same roads
+    held = {r["condition"]: r for r in data["held_out"]}
+    assert list(held) == [name for name, _ in nss_eval.HELD_OUT]
+    assert [r["cells"] for r in held.values()] == [4, 4, 1, 4, 4]  # --quick: 75 kg, one seed
+    for r in held.values():
+        assert r["worst_cell_change_vs_passive_optimum_pct"] >= r["change_vs_passive_optimum_pct"]
+        assert r["end_stop_hits"] >= 0 and r["passive_end_stop_hits"] >= 0
+    fast, slow = held["valve 25 ms (-50 %)"], held["valve 75 ms (+50 %)"]
+    assert fast["change_vs_passive_optimum_pct"] != slow["change_vs_passive_optimum_pct"]  # the valve was changed
+    assert data["config"]["guard"] is True  # the run's deploy_env_kwargs switch the guard on
+    out2 = tmp_path / "eval-no-guard"
+    argv = ["--policy", str(run / "final_model.zip"), "--quick", "--no-figures", "--no-held-out", "--no-guard"]
+    assert nss_eval.main([*argv, "--out", str(out2)]) == 0
+    data2 = json.loads((out2 / "results.json").read_text())
+    assert data2["config"]["guard"] is False and "held_out" not in data2
+    assert [r["policy_rms"] for r in data2["road"]] != [r["policy_rms"] for r in data["road"]]
 
 
 @pytest.mark.parametrize(
@@ -173,3 +189,28 @@ def test_ensemble_reports_every_member_and_the_range(tmp_path):
         assert cell["change_pct_min"] <= cell["change_pct_mean"] <= cell["change_pct_max"]
     t2 = [m["table2_mean_change_pct"] for m in ens["members"]]
     assert len(set(t2)) == len(t2)  # the members are different plants
+
+
+def test_ensemble_summary_gives_each_cell_the_agents_mean_and_worst_member():
+    """Per cell, the agent's change against passive-optimum over the members: its mean and the worst (the
+    largest, i.e. least negative) member; per member, its 12-cell mean."""
+
+    def grid(gains):
+        road = [{"road_class": c, "speed_kmh": 90.0, "mass_kg": 75.0, "change_pct": -10.0, "paper_change_pct": -9.0,
+                 "end_stop_hits": 0} for c in "AB"]  # fmt: skip
+        bump = [{"speed_kmh": 30.0, "mass_kg": 75.0, "change_pct": -30.0, "paper_change_pct": -31.0}]
+        vs = {
+            "road": [{"change_vs_passive_optimum_pct": g} for g in gains],
+            "bump": [{"change_vs_passive_optimum_pct": -1.0}],
+            "mean_change_vs_passive_optimum_pct": sum(gains) / len(gains),
+            "passive_optimum_end_stop_hits": 0,
+        }
+        return {"road": road, "bump": bump, "vs": vs}
+
+    s = nss_eval.ensemble_summary([grid([-30.0, -10.0]), grid([-20.0, -2.0])], [1, 2])
+    a, b = s["table2"]
+    assert (a["change_vs_passive_optimum_pct_mean"], a["change_vs_passive_optimum_pct_worst"]) == (-25.0, -20.0)
+    assert (b["change_vs_passive_optimum_pct_mean"], b["change_vs_passive_optimum_pct_worst"]) == (-6.0, -2.0)
+    assert [m["mean_change_vs_passive_optimum_pct"] for m in s["members"]] == [-20.0, -11.0]
+    assert s["mean_change_vs_passive_optimum_pct"] == -15.5
+    assert s["worst_member_change_vs_passive_optimum_pct"] == -11.0

@@ -49,29 +49,56 @@ def _drive(core: SeatCore, policy, options: list[dict], progress=None) -> dict:
     return {"seat_acc_m_s2": acc, "aw": aw, "zs_m": zs, "end_stop": stop, "pla_pressure_bar": pressure}
 
 
-def env_config(params: PlantParams, episode_s: float, policy=None, road_scale: dict | None = None) -> EnvConfig:
+#: The env arguments a trained agent's run randomises over, which an evaluation fixes instead (the plant, the
+#: valve and the episode are the study's; speeds and masses are pinned by each cell's options).
+RANDOMISED_KWARGS = ("plant", "episode_s", "road_scale", "valve_jitter")
+
+
+def env_config(
+    params: PlantParams,
+    episode_s: float,
+    policy=None,
+    road_scale: dict | None = None,
+    valve_time_constant_s: float | None = None,
+) -> EnvConfig:
     """The env the policy runs in: the defaults, or the arguments a trained agent knows (``policy.env_kwargs``),
-    with the study's plant, roads and episode length."""
+    with the study's plant, roads and episode length, and the valve's nominal lag or ``valve_time_constant_s`` [s]."""
     kw = dict(getattr(policy, "env_kwargs", None) or {})
-    for key in ("plant", "episode_s", "road_scale"):
+    for key in RANDOMISED_KWARGS:
         kw.pop(key, None)
+    if valve_time_constant_s is not None:
+        kw["valve_time_constant_s"] = valve_time_constant_s
     return EnvConfig(**{**kw, "episode_s": episode_s, "plant": params, "road_scale": road_scale})
 
 
-def run_road_study(policy, cfg: study.StudyConfig, params: PlantParams, *, masses=study.MASSES_KG, progress=None):
-    """Table 2's cells for the policy's seat, through the env core. Returns the keys of :func:`study.run_road_study`."""
-    cells = study.road_grid("ABCD", masses, cfg.seeds)
+def run_road_study(
+    policy,
+    cfg: study.StudyConfig,
+    params: PlantParams,
+    *,
+    masses=study.MASSES_KG,
+    progress=None,
+    classes: str = "ABCD",
+    speeds_kmh: dict | None = None,
+    valve_time_constant_s: float | None = None,
+):
+    """Table 2's cells for the policy's seat, through the env core. Returns the keys of :func:`study.run_road_study`.
+
+    ``classes``, ``speeds_kmh`` (per class; default the study's) and ``valve_time_constant_s`` [s] run other
+    cells than the paper's: the held-out conditions of ``eval.py``."""
+    speeds = {**cfg.speeds_kmh, **(speeds_kmh or {})}
+    cells = study.road_grid(classes, masses, cfg.seeds)
     options = [
         {
             "road_class": c,
-            "speed_kmh": cfg.speeds_kmh[c],
+            "speed_kmh": speeds[c],
             "mass_kg": float(m),
             "bump": False,
             "road_seed": (cfg.base_seed, "ABCDEFGH".index(c), s),
         }
         for c, m, s in cells
     ]
-    core = SeatCore(len(cells), env_config(params, cfg.duration_s, policy, dict(cfg.road_scale)))
+    core = SeatCore(len(cells), env_config(params, cfg.duration_s, policy, dict(cfg.road_scale), valve_time_constant_s))
     out = _drive(core, policy, options, progress)
     fs = params.fs_hz
     k0_step = round(cfg.discard_s * core.cfg.control_hz)
