@@ -49,6 +49,12 @@ def parse_args(argv):
     ap.add_argument("--out", type=Path, help="run folder (default runs/ALGO-seedS; with --resume the run's)")
     ap.add_argument("--resume", type=Path, help="continue from this saved model zip (its run.yml is reused)")
     ap.add_argument(
+        "--init-from",
+        type=Path,
+        help="start a new run from this model zip's weights and VecNormalize statistics (fine-tuning: the yml's "
+        "hyperparameters and env arguments, step count from 0)",
+    )
+    ap.add_argument(
         "--hyperparams", nargs="+", default=[], metavar="KEY:VALUE", help="override the yml, values as YAML"
     )
     ap.add_argument("--hyperparams-file", type=Path, default=HYPERPARAMS, help="the hyperparameter yml")
@@ -61,6 +67,8 @@ def parse_args(argv):
     args = ap.parse_args(argv)
     if args.algo is None and args.resume is None:
         ap.error("--algo is required (or --resume PATH)")
+    if args.init_from is not None and args.resume is not None:
+        ap.error("--init-from starts a new run and --resume continues one: give one of them")
     for name, lo, hi in (("timesteps", 1, 10**10), ("n_envs", 1, 4096), ("threads", 1, 64)):
         v = getattr(args, name)
         if v is not None and not lo <= v <= hi:
@@ -357,6 +365,27 @@ def save_with_stats(model, path_zip: Path) -> None:
         vn.save(vecnormalize_path(path_zip))
 
 
+def init_from(model, venv, path: Path, algo: str, normalize):
+    """Load the weights (policy and optimiser) of the model zip ``path`` into ``model``, and its VecNormalize
+    statistics into the training env (they go on updating); returns the training env. The spaces must match."""
+    from agents import trained
+
+    if trained.model_algo(path) != algo:
+        raise UsageError(f"--init-from {path} is a {trained.model_algo(path).upper()} model, not {algo.upper()}")
+    src = model.__class__.load(path, device="cpu")
+    trained.check_spaces(src, venv.observation_space, venv.action_space, str(path))
+    try:
+        model.set_parameters(src.get_parameters(), exact_match=True, device="cpu")
+    except ValueError as e:
+        raise UsageError(f"--init-from {path}: its networks differ from the yml's policy_kwargs ({e})") from None
+    if normalize is not False:
+        stats = trained.load_vecnormalize(trained.vecnormalize_path(path), venv.venv)
+        stats.training, stats.norm_reward, stats.gamma = True, venv.norm_reward, venv.gamma
+        model.set_env(stats)
+        return stats
+    return venv
+
+
 def train(args, extra_callbacks=()) -> dict:
     import stable_baselines3 as sb3
     import torch
@@ -429,6 +458,8 @@ def train(args, extra_callbacks=()) -> dict:
             )
         except (TypeError, ValueError, AssertionError) as e:
             raise UsageError(f"{algo.upper()} rejected the hyperparameters: {e}") from None
+        if args.init_from is not None:
+            venv = init_from(model, venv, args.init_from, algo, normalize)
 
     run = {
         "env_id": trained.ENV_ID,
@@ -440,6 +471,7 @@ def train(args, extra_callbacks=()) -> dict:
         "deploy_env_kwargs": deploy,
         "normalize": normalize,
         "hyperparams": {**hp, "n_envs": n_envs, "n_timesteps": total},
+        "init_from": str(args.init_from) if args.init_from is not None else None,
         "validation": {"seed": VALIDATION_SEED, "episode_s": args.eval_episode_s, "passive_return": reference},
         "versions": {"stable_baselines3": str(sb3.__version__), "torch": str(torch.__version__)},
     }

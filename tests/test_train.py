@@ -1,5 +1,6 @@
 """train.py end to end on tiny runs: what a run folder holds, resuming, Ctrl-C, and the errors for bad files."""
 
+import pickle
 import shutil
 import zipfile
 
@@ -80,6 +81,34 @@ def test_resume_continues_the_run(ppo_run, tmp_path):
     if res["best_at_steps"] in before:  # the old best still stands: its file was not overwritten
         assert (run / "best_model.zip").read_bytes() == best_before
     assert yaml.safe_load((run / "run.yml").read_text())["result"]["steps"] == res["steps"]
+
+
+def test_init_from_starts_a_new_run_from_another_models_weights_and_statistics(ppo_run, tmp_path):
+    """--init-from: the source's weights (unchanged by a learning rate of 0) and its VecNormalize statistics,
+    which go on counting; a new run folder and step count; another algorithm is refused."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    out, _ = ppo_run
+    src = out / "final_model.zip"
+    new = tmp_path / "fine"
+    hp = ["n_steps:256", "batch_size:256", "learning_rate:0.0", *SHORT_ENV]
+    argv = ["--algo", "ppo", "--timesteps", "1024", "--out", str(new), *TINY, "--init-from", str(src)]
+    res = train.train(train.parse_args([*argv, "--hyperparams", *hp]))
+    assert res["steps"] == 1024  # counted from 0: a new run
+    a, b = PPO.load(src, device="cpu").policy.state_dict(), PPO.load(new / "final_model.zip").policy.state_dict()
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    with open(trained.vecnormalize_path(src), "rb") as f:
+        s0 = pickle.load(f)  # the test's own files
+    with open(trained.vecnormalize_path(new / "final_model.zip"), "rb") as f:
+        s1 = pickle.load(f)
+    assert isinstance(s1, VecNormalize) and s1.obs_rms.count == pytest.approx(s0.obs_rms.count + 1024, abs=8)
+    assert yaml.safe_load((new / "run.yml").read_text())["init_from"] == str(src)
+    with pytest.raises(ValueError, match="is a PPO model, not SAC"):
+        train.train(train.parse_args(["--algo", "sac", "--out", str(tmp_path / "s"), *TINY, "--init-from", str(src)]))
+    with pytest.raises(SystemExit):
+        train.parse_args(["--resume", str(src), "--init-from", str(src)])
 
 
 def test_ctrl_c_saves_a_checkpoint_that_resumes(tmp_path):
