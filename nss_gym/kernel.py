@@ -147,10 +147,13 @@ def pack(plant) -> tuple[np.ndarray, ...]:
 N_SEAT = 27  #: seat scalars in :func:`pack`'s last array
 #: Per-plant values of ``env_step`` (rows of its ``plant`` array); rows 7-9 are the plant's seat parameters
 #: (:func:`nss_gym.params.with_seat`: an ensemble member's), which override the seat scalars' (c[5], c[15], c[12]);
-#: the last is the valve's first-order lag per plant sample, 1 - exp(-dt / tau) (the episode's valve).
+#: then the valve's first-order lag per plant sample, 1 - exp(-dt / tau) (the episode's valve); the last two are the
+#: episode's peak |z_p''| so far and its excess over the passive twin's, max(peak - twin's peak, 0) [m/s^2].
 PLANT_ROWS = ("mass_kg", "ps0_pa", "p_opt_pa", "a_ref_m_s2", "pla_pressure_pa", "aw_m_s2", "nss",
-              "seat_damping_n_per_m", "guide_friction_n", "pla_friction_area_m2", "valve_alpha")  # fmt: skip
-P_MASS, P_PS0, P_OPT, P_AREF, P_PRESSURE, P_AW, P_NSS, P_EPS_S, P_GUIDE, P_EPS_2, P_ALPHA = range(len(PLANT_ROWS))
+              "seat_damping_n_per_m", "guide_friction_n", "pla_friction_area_m2", "valve_alpha", "episode_peak_m_s2",
+              "peak_excess_m_s2")  # fmt: skip
+(P_MASS, P_PS0, P_OPT, P_AREF, P_PRESSURE, P_AW, P_NSS, P_EPS_S, P_GUIDE, P_EPS_2, P_ALPHA, P_PEAK,
+ P_EXCESS) = range(len(PLANT_ROWS))  # fmt: skip
 SEAT_ROWS = slice(P_EPS_S, P_EPS_2 + 1)  #: the plant rows of the seat parameters (as sim.Batch.seat)
 
 
@@ -410,8 +413,12 @@ def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roa
     if cfg[C_TRAVEL_PENALTY] > 0:
         excess = max(abs(out4[0]) - cfg[C_SOFT], 0.0) / (cfg[C_LIMIT] - cfg[C_SOFT])
         stop = stop + cfg[C_TRAVEL_PENALTY] * excess**2
-    if cfg[C_PEAK_PENALTY] > 0:
-        stop = stop + cfg[C_PEAK_PENALTY] * max(peak - twin[1, i], 0.0) / a_ref
+    episode_peak = max(plant[P_PEAK, i], peak)
+    plant[P_PEAK, i] = episode_peak
+    if cfg[C_PEAK_PENALTY] > 0:  # the change of the episode peak's excess over the twin's (twin[1]: its episode peak)
+        excess = max(episode_peak - twin[1, i], 0.0)
+        stop = stop + cfg[C_PEAK_PENALTY] * (excess - plant[P_EXCESS, i]) / a_ref
+        plant[P_EXCESS, i] = excess
     reward = cfg[C_FAILURE] if failed else -(comfort + stop)
     vals_out = (reward, 1.0 if failed else 0.0, 1.0 if steps[i] >= cfg[C_MAX_STEPS] else 0.0, math.sqrt(sq / n_sub),
                 peak, comfort, sq, stop, 1.0 if contact > 0 else 0.0, out4[0], plant[P_PRESSURE, i] / 1e5, p / 1e5,

@@ -547,3 +547,24 @@ def test_valve_lag_drawn_within_its_spread_or_chosen():
     for bad in (-0.1, 0.95, "0.5"):
         with pytest.raises(ValueError, match="valve_jitter must be within"):
             NSSSeatEnv(valve_jitter=bad)
+
+
+def test_peak_penalty_sums_to_the_episode_peaks_excess_over_the_passive_twin():
+    """An episode's peak-penalty charges add up to peak_penalty * max(P - P_passive, 0) / a_ref, with P the
+    agent's peak |z_p''| over the episode and P_passive that of the passive seat on the same road (run apart)."""
+    opts = {"road_class": "D", "mass_kg": 75.0, "bump_at_s": 2.0, "road_seed": 3}
+    kw = dict(episode_s=6.0, action_mode="residual", reward_baseline="passive", end_stop_penalty=0.0)
+    env = NSSSeatEnv(peak_penalty=2.0, **kw)
+    passive = NSSSeatEnv(**kw)
+    env.reset(seed=0, options=opts)
+    passive.reset(seed=0, options=opts)
+    charged, peak, peak_passive, done = 0.0, 0.0, 0.0, False
+    while not done:
+        *_, trunc, info = env.step(np.ones(1))  # the softest seat: higher peaks over the bump
+        *_, info_p = passive.step(np.zeros(1))
+        charged += info["end_stop_cost"]
+        peak, peak_passive = max(peak, info["seat_acc_peak_m_s2"]), max(peak_passive, info_p["seat_acc_peak_m_s2"])
+        done = trunc
+    assert peak > peak_passive  # the case the penalty is for
+    a_ref = env.config.reward_reference_m_s2
+    assert charged == pytest.approx(2.0 * (peak - peak_passive) / a_ref, rel=1e-9)

@@ -357,7 +357,8 @@ class SeatCore:
                      self._recorded, consts)  # fmt: skip
             self._kernel_call = (fn, fixed)
 
-    _VIEWS = ("mass", "ps0", "_p_opt", "a_ref", "pressure", "aw", "seat", "valve_alpha", "samples", "plant")
+    _VIEWS = ("mass", "ps0", "_p_opt", "a_ref", "pressure", "aw", "seat", "valve_alpha", "episode_peak", "peak_excess",
+              "samples", "plant")  # fmt: skip
 
     def _link_views(self) -> None:
         """The per-plant attributes as views of the arrays the kernel reads, and the plant over them (at
@@ -367,6 +368,8 @@ class SeatCore:
         self.seat = self._plant_values[kernel.SEAT_ROWS]
         #: each plant's valve lag per plant sample, 1 - exp(-dt / tau), tau its episode's valve time constant
         self.valve_alpha = self._plant_values[kernel.P_ALPHA]
+        #: each plant's peak |z_p''| of the episode so far, and its excess over the passive twin's [m/s^2]
+        self.episode_peak, self.peak_excess = self._plant_values[kernel.P_PEAK], self._plant_values[kernel.P_EXCESS]
         self.samples = {"seat_acc_m_s2": self._recorded[0], "aw_m_s2": self._recorded[1]}
         nss = np.ones(self.n, dtype=bool)
         batch = Batch(self.mass, nss, self.ps0, seat=self.seat)
@@ -481,6 +484,7 @@ class SeatCore:
         self.pressure[i] = self.pa  # the PLAs start vented; the valve fills them
         self.steps[i] = 0
         self.aw[i] = 0.0
+        self.episode_peak[i] = self.peak_excess[i] = 0.0
         self._trace[i] = 0.0
 
     def _started(self, idx: np.ndarray) -> None:
@@ -587,7 +591,7 @@ class SeatCore:
         if self.twin is not None:  # checked before the twin steps, so a refused step leaves both untouched
             self._check_step(a, act)
             twin_out = self.twin._advance(self.twin.action_from_pressure(self.twin.p_opt), active)[1]
-            twin = np.stack([twin_out[:, kernel.OUT_SQ], twin_out[:, kernel.OUT_PEAK]])  # sum a_w^2, peak |z_p''|
+            twin = np.stack([twin_out[:, kernel.OUT_SQ], self.twin.episode_peak])  # sum a_w^2, episode peak |z_p''|
         else:
             twin = self._no_twin
         noise = self._draw_noise(act)
@@ -636,8 +640,12 @@ class SeatCore:
             soft = 1e-3 * cfg.travel_soft_limit_mm
             excess = np.maximum(np.abs(zs) - soft, 0.0) / (lim - soft)
             stop_cost = stop_cost + cfg.travel_penalty * excess**2
-        if cfg.peak_penalty > 0:  # a peak seat acceleration above the passive seat's (a bump, say)
-            stop_cost = stop_cost + cfg.peak_penalty * np.maximum(peak - twin[1], 0.0) / self.a_ref
+        episode_peak = np.maximum(self.episode_peak, peak)
+        if cfg.peak_penalty > 0:  # the episode's peak seat acceleration above the passive seat's (a bump, say)
+            excess = np.maximum(episode_peak - twin[1], 0.0)
+            stop_cost = stop_cost + cfg.peak_penalty * (excess - self.peak_excess) / self.a_ref
+            self.peak_excess[act] = excess[act]
+        self.episode_peak[act] = episode_peak[act]
         reward = -(comfort_cost + stop_cost)
         self.steps[act] += 1
         self._trace[act, self._trace_pos] = self.aw[act]

@@ -83,7 +83,10 @@ class NSSSeatEnv(gym.Env):
     replaces mean(a_w^2) by mean(a_w^2) - mean(a_w,passive^2): the twin does not depend on the actions, so the
     best policy is the same, but the road's share of the cost is gone and the agent is credited with what its
     pressure changed (zero for a = 0 in residual mode). ``travel_penalty`` and ``peak_penalty`` add costs
-    (into ``end_stop_cost``) for travel near the end stops and for a peak seat acceleration above the twin's.
+    (into ``end_stop_cost``) for travel near the end stops and for an episode peak seat acceleration above the
+    twin's: each step is charged the change of ``peak_penalty * max(P - P_twin, 0) / a_ref``, P and P_twin the
+    peaks |z_p''| of the episode so far, so an episode's charges sum to its final excess (Table 3's metric: the
+    peak over the bump), not to every step's brief excess on a random road.
 
     ## Starting State
     At reset a scenario is drawn from the env's generator: road class (uniform over ``road_classes``), speed
@@ -128,7 +131,7 @@ class NSSSeatEnv(gym.Env):
     | end_stop_penalty | float | 1.0 | penalty per step fully on an end stop [-] |
     | travel_penalty | float | 0.0 | weight of ((abs(z_s) - soft limit) / (40 mm - soft limit))^2 per step [-] |
     | travel_soft_limit_mm | float | 30.0 | where the travel penalty starts [mm], below the +-40 mm end stops |
-    | peak_penalty | float | 0.0 | weight of (step's peak seat acceleration - the passive twin's, if above) / a_ref; |
+    | peak_penalty | float | 0.0 | weight of (episode peak seat acceleration - the passive twin's, if above) / a_ref; |
     | | | | needs reward_baseline="passive" [-] |
     | sensor_noise | bool | False | add sensor noise to the observation |
     | weighted_obs | bool | False | append the Wk-weighted acceleration to the observation |
