@@ -368,6 +368,8 @@ def save_with_stats(model, path_zip: Path) -> None:
 def init_from(model, venv, path: Path, algo: str, normalize):
     """Load the weights (policy and optimiser) of the model zip ``path`` into ``model``, and its VecNormalize
     statistics into the training env (they go on updating); returns the training env. The spaces must match."""
+    import torch
+
     from agents import trained
 
     if trained.model_algo(path) != algo:
@@ -378,6 +380,9 @@ def init_from(model, venv, path: Path, algo: str, normalize):
         model.set_parameters(src.get_parameters(), exact_match=True, device="cpu")
     except ValueError as e:
         raise UsageError(f"--init-from {path}: its networks differ from the yml's policy_kwargs ({e})") from None
+    if getattr(src, "log_ent_coef", None) is not None and getattr(model, "log_ent_coef", None) is not None:
+        with torch.no_grad():  # SAC's learned entropy coefficient is a tensor of its own, not in the state dicts
+            model.log_ent_coef.copy_(src.log_ent_coef)
     if normalize is not False:
         stats = trained.load_vecnormalize(trained.vecnormalize_path(path), venv.venv)
         stats.training, stats.norm_reward, stats.gamma = True, venv.norm_reward, venv.gamma
