@@ -13,7 +13,8 @@
 #   reward_baseline passive   a passive twin on the same road: the reward is what the pressure changed
 #   reward_per_road           every road class weighs alike (class D has 25x the Wk power of class A)
 #   end_stop/travel/peak penalties, bumps in half the episodes: the requirements besides comfort (no more
-#     end-stop contact, no higher bump peaks)
+#     end-stop contact, no higher bump peaks); peak_penalty charges the episode peak's excess over the passive
+#     twin's (charged on every step's peak instead, it outweighed the comfort gain on road A 18-fold)
 #   the unknowns (a controller for a real seat must work on the real seat): every member of the plausible-plant
 #     ensemble (plant: ensemble), the valve's lag within +-50 % of its 50 ms, speeds within +-20 % of each
 #     class's, masses 50-110 kg (beyond the 60-90 kg grid) and noisy sensors. The held-out judge of a run

@@ -147,7 +147,9 @@ class NSSSeatEnv(gym.Env):
 
     ## Version History
     * v0: initial version; the plant recalibrated with one seat structure for both seats (the guide's friction
-      on the conventional seat too), and the ``plant="ensemble"`` and ``road_scale`` arguments added.
+      on the conventional seat too), and the ``plant="ensemble"`` and ``road_scale`` arguments added; then
+      ``valve_jitter`` and the ``valve_time_constant_s`` reset option, and ``peak_penalty`` charged on the
+      episode's peak instead of every step's (the reward with ``peak_penalty > 0`` changed).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
