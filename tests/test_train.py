@@ -202,3 +202,18 @@ def test_hyperparams_file_has_rl_zoo_layout():
         hp = doc[algo]["NSSSeat-v0"]
         assert {"n_envs", "n_timesteps", "policy"} <= set(hp)
         train.resolve(hp, getattr(sb3, algo.upper()))  # raises on a key the algorithm does not take
+
+
+def test_the_held_out_judge_fixes_what_training_randomises():
+    """best_model.zip and heldout.csv are judged on the nominal plant and valve with clean sensors, whatever the
+    training env draws, so that every evaluation of a run sees the same plants."""
+    kw = {"plant": "ensemble", "valve_jitter": 0.5, "sensor_noise": True, "action_mode": "residual"}
+    core, scenarios = train.validation_core(kw, 6.0)
+    assert core.cfg.plant_set == "nominal" and core.cfg.valve_jitter == 0.0 and not core.cfg.sensor_noise
+    train.restart(core, scenarios)
+    assert {sc["plant_index"] for sc in core.scenario} == {None}
+    assert {sc["valve_time_constant_s"] for sc in core.scenario} == {core.cfg.valve_time_constant_s}
+    hp = yaml.safe_load(train.HYPERPARAMS.read_text())
+    for algo in ("ppo", "sac"):  # the yml trains over the unknowns by default
+        env_kwargs = hp[algo][trained.ENV_ID]["env_kwargs"]
+        assert env_kwargs["plant"] == "ensemble" and env_kwargs["valve_jitter"] == 0.5 and env_kwargs["sensor_noise"]
