@@ -431,6 +431,7 @@ def test_travel_and_peak_penalties_cost_only_what_they_name():
     peak = gym.make("NSSSeat-v0", peak_penalty=1.0, **kw)
     peak.reset(seed=0, options=opts)
     assert all(peak.step(np.zeros(1))[4]["end_stop_cost"] == 0.0 for _ in range(100))  # the twin's own peaks
+    peak.reset(seed=0, options=opts)
     assert any(peak.step(np.ones(1))[4]["end_stop_cost"] > 0.0 for _ in range(100))  # +2 bar: a softer seat
 
 
