@@ -365,6 +365,16 @@ def save_with_stats(model, path_zip: Path) -> None:
         vn.save(vecnormalize_path(path_zip))
 
 
+def continued_stats(model_path: Path, venv):
+    """The VecNormalize statistics saved beside ``model_path``, over the training env ``venv`` (a VecNormalize)
+    in its place: they go on updating, with the run's reward normalisation and discount (--resume, --init-from)."""
+    from agents import trained
+
+    stats = trained.load_vecnormalize(trained.vecnormalize_path(model_path), venv.venv)
+    stats.training, stats.norm_reward, stats.gamma = True, venv.norm_reward, venv.gamma
+    return stats
+
+
 def init_from(model, venv, path: Path, algo: str, normalize):
     """Load the weights (policy and optimiser) of the model zip ``path`` into ``model``, and its VecNormalize
     statistics into the training env (they go on updating); returns the training env. The spaces must match."""
@@ -384,8 +394,7 @@ def init_from(model, venv, path: Path, algo: str, normalize):
         with torch.no_grad():  # SAC's learned entropy coefficient is a tensor of its own, not in the state dicts
             model.log_ent_coef.copy_(src.log_ent_coef)
     if normalize is not False:
-        stats = trained.load_vecnormalize(trained.vecnormalize_path(path), venv.venv)
-        stats.training, stats.norm_reward, stats.gamma = True, venv.norm_reward, venv.gamma
+        stats = continued_stats(path, venv)
         model.set_env(stats)
         return stats
     return venv
@@ -441,9 +450,7 @@ def train(args, extra_callbacks=()) -> dict:
         model = algo_cls.load(args.resume, device="cpu")
         trained.check_spaces(model, venv.observation_space, venv.action_space, str(args.resume))
         if normalize is not False:
-            stats = trained.load_vecnormalize(trained.vecnormalize_path(args.resume), venv.venv)
-            stats.training, stats.norm_reward = True, venv.norm_reward
-            venv = stats
+            venv = continued_stats(args.resume, venv)
         model = algo_cls.load(args.resume, env=venv, device="cpu", tensorboard_log=str(out / "tb"))
         buffer = trained.replay_buffer_path(args.resume)
         if hasattr(model, "load_replay_buffer") and buffer.is_file():

@@ -147,9 +147,7 @@ class EnvConfig:
                 f"control_hz must be within [1, 500] Hz and divide the plant rate {self.plant.fs_hz:g} Hz, "
                 f"got {self.control_hz}"
             )
-        tau = self.valve_time_constant_s
-        if not (isinstance(tau, int | float) and 0.0 < tau <= MAX_VALVE_TIME_CONSTANT_S):
-            raise ValueError(f"valve_time_constant_s must be within (0, {MAX_VALVE_TIME_CONSTANT_S:g}] s, got {tau!r}")
+        tau = check_valve_time_constant(self.valve_time_constant_s)
         j = self.valve_jitter
         if not (isinstance(j, int | float) and 0.0 <= j <= 0.9 and tau * (1.0 + j) <= MAX_VALVE_TIME_CONSTANT_S):
             raise ValueError(
@@ -251,16 +249,20 @@ def check_options(options: dict | None, cfg: EnvConfig) -> dict:
             raise ValueError("plant_index needs the plant ensemble (plant='ensemble')")
         out["plant_index"] = ensemble.check_index(out["plant_index"])
     if "valve_time_constant_s" in out:
-        tau = out["valve_time_constant_s"]
-        if not (isinstance(tau, int | float) and not isinstance(tau, bool) and 0.0 < tau <= MAX_VALVE_TIME_CONSTANT_S):
-            raise ValueError(f"valve_time_constant_s must be within (0, {MAX_VALVE_TIME_CONSTANT_S:g}] s, got {tau!r}")
-        out["valve_time_constant_s"] = float(tau)
+        out["valve_time_constant_s"] = check_valve_time_constant(out["valve_time_constant_s"])
     if "bump_at_s" in out:
         t = out["bump_at_s"]
         if not (isinstance(t, int | float) and 0.0 <= t <= cfg.episode_s - 1.0):
             raise ValueError(f"bump_at_s must be within [0, {cfg.episode_s - 1.0:g}] s, got {t!r}")
         out["bump"] = True
     return out
+
+
+def check_valve_time_constant(tau) -> float:
+    """A valve time constant [s] (the constructor argument or the reset option) as a float; ValueError otherwise."""
+    if not (isinstance(tau, int | float) and not isinstance(tau, bool) and 0.0 < tau <= MAX_VALVE_TIME_CONSTANT_S):
+        raise ValueError(f"valve_time_constant_s must be within (0, {MAX_VALVE_TIME_CONSTANT_S:g}] s, got {tau!r}")
+    return float(tau)
 
 
 def valve_alpha(time_constant_s: float, dt_s: float) -> float:
@@ -470,8 +472,7 @@ class SeatCore:
         member = sc.get("plant_index")
         self.seat[:, i] = seat_values(iso) if member is None else ensemble.seat_values(member)
         self.mass[i] = sc["mass_kg"]
-        self.valve_alpha[i] = valve_alpha(sc.get("valve_time_constant_s", self.cfg.valve_time_constant_s),
-                                          self.cfg.plant.dt_s)  # fmt: skip
+        self.valve_alpha[i] = valve_alpha(sc["valve_time_constant_s"], self.cfg.plant.dt_s)
         self.ps0[i] = levelling_pressure_pa(sc["mass_kg"], iso)
         if self._eager_optimum:
             self._p_opt[i] = optimum_pressure_pa(sc["mass_kg"], iso)
