@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import json
 import math
 import sys
 import time
@@ -31,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents import POLICIES, controller_factory, get_policy
+from agents import POLICIES, PreviewMPC, controller_factory, get_policy
 from agents.trained import PRETRAINED, is_model_path, trained_policy
 from nss_gym import ensemble, study
 from nss_gym.calibrate import CALIBRATION_SEED_BASE
@@ -41,6 +42,11 @@ from nss_gym.sim import PlantParams
 
 #: eval.py's road seed base: not one the calibration or the ensemble was fitted on.
 EVAL_SEED_BASE = 2020
+#: preview-mpc's settings when eval.py's flags leave them out (the bound's: converged, see docs/eval.md)
+MPC_DEFAULTS = {"horizon_s": 0.5, "samples": 32, "iterations": 2}
+#: the shipped clairvoyant bound (``python eval.py --policy preview-mpc --seeds 1 --out ...``) a trained agent's
+#: gain is set against where its roads are the run's
+DEFAULT_BOUND = Path(__file__).resolve().parent / "agents" / "bound" / "preview-mpc.json"
 
 
 def parse_args(argv):
@@ -76,6 +82,28 @@ def parse_args(argv):
         action="store_true",
         help="a trained agent: run it without the deployment guard its run.yml switches on (guard=False)",
     )
+    mpc = ap.add_argument_group("preview-mpc", "the model-predictive bound (--policy preview-mpc, agents/mpc.py)")
+    mpc.add_argument(
+        "--horizon-s", type=float, help=f"planning horizon [s], 0.04-5 (default {MPC_DEFAULTS['horizon_s']:g})"
+    )
+    mpc.add_argument(
+        "--samples", type=int, help=f"candidate plans per plant and round, 4-1024 (default {MPC_DEFAULTS['samples']})"
+    )
+    mpc.add_argument(
+        "--iterations", type=int, help=f"optimiser rounds per control step, 1-10 (default {MPC_DEFAULTS['iterations']})"
+    )
+    mpc.add_argument(
+        "--preview-s",
+        type=float,
+        help="look-ahead sensor range ahead of the front wheels [s], 0-5 (default: the whole horizon is known, "
+        "the clairvoyant bound)",
+    )
+    ap.add_argument(
+        "--bound",
+        type=Path,
+        help="a trained agent: a preview-mpc results.json on the same roads; the agent's gain is printed per cell "
+        "as a fraction of the bound's (default: agents/bound/preview-mpc.json where its roads are this run's)",
+    )
     ap.add_argument("--quick", action="store_true", help="smoke run: 12 s roads, one seed, 75 kg only")
     ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     ap.add_argument(
@@ -92,6 +120,15 @@ def parse_args(argv):
         ap.error("a trained agent runs through the env core only (--engine env)")
     if args.no_guard and not is_model_path(args.policy):
         ap.error("--no-guard is for a trained agent (the baselines have no guard)")
+    mpc_flags = [f"--{k.replace('_', '-')}" for k in MPC_DEFAULTS if getattr(args, k) is not None]
+    if args.preview_s is not None:
+        mpc_flags.append("--preview-s")
+    if mpc_flags and args.policy != "preview-mpc":
+        ap.error(f"{', '.join(mpc_flags)} set the preview MPC: they need --policy preview-mpc")
+    if args.policy == "preview-mpc" and args.engine != "env":
+        ap.error("preview-mpc plans in the env core: it runs through it only (--engine env)")
+    if args.bound is not None and not is_model_path(args.policy):
+        ap.error("--bound is for a trained agent (its gain as a fraction of the bound's)")
     if not 1 <= args.seeds <= 100:
         ap.error(f"--seeds must be within [1, 100], got {args.seeds}")
     if not (math.isfinite(args.duration) and 10.0 <= args.duration <= 3600.0):
@@ -99,6 +136,11 @@ def parse_args(argv):
     if args.seed_base < 0:
         ap.error(f"--seed-base must be an integer >= 0, got {args.seed_base}")
     return args
+
+
+def mpc_settings(args) -> dict:
+    """preview-mpc's horizon, samples and rounds: eval.py's flags, else :data:`MPC_DEFAULTS`."""
+    return {k: v if (v := getattr(args, k)) is not None else d for k, d in MPC_DEFAULTS.items()}
 
 
 def mean_sd(x: np.ndarray) -> tuple[float, float]:
@@ -260,6 +302,103 @@ def against_baselines(road: list[dict], bump: list[dict], others: dict) -> dict:
         "passive_optimum_end_stop_hits": int(sum(row["passive_optimum_end_stop_hits"] for row in rows)),
         "max_bump_change_vs_passive_optimum_pct": float(max(row["change_vs_passive_optimum_pct"] for row in brows)),
     }
+
+
+def per_seed_rows(r_pol: dict, r_passive: dict) -> list[dict]:
+    """Per road realisation (class, mass, seed): the policy's and passive-optimum's Wk rms [m/s^2] on it."""
+    rows = []
+    for j in range(r_pol["rms"].shape[0]):
+        assert (r_pol["class"][j], r_pol["mass_kg"][j], r_pol["seed"][j]) == (
+            r_passive["class"][j], r_passive["mass_kg"][j], r_passive["seed"][j]
+        )  # fmt: skip
+        rows.append(
+            {
+                "road_class": str(r_pol["class"][j]),
+                "mass_kg": float(r_pol["mass_kg"][j]),
+                "seed": int(r_pol["seed"][j]),
+                "policy_rms": float(r_pol["rms"][j]),
+                "passive_optimum_rms": float(r_passive["rms"][j]),
+            }
+        )
+    return rows
+
+
+#: What a bound's run and an agent's must share for their gains to be on the same roads.
+SAME_ROADS = ("seed_base", "duration_s", "discard_s", "road_scale", "fs_hz")
+
+
+def load_bound(path: Path, config: dict) -> dict:
+    """A preview-mpc results.json whose roads are those of a run with ``config``; ValueError otherwise."""
+    try:
+        bound = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"cannot be read as JSON ({e.__class__.__name__}: {e})") from None
+    if not isinstance(bound, dict) or bound.get("policy") != "preview-mpc" or not isinstance(bound.get("config"), dict):
+        raise ValueError("is not the results.json of an eval.py --policy preview-mpc run")
+    diff = [k for k in SAME_ROADS if bound["config"].get(k) != config.get(k)]
+    if diff:
+        raise ValueError(f"ran other roads than this run ({', '.join(diff)} differ)")
+    return bound
+
+
+def against_bound(bound: dict, per_seed: list[dict]) -> dict:
+    """Per (class, mass) cell: the agent's gain against passive-optimum and the bound's on the realisations both
+    ran, and the agent's as a fraction of the bound's. ValueError if the bound ran other roads or another plant
+    (its passive-optimum rms on a shared realisation is not this run's)."""
+    if "per_seed" not in bound.get("vs_passive_optimum", {}):
+        raise ValueError("has no per-seed results")
+    theirs = {(r["road_class"], r["mass_kg"], r["seed"]): r for r in bound["vs_passive_optimum"]["per_seed"]}
+    cells: dict = {}
+    for r in per_seed:
+        b = theirs.get((r["road_class"], r["mass_kg"], r["seed"]))
+        if b is None:
+            continue
+        if not math.isclose(b["passive_optimum_rms"], r["passive_optimum_rms"], rel_tol=1e-9):
+            raise ValueError(f"has another passive-optimum rms on {r['road_class']} {r['mass_kg']:g} kg: another plant")
+        cells.setdefault((r["road_class"], r["mass_kg"]), []).append((r, b))
+    rows = []
+    for (c, m), pairs in cells.items():
+        passive = np.mean([r["passive_optimum_rms"] for r, _ in pairs])
+        agent = 100.0 * (np.mean([r["policy_rms"] for r, _ in pairs]) / passive - 1.0)
+        gain = 100.0 * (np.mean([b["policy_rms"] for _, b in pairs]) / passive - 1.0)
+        rows.append(
+            {
+                "road_class": c,
+                "mass_kg": m,
+                "seeds": [r["seed"] for r, _ in pairs],
+                "agent_change_vs_passive_optimum_pct": float(agent),
+                "bound_change_vs_passive_optimum_pct": float(gain),
+                "fraction_of_bound": float(agent / gain) if gain < 0 else None,
+            }
+        )
+    if not rows:
+        raise ValueError("shares no road realisation with this run")
+    agent = float(np.mean([r["agent_change_vs_passive_optimum_pct"] for r in rows]))
+    gain = float(np.mean([r["bound_change_vs_passive_optimum_pct"] for r in rows]))
+    return {
+        "cells": rows,
+        "agent_mean_change_vs_passive_optimum_pct": agent,
+        "bound_mean_change_vs_passive_optimum_pct": gain,
+        "mean_fraction_of_bound": agent / gain if gain < 0 else None,
+        "bound_settings": bound["config"].get("mpc"),
+    }
+
+
+def print_bound(b: dict, policy: str, source) -> None:
+    print(f"\n'{policy}' against the preview-MPC bound ({source}), on the realisations both ran")
+    print(f"{'road':>4} {'kg':>4} {'seeds':>5} {'agent %':>8} {'bound %':>8} {'fraction':>8}")
+    for r in b["cells"]:
+        f = f"{r['fraction_of_bound']:8.2f}" if r["fraction_of_bound"] is not None else f"{'-':>8}"
+        print(
+            f"{r['road_class']:>4} {r['mass_kg']:4.0f} {len(r['seeds']):5d} "
+            f"{r['agent_change_vs_passive_optimum_pct']:+8.2f} {r['bound_change_vs_passive_optimum_pct']:+8.2f} {f}"
+        )
+    frac = b["mean_fraction_of_bound"]
+    print(
+        f"mean: agent {b['agent_mean_change_vs_passive_optimum_pct']:+.2f} %, bound "
+        f"{b['bound_mean_change_vs_passive_optimum_pct']:+.2f} %"
+        + (f": the agent has {frac:.2f} of the bound's gain" if frac is not None else "")
+    )
 
 
 def print_comparison(policy: str, vs: dict, seeds: int) -> None:
@@ -480,14 +619,44 @@ def main(argv=None) -> int:
     if args.quick:
         cfg, masses = replace(cfg, seeds=1, duration_s=12.0, discard_s=2.0), (75.0,)
     trained = is_model_path(args.policy)
+    is_mpc = args.policy == "preview-mpc"
     try:
-        policy = trained_policy(args.policy) if trained else get_policy(args.policy, params.isolator)
+        if trained:
+            policy = trained_policy(args.policy)
+        elif is_mpc:
+            policy = PreviewMPC(params.isolator, preview_s=args.preview_s, **mpc_settings(args))
+        else:
+            policy = get_policy(args.policy, params.isolator)
     except ValueError as e:
         print(f"eval.py: error: {e}", file=sys.stderr)
         return 2
     if args.no_guard:
         policy.env_kwargs["guard"] = False
-    compare = COMPARE_WITH if trained else ()
+    compare = COMPARE_WITH if trained or is_mpc else ()
+    config = {
+        "seeds": cfg.seeds,
+        "seed_base": cfg.base_seed,
+        "duration_s": cfg.duration_s,
+        "discard_s": cfg.discard_s,
+        "bump_form": cfg.bump_form,
+        "road_scale": cfg.road_scale,
+        "fs_hz": params.fs_hz,
+        "engine": args.engine,
+    }
+    if trained:
+        config["guard"] = bool(policy.env_kwargs.get("guard", False))
+    if is_mpc:
+        config["mpc"] = {**mpc_settings(args), "preview_s": args.preview_s, "knot_s": policy.knot_s,
+                         "sigma_bar": policy.sigma_pa / 1e5, "seed": policy.seed}  # fmt: skip
+    bound, bound_path = None, args.bound or DEFAULT_BOUND
+    if trained and (args.bound is not None or DEFAULT_BOUND.exists()):
+        try:
+            bound = load_bound(bound_path, config)
+        except ValueError as e:
+            if args.bound is not None:
+                print(f"eval.py: error: --bound {bound_path}: {e}", file=sys.stderr)
+                return 2
+            print(f"(no bound column: {bound_path.name} {e})", file=sys.stderr)
     held_out = trained and not args.no_held_out
     members = []
     if args.ensemble:
@@ -514,6 +683,15 @@ def main(argv=None) -> int:
         print_ensemble(summary, args.policy)
     if held is not None:
         print_held_out(held, args.policy)
+    vs_bound = None
+    if vs is not None:
+        vs["per_seed"] = per_seed_rows(g["r_pol"], others["passive-optimum"]["r"])
+        if bound is not None:
+            try:
+                vs_bound = against_bound(bound, vs["per_seed"])
+                print_bound(vs_bound, args.policy, bound_path)
+            except ValueError as e:
+                print(f"(no bound column: {bound_path.name} {e})", file=sys.stderr)
 
     args.out.mkdir(parents=True, exist_ok=True)
     t2, t3 = provenance(cfg.base_seed)
@@ -522,22 +700,13 @@ def main(argv=None) -> int:
         "road": road,
         "bump": bump,
         "provenance": {"table2": t2, "table3": t3},
-        "config": {
-            "seeds": cfg.seeds,
-            "seed_base": cfg.base_seed,
-            "duration_s": cfg.duration_s,
-            "discard_s": cfg.discard_s,
-            "bump_form": cfg.bump_form,
-            "road_scale": cfg.road_scale,
-            "fs_hz": params.fs_hz,
-            "engine": args.engine,
-        },
+        "config": config,
     }
-    if trained:
-        result["config"]["guard"] = bool(policy.env_kwargs.get("guard", False))
     if vs is not None:
         result["baselines"] = {k: {"road": v["road"], "bump": v["bump"]} for k, v in others.items()}
         result["vs_passive_optimum"] = vs
+    if vs_bound is not None:
+        vs["bound"] = {"source": str(bound_path), **vs_bound}
     if summary is not None:
         result["ensemble"] = summary
     if held is not None:

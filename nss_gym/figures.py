@@ -147,3 +147,63 @@ def pressure_figure(r: dict, passive: dict, cfg, policy: str, path: Path) -> Pat
     axes[-1].set_xlabel("time [s]")
     fig.suptitle("PLA pressure the agent commands (valve output)")
     return save(fig, list(axes), path)
+
+
+def gain_figure(runs: list[tuple[str, dict]], path: Path) -> Path:
+    """The gain against passive-optimum per Table 2 cell [%] of each run (label, an eval.py results.json that
+    compares its policy with passive-optimum: a trained agent or preview-mpc), grouped bars per cell."""
+    plt = _plt()
+    cells = [(r["road_class"], r["mass_kg"]) for r in runs[0][1]["vs_passive_optimum"]["road"]]
+    fig, ax = plt.subplots(figsize=(10, 4.2))
+    width = 0.8 / len(runs)
+    x = np.arange(len(cells))
+    for k, (label, res) in enumerate(runs):
+        rows = {(r["road_class"], r["mass_kg"]): r for r in res["vs_passive_optimum"]["road"]}
+        if set(rows) != set(cells):
+            raise ValueError(f"{label}: its Table 2 cells are not the first run's")
+        gain = [rows[c]["change_vs_passive_optimum_pct"] for c in cells]
+        mean = res["vs_passive_optimum"]["mean_change_vs_passive_optimum_pct"]
+        ax.bar(x - 0.4 + width * (k + 0.5), gain, width, label=f"{label} (mean {mean:+.1f} %)")
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xticks(x, [f"{c}\n{m:.0f} kg" for c, m in cells])
+    seeds = runs[0][1]["config"]["seeds"]
+    base = runs[0][1]["config"]["seed_base"]
+    ax.set(
+        ylabel="Wk rms vs passive-optimum [%]",
+        title=f"Gain of pressure control per Table 2 cell (road seed base {base}, {seeds} seed(s); lower is better)",
+    )
+    return save(fig, [ax], path)
+
+
+def main(argv=None) -> int:
+    """``python -m nss_gym.figures OUT.png LABEL=results.json ...``: :func:`gain_figure` of eval.py runs."""
+    import argparse
+    import json
+    import sys
+
+    ap = argparse.ArgumentParser(description="the per-cell gain figure of eval.py runs against passive-optimum")
+    ap.add_argument("out", type=Path, help="the PNG to write")
+    ap.add_argument("runs", nargs="+", help="LABEL=PATH of an eval.py results.json (an agent's or preview-mpc's)")
+    args = ap.parse_args(argv)
+    runs = []
+    for spec in args.runs:
+        label, sep, path = spec.partition("=")
+        if not sep or not label:
+            ap.error(f"a run is LABEL=PATH, got {spec!r}")
+        try:
+            res = json.loads(Path(path).read_text())
+        except (OSError, ValueError) as e:
+            ap.error(f"{label}: cannot read {path}: {e}")
+        if "vs_passive_optimum" not in res:
+            ap.error(f"{label}: {path} has no comparison with passive-optimum (a baseline's run?)")
+        runs.append((label, res))
+    try:
+        print(gain_figure(runs, args.out))
+    except ValueError as e:
+        print(f"nss_gym.figures: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -62,7 +62,11 @@ def test_csv_and_figures_are_written(quick_run):
 @pytest.mark.parametrize(
     ("argv", "msg"),
     [
-        (["--policy", "magic"], "valid choices: no-nss, passive-optimum, zero-stiffness"),
+        (["--policy", "magic"], "valid choices: no-nss, passive-optimum, preview-mpc, zero-stiffness"),
+        (["--policy", "no-nss", "--samples", "8"], "--samples set the preview MPC: they need --policy preview-mpc"),
+        (["--policy", "no-nss", "--preview-s", "0.1"], "--preview-s set the preview MPC"),
+        (["--policy", "preview-mpc", "--engine", "direct"], "preview-mpc plans in the env core"),
+        (["--policy", "no-nss", "--bound", "x.json"], "--bound is for a trained agent"),
         (["--policy", "no-nss", "--seeds", "0"], "--seeds must be within"),
         (["--policy", "no-nss", "--duration", "nan"], "--duration must be within"),
     ],
@@ -133,6 +137,29 @@ def test_eval_runs_a_trained_agent_beside_the_baselines(tmp_path):
     data2 = json.loads((out2 / "results.json").read_text())
     assert data2["config"]["guard"] is False and "held_out" not in data2
     assert [r["policy_rms"] for r in data2["road"]] != [r["policy_rms"] for r in data["road"]]
+    # against the preview-MPC bound on the same roads (a small MPC: the bound's settings are for eval.py)
+    mpc = tmp_path / "mpc"
+    small = ["--samples", "8", "--horizon-s", "0.2", "--iterations", "1"]
+    assert nss_eval.main(["--policy", "preview-mpc", "--quick", "--no-figures", *small, "--out", str(mpc)]) == 0
+    bound = json.loads((mpc / "results.json").read_text())
+    assert bound["config"]["mpc"]["samples"] == 8 and bound["config"]["mpc"]["preview_s"] is None
+    assert [r["passive_optimum_rms"] for r in bound["vs_passive_optimum"]["road"]] == list(passive.values())
+    argv = [*argv, "--bound", str(mpc / "results.json"), "--out", str(tmp_path / "eval-bound")]
+    assert nss_eval.main(argv) == 0
+    vb = json.loads((tmp_path / "eval-bound" / "results.json").read_text())["vs_passive_optimum"]["bound"]
+    agent = {r["road_class"]: r["change_vs_passive_optimum_pct"] for r in data2["vs_passive_optimum"]["road"]}
+    gain = {r["road_class"]: r["change_vs_passive_optimum_pct"] for r in bound["vs_passive_optimum"]["road"]}
+    assert [c["road_class"] for c in vb["cells"]] == list("ABCD")
+    for c in vb["cells"]:
+        assert c["seeds"] == [0]
+        assert math.isclose(c["agent_change_vs_passive_optimum_pct"], agent[c["road_class"]], rel_tol=1e-9)
+        assert math.isclose(c["bound_change_vs_passive_optimum_pct"], gain[c["road_class"]], rel_tol=1e-9)
+        assert gain[c["road_class"]] < 0  # the MPC beats passive-optimum in every cell
+        assert math.isclose(c["fraction_of_bound"], agent[c["road_class"]] / gain[c["road_class"]], rel_tol=1e-9)
+    # a bound on other roads is refused before anything runs, in one line
+    argv[argv.index("--out") + 1] = str(tmp_path / "eval-other")
+    assert nss_eval.main([*argv, "--seed-base", "7"]) == 2
+    assert not (tmp_path / "eval-other").exists()
 
 
 @pytest.mark.parametrize(

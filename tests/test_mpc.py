@@ -85,3 +85,108 @@ def test_clone_refuses_bad_input(call, message):
     dst = _core(2, "numpy")
     with pytest.raises(ValueError, match=message):
         call(dst, src)
+
+
+# --- the preview MPC ---------------------------------------------------------------------------------------
+def _short_study(classes="C"):
+    from dataclasses import replace
+
+    from nss_gym import study
+
+    return replace(study.StudyConfig(seeds=1, duration_s=6.0, base_seed=2020), discard_s=1.0), classes
+
+
+def test_preview_mpc_is_no_worse_than_passive_optimum_on_a_short_road():
+    """Clairvoyant, with a short horizon and few samples (the bound's settings are eval.py's, checked there)."""
+    from agents import PreviewMPC, get_policy
+    from nss_gym.envs import rollout
+    from nss_gym.sim import PlantParams
+
+    cfg, classes = _short_study("BD")
+    params = PlantParams()
+    passive = rollout.run_road_study(get_policy("passive-optimum"), cfg, params, masses=(75.0,), classes=classes)
+    mpc = PreviewMPC(horizon_s=0.2, samples=8, iterations=1)
+    ours = rollout.run_road_study(mpc, cfg, params, masses=(75.0,), classes=classes)
+    assert np.all(ours["rms"] < passive["rms"]), (ours["rms"], passive["rms"])
+    assert np.all(ours["end_stop_hits"] <= passive["end_stop_hits"])
+    pressure = ours["out"]["pla_pressure_bar"]
+    assert pressure.min() >= 1.0 - 1e-9 and pressure.max() <= 8.0 + 1e-9  # the env's pressure limits [bar abs]
+    assert np.ptp(pressure[:, 50:], axis=1).min() > 0.1  # it does control: not the constant optimum
+
+
+def test_preview_limits_what_the_planner_knows_of_the_road():
+    """Past the preview the planner's road holds the last elevation seen; the rear wheels see a wheelbase longer."""
+    from agents import PreviewMPC
+
+    src = _core(2, "numpy", plant="nominal", action_mode="absolute", guard=False, reward_baseline="none",
+                peak_penalty=0.0)  # fmt: skip
+    for _ in range(20):
+        src.step(np.zeros(2))
+    mpc = PreviewMPC(horizon_s=1.0, samples=4, preview_s=0.1)
+    mpc.bind(src)
+    mpc._clone()
+    fs, m = src.cfg.plant.fs_hz, src.cfg.samples_per_step
+    k0 = 20 * m
+    for i in range(2):
+        rows = slice(4 * i, 4 * i + 4)
+        truth = src.roads[i, k0 : k0 + 50 * m + 1]
+        seen = mpc.planner.roads[rows, : 50 * m + 1]
+        front = int(0.1 * fs)
+        rear = int(0.1 * fs + src.cfg.plant.car.wheelbase_m / (src.scenario[i]["speed_kmh"] / 3.6) * fs)
+        assert np.all(seen[:, : front + 1, :2] == truth[: front + 1, :2])
+        assert np.all(seen[:, front:, :2] == truth[front, :2])
+        assert np.all(seen[:, : rear + 1, 2:] == truth[: rear + 1, 2:])
+        assert np.all(seen[:, rear:, 2:] == truth[rear, 2:])
+        assert not np.all(truth[front:, 0] == truth[front, 0])  # the true road does go on changing
+    clairvoyant = PreviewMPC(horizon_s=1.0, samples=4)
+    clairvoyant.bind(src)
+    clairvoyant._clone()
+    np.testing.assert_array_equal(
+        clairvoyant.planner.roads[4:, : 50 * m + 1], np.broadcast_to(truth, (4, *truth.shape))
+    )
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"horizon_s": 0.0}, "horizon_s must be within"),
+        ({"samples": 2}, "samples must be an integer"),
+        ({"samples": 8.5}, "samples must be an integer"),
+        ({"iterations": True}, "iterations must be an integer"),
+        ({"preview_s": -0.1}, "preview_s must be within"),
+        ({"horizon_s": 0.2, "knot_s": 0.5}, "knot_s must be within"),
+        ({"sigma_bar": float("nan")}, "sigma_bar must be within"),
+    ],
+)
+def test_preview_mpc_refuses_bad_settings(kwargs, message):
+    from agents import PreviewMPC
+
+    with pytest.raises(ValueError, match=message):
+        PreviewMPC(**kwargs)
+
+
+def test_gain_figure_of_eval_runs(tmp_path):
+    """python -m nss_gym.figures OUT.png LABEL=results.json ...: a PNG, and a run of other cells refused."""
+    import json
+
+    from nss_gym import figures
+
+    def run(gains, classes="ABCD"):
+        rows = [
+            {"road_class": c, "mass_kg": 75.0, "change_vs_passive_optimum_pct": g}
+            for c, g in zip(classes, gains, strict=True)
+        ]
+        res = {"vs_passive_optimum": {"road": rows, "mean_change_vs_passive_optimum_pct": float(np.mean(gains))},
+               "config": {"seeds": 1, "seed_base": 2020}}  # fmt: skip
+        return res
+
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    a.write_text(json.dumps(run([-5, -10, -8, -2])))
+    b.write_text(json.dumps(run([-30, -40, -35, -20])))
+    out = tmp_path / "gains.png"
+    assert figures.main([str(out), f"agent={a}", f"bound={b}"]) == 0
+    assert out.read_bytes()[:4] == b"\x89PNG"
+    b.write_text(json.dumps(run([-30, -40, -35], classes="ABC")))
+    assert figures.main([str(tmp_path / "x.png"), f"agent={a}", f"bound={b}"]) == 2
+    with pytest.raises(SystemExit):
+        figures.main([str(out), str(a)])  # no label

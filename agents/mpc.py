@@ -1,0 +1,165 @@
+"""Preview MPC: how much PLA pressure control can give at all, with the road ahead known.
+
+At every control step the planner clones each plant, as it stands, into a batch of the env's own core
+(:meth:`nss_gym.envs.core.SeatCore.clone_from`: plant, valve, Wk filter, road ahead), rolls candidate pressure
+sequences out over the horizon on the road ahead, and applies the first command of the best one. The core is
+the one the agents train on (one model definition): the same valve, the same pressure limits, and as cost the
+env's own reward, Wk-weighted acceleration and end-stop contact.
+
+The optimiser is a sampling one (random shooting refined like the cross-entropy method): the candidates of
+the first round are the previous step's best plan shifted by one step, the constant passive optimum, and
+smooth random perturbations of the first; each further round perturbs the best plan so far with half the
+spread. A plan is piecewise linear between knots ``knot_s`` apart, so a few samples cover the smooth pressure
+sequences a 50 ms valve can follow. The best plan of a step is never worse over the horizon than the passive
+optimum's or the previous plan's.
+
+``preview_s=None`` knows the whole horizon's road: the clairvoyant bound. A finite ``preview_s`` is a
+look-ahead sensor P seconds ahead of the front wheels: beyond what it has seen the planner's road holds the
+last elevation seen (the rear wheels, a wheelbase behind, are known that much longer).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from nss_gym.params import BAR, IsolatorParams
+
+from .base import Policy
+
+#: The planner's cost weights (chosen): the env's reward with train.py's default end-stop penalty, so that the
+#: bound, like the agents, buys no comfort with end-stop contact.
+END_STOP_PENALTY = 30.0
+
+
+class PreviewMPC(Policy):
+    """The sampling-based preview MPC (see the module docstring). Binds to the core it drives (``bind``).
+
+    Arguments: ``horizon_s`` planning horizon [s]; ``samples`` candidate plans per plant and round;
+    ``iterations`` rounds per control step; ``preview_s`` look-ahead [s] (None: the whole horizon, the bound);
+    ``knot_s`` spacing of the plan's knots [s]; ``sigma_bar`` spread of the first round's perturbations [bar];
+    ``seed`` the sampler's generator.
+    """
+
+    name = "preview-mpc"
+
+    def __init__(
+        self,
+        params: IsolatorParams | None = None,
+        *,
+        horizon_s: float = 0.5,
+        samples: int = 32,
+        iterations: int = 2,
+        preview_s: float | None = None,
+        knot_s: float = 0.1,
+        sigma_bar: float = 1.0,
+        seed: int = 0,
+    ):
+        self.params = params or IsolatorParams()
+        if not (isinstance(horizon_s, int | float) and 0.04 <= horizon_s <= 5.0):
+            raise ValueError(f"horizon_s must be within [0.04, 5] s, got {horizon_s!r}")
+        if not (isinstance(samples, int) and not isinstance(samples, bool) and 4 <= samples <= 1024):
+            raise ValueError(f"samples must be an integer within [4, 1024], got {samples!r}")
+        if not (isinstance(iterations, int) and not isinstance(iterations, bool) and 1 <= iterations <= 10):
+            raise ValueError(f"iterations must be an integer within [1, 10], got {iterations!r}")
+        if preview_s is not None and not (isinstance(preview_s, int | float) and 0.0 <= preview_s <= 5.0):
+            raise ValueError(f"preview_s must be within [0, 5] s (or None: the whole horizon), got {preview_s!r}")
+        if not (isinstance(knot_s, int | float) and 0.02 <= knot_s <= horizon_s):
+            raise ValueError(f"knot_s must be within [0.02, horizon_s] s, got {knot_s!r}")
+        if not (isinstance(sigma_bar, int | float) and 0.0 < sigma_bar <= 5.0):
+            raise ValueError(f"sigma_bar must be within (0, 5] bar, got {sigma_bar!r}")
+        self.horizon_s, self.samples, self.iterations = float(horizon_s), samples, iterations
+        self.preview_s = None if preview_s is None else float(preview_s)
+        self.knot_s, self.sigma_pa, self.seed = float(knot_s), float(sigma_bar) * BAR, int(seed)
+        self.core = self.planner = None
+
+    def bind(self, core) -> None:
+        """Drive ``core`` (a :class:`nss_gym.envs.core.SeatCore`): plan in a batch of its own kind."""
+        from nss_gym.envs.core import SeatCore
+
+        if core.cfg.action_mode != "absolute":
+            raise ValueError("preview-mpc commands absolute pressures: the core needs action_mode='absolute'")
+        self.core = core
+        dt = 1.0 / core.cfg.control_hz
+        self.h = max(1, round(self.horizon_s / dt))
+        self.knot_steps = max(1, round(self.knot_s / dt))
+        n_knots = math.ceil(self.h / self.knot_steps) + 1
+        t = np.arange(self.h) / self.knot_steps  # each step's position between the knots
+        lo = np.minimum(np.floor(t).astype(int), n_knots - 2)
+        self._interp = np.zeros((n_knots, self.h))  # knots -> steps, linear
+        self._interp[lo, np.arange(self.h)] = 1.0 - (t - lo)
+        self._interp[lo + 1, np.arange(self.h)] = t - lo
+        cfg = replace(
+            core.cfg,
+            reward_baseline="none",
+            peak_penalty=0.0,
+            travel_penalty=0.0,
+            end_stop_penalty=END_STOP_PENALTY,
+            sensor_noise=False,
+            guard=False,
+            episode_s=max(6.0, 2.0 * self.horizon_s),
+        )
+        self.planner = SeatCore(core.n * self.samples, cfg)
+        self.reset()
+
+    def reset(self) -> None:
+        self.rng = np.random.default_rng(self.seed)
+        self.plan = None
+
+    def _clone(self) -> None:
+        """Every plant of the core into its ``samples`` rows of the planner, with the road the planner knows."""
+        core, planner, k = self.core, self.planner, self.samples
+        for i in range(core.n):
+            planner.clone_from(core, i, np.arange(i * k, (i + 1) * k), steps_ahead=self.h)
+        if self.preview_s is None:
+            return
+        fs, m = core.cfg.plant.fs_hz, core.cfg.samples_per_step
+        n_road = self.h * m + 1
+        wheelbase = core.cfg.plant.car.wheelbase_m
+        for i in range(core.n):
+            rows = slice(i * k, (i + 1) * k)
+            delay = wheelbase / (core.scenario[i]["speed_kmh"] / 3.6) * fs  # rear behind front [samples]
+            for cols, seen in (((0, 1), self.preview_s * fs), ((2, 3), self.preview_s * fs + delay)):
+                last = int(seen)
+                if last + 1 < n_road:
+                    planner.roads[rows, last + 1 : n_road, cols] = planner.roads[rows, last : last + 1, cols]
+
+    def _rollout(self, plans: np.ndarray) -> np.ndarray:
+        """The cost (N x K) of each plan (N x K x H, [Pa abs]) over the horizon: minus the env's reward summed."""
+        self._clone()
+        planner = self.planner
+        flat = plans.reshape(-1, self.h)
+        cost = np.zeros(flat.shape[0])
+        for j in range(self.h):
+            cost -= planner.step(planner.action_from_pressure(flat[:, j]))[1]
+        return cost.reshape(plans.shape[:2])
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        if self.core is None:
+            raise RuntimeError("preview-mpc plans in the env core: bind(core) before act")
+        core, n, k = self.core, self.core.n, self.samples
+        pa, pmax = core.pa, core.pmax
+        p_opt = core.p_opt
+        if self.plan is None:
+            self.plan = np.repeat(p_opt[:, None], self.h, axis=1)
+        shifted = np.concatenate([self.plan[:, 1:], self.plan[:, -1:]], axis=1)
+        best, best_cost = shifted, np.full(n, np.inf)
+        for it in range(self.iterations):
+            sigma = self.sigma_pa * 0.5**it
+            knots = self.rng.normal(0.0, sigma, (n, k, self._interp.shape[0]))
+            plans = best[:, None, :] + knots @ self._interp
+            if it == 0:  # the previous plan and the passive optimum are always candidates
+                plans[:, 0] = shifted
+                plans[:, 1] = p_opt[:, None]
+            else:
+                plans[:, 0] = best
+            plans = np.clip(plans, pa, pmax)
+            cost = self._rollout(plans)
+            j = np.argmin(cost, axis=1)
+            better = cost[np.arange(n), j] < best_cost
+            best = np.where(better[:, None], plans[np.arange(n), j], best)
+            best_cost = np.where(better, cost[np.arange(n), j], best_cost)
+        self.plan = best
+        return best[:, 0].copy()
