@@ -21,7 +21,7 @@ def test_no_nss_vents_to_ambient():
 
 
 def test_unknown_policy_lists_the_valid_ones():
-    with pytest.raises(ValueError, match="valid: no-nss, passive-optimum, zero-stiffness"):
+    with pytest.raises(ValueError, match="valid: no-nss, passive-optimum, preview-mpc, zero-stiffness"):
         get_policy("best")
 
 
