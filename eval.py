@@ -43,7 +43,7 @@ from nss_gym.sim import PlantParams
 #: eval.py's road seed base: not one the calibration or the ensemble was fitted on.
 EVAL_SEED_BASE = 2020
 #: preview-mpc's settings when eval.py's flags leave them out (the bound's: converged, see docs/eval.md)
-MPC_DEFAULTS = {"horizon_s": 0.5, "samples": 32, "iterations": 2}
+MPC_DEFAULTS = {"horizon_s": 0.5, "samples": 16, "iterations": 4}
 #: the shipped clairvoyant bound (``python eval.py --policy preview-mpc --seeds 1 --out ...``) a trained agent's
 #: gain is set against where its roads are the run's
 DEFAULT_BOUND = Path(__file__).resolve().parent / "agents" / "bound" / "preview-mpc.json"
@@ -647,7 +647,8 @@ def main(argv=None) -> int:
         config["guard"] = bool(policy.env_kwargs.get("guard", False))
     if is_mpc:
         config["mpc"] = {**mpc_settings(args), "preview_s": args.preview_s, "knot_s": policy.knot_s,
-                         "sigma_bar": policy.sigma_pa / 1e5, "seed": policy.seed}  # fmt: skip
+                         "sigma_bar": policy.sigma_pa / 1e5, "seed": policy.seed,
+                         "temperature": policy.temperature}  # fmt: skip
     bound, bound_path = None, args.bound or DEFAULT_BOUND
     if trained and (args.bound is not None or DEFAULT_BOUND.exists()):
         try:

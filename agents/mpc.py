@@ -6,12 +6,13 @@ sequences out over the horizon on the road ahead, and applies the first command 
 the one the agents train on (one model definition): the same valve, the same pressure limits, and as cost the
 env's own reward, Wk-weighted acceleration and end-stop contact.
 
-The optimiser is a sampling one (random shooting refined like the cross-entropy method): the candidates of
-the first round are the previous step's best plan shifted by one step, the constant passive optimum, and
-smooth random perturbations of the first; each further round perturbs the best plan so far with half the
-spread. A plan is piecewise linear between knots ``knot_s`` apart, so a few samples cover the smooth pressure
-sequences a 50 ms valve can follow. The best plan of a step is never worse over the horizon than the passive
-optimum's or the previous plan's.
+The optimiser is sampling-based, MPPI refined over rounds. A plan is piecewise linear between knots ``knot_s``
+apart, so a few samples cover the smooth pressure sequences a 50 ms valve can follow. Round 1 perturbs the
+previous step's plan shifted by one step; each round's candidates also hold the round's centre unperturbed and
+the passive optimum (round 1) or the best plan so far (later rounds). The next centre is the candidates' mean
+weighted by exp(-cost / lambda), lambda = ``temperature`` x (mean - least cost) (``temperature=None``: the best
+plan instead), and the spread halves from round to round. The best plan evaluated is applied, so over the
+horizon it is never worse than the passive optimum's or the previous plan's. (Settings: ``docs/bound.md``.)
 
 ``preview_s=None`` knows the whole horizon's road: the clairvoyant bound. A finite ``preview_s`` is a
 look-ahead sensor P seconds ahead of the front wheels: beyond what it has seen the planner's road holds the
@@ -40,7 +41,8 @@ class PreviewMPC(Policy):
     Arguments: ``horizon_s`` planning horizon [s]; ``samples`` candidate plans per plant and round;
     ``iterations`` rounds per control step; ``preview_s`` look-ahead [s] (None: the whole horizon, the bound);
     ``knot_s`` spacing of the plan's knots [s]; ``sigma_bar`` spread of the first round's perturbations [bar];
-    ``seed`` the sampler's generator.
+    ``seed`` the sampler's generators (plant i of the core draws from ``default_rng((seed, i))``);
+    ``temperature`` MPPI's lambda as a fraction of the round's cost spread (None: centre on the best plan).
     """
 
     name = "preview-mpc"
@@ -50,12 +52,13 @@ class PreviewMPC(Policy):
         params: IsolatorParams | None = None,
         *,
         horizon_s: float = 0.5,
-        samples: int = 32,
-        iterations: int = 2,
+        samples: int = 16,
+        iterations: int = 4,
         preview_s: float | None = None,
         knot_s: float = 0.1,
-        sigma_bar: float = 1.0,
+        sigma_bar: float = 2.0,
         seed: int = 0,
+        temperature: float | None = 0.1,
     ):
         self.params = params or IsolatorParams()
         if not (isinstance(horizon_s, int | float) and 0.04 <= horizon_s <= 5.0):
@@ -73,6 +76,9 @@ class PreviewMPC(Policy):
         self.horizon_s, self.samples, self.iterations = float(horizon_s), samples, iterations
         self.preview_s = None if preview_s is None else float(preview_s)
         self.knot_s, self.sigma_pa, self.seed = float(knot_s), float(sigma_bar) * BAR, int(seed)
+        if temperature is not None and not (isinstance(temperature, int | float) and 0.0 < temperature <= 10.0):
+            raise ValueError(f"temperature must be within (0, 10] (or None: the best plan), got {temperature!r}")
+        self.temperature = None if temperature is None else float(temperature)
         self.core = self.planner = None
 
     def bind(self, core) -> None:
@@ -105,14 +111,16 @@ class PreviewMPC(Policy):
         self.reset()
 
     def reset(self) -> None:
-        self.rng = np.random.default_rng(self.seed)
+        # one generator per plant: a plant's plans do not depend on which other plants share the batch
+        n = 0 if self.core is None else self.core.n
+        self.rngs = [np.random.default_rng((self.seed, i)) for i in range(n)]
         self.plan = None
 
     def _clone(self) -> None:
         """Every plant of the core into its ``samples`` rows of the planner, with the road the planner knows."""
         core, planner, k = self.core, self.planner, self.samples
         for i in range(core.n):
-            planner.clone_from(core, i, np.arange(i * k, (i + 1) * k), steps_ahead=self.h)
+            planner.clone_from(core, i, np.arange(i * k, (i + 1) * k), steps_ahead=self.h, generators=False)
         if self.preview_s is None:
             return
         fs, m = core.cfg.plant.fs_hz, core.cfg.samples_per_step
@@ -146,20 +154,29 @@ class PreviewMPC(Policy):
             self.plan = np.repeat(p_opt[:, None], self.h, axis=1)
         shifted = np.concatenate([self.plan[:, 1:], self.plan[:, -1:]], axis=1)
         best, best_cost = shifted, np.full(n, np.inf)
+        center = shifted
+        rows = np.arange(n)
         for it in range(self.iterations):
             sigma = self.sigma_pa * 0.5**it
-            knots = self.rng.normal(0.0, sigma, (n, k, self._interp.shape[0]))
-            plans = best[:, None, :] + knots @ self._interp
+            knots = np.stack([g.normal(0.0, sigma, (k, self._interp.shape[0])) for g in self.rngs])
+            plans = center[:, None, :] + knots @ self._interp
+            plans[:, 0] = center
             if it == 0:  # the previous plan and the passive optimum are always candidates
-                plans[:, 0] = shifted
                 plans[:, 1] = p_opt[:, None]
             else:
-                plans[:, 0] = best
+                plans[:, 1] = best
             plans = np.clip(plans, pa, pmax)
             cost = self._rollout(plans)
             j = np.argmin(cost, axis=1)
-            better = cost[np.arange(n), j] < best_cost
-            best = np.where(better[:, None], plans[np.arange(n), j], best)
-            best_cost = np.where(better, cost[np.arange(n), j], best_cost)
+            better = cost[rows, j] < best_cost
+            best = np.where(better[:, None], plans[rows, j], best)
+            best_cost = np.where(better, cost[rows, j], best_cost)
+            if self.temperature is None:
+                center = best
+            else:  # MPPI: the plans weighted by exp(-cost / lambda), lambda a fraction of the cost spread
+                c0 = cost.min(axis=1, keepdims=True)
+                lam = self.temperature * np.maximum(cost.mean(axis=1, keepdims=True) - c0, 1e-300)
+                w = np.exp(-(cost - c0) / lam)
+                center = np.einsum("nk,nkh->nh", w / w.sum(axis=1, keepdims=True), plans)
         self.plan = best
         return best[:, 0].copy()

@@ -156,6 +156,7 @@ def test_preview_limits_what_the_planner_knows_of_the_road():
         ({"preview_s": -0.1}, "preview_s must be within"),
         ({"horizon_s": 0.2, "knot_s": 0.5}, "knot_s must be within"),
         ({"sigma_bar": float("nan")}, "sigma_bar must be within"),
+        ({"temperature": 0.0}, "temperature must be within"),
     ],
 )
 def test_preview_mpc_refuses_bad_settings(kwargs, message):

@@ -540,7 +540,9 @@ class SeatCore:
         return np.where(shock, self.p_opt, p), outward | shock
 
     # --- state copies (model-predictive control) -------------------------------------
-    def clone_from(self, src: SeatCore, src_row: int, rows, *, steps_ahead: int | None = None) -> None:
+    def clone_from(
+        self, src: SeatCore, src_row: int, rows, *, steps_ahead: int | None = None, generators: bool = True
+    ) -> None:
         """Put plant ``src_row`` of core ``src``, as it stands, into this core's plants ``rows``: its plant state,
         valve (pressure and lag), Wk filter, passenger, seat parameters, last observation, generator and the road
         ahead of it. From there ``step`` advances each of ``rows`` bit for bit as ``src`` would advance
@@ -551,7 +553,9 @@ class SeatCore:
         ``src``'s road its last sample is held. ``steps_ahead`` (control steps) copies only the road those steps
         need, for a planner that steps the rows no further (the rest of their road is left as it was); the
         default copies as much as this core's episode holds. The two cores must share the plant parameters, the
-        control rate and the observation; a passive twin is cloned with its plant.
+        control rate and the observation; a passive twin is cloned with its plant. ``generators=False`` leaves
+        the rows' generators as they were (copying them costs a third of a clone; a core without sensor noise or
+        resets does not draw from them).
         """
         rows = self._check_rows(rows)
         if not isinstance(src, SeatCore):
@@ -584,9 +588,10 @@ class SeatCore:
         self._trace[rows] = 0.0
         for r in rows:
             self.scenario[r] = dict(src.scenario[i])
-            self.rngs[r] = None if src.rngs[i] is None else copy.deepcopy(src.rngs[i])
+            if generators:
+                self.rngs[r] = None if src.rngs[i] is None else copy.deepcopy(src.rngs[i])
         if self.twin is not None:
-            self.twin.clone_from(src.twin, i, rows, steps_ahead=steps_ahead)
+            self.twin.clone_from(src.twin, i, rows, steps_ahead=steps_ahead, generators=generators)
 
     def _check_rows(self, rows) -> np.ndarray:
         """``rows`` as an integer index array of this core's plants; ValueError if it is not one."""
