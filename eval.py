@@ -44,9 +44,9 @@ from nss_gym.sim import PlantParams
 EVAL_SEED_BASE = 2020
 #: preview-mpc's settings when eval.py's flags leave them out (the bound's: converged, see docs/eval.md)
 MPC_DEFAULTS = {"horizon_s": 0.5, "samples": 16, "iterations": 4}
-#: the shipped clairvoyant bound (``python eval.py --policy preview-mpc --seeds 1 --out ...``) a trained agent's
-#: gain is set against where its roads are the run's
-DEFAULT_BOUND = Path(__file__).resolve().parent / "agents" / "bound" / "preview-mpc.json"
+#: the shipped clairvoyant bounds (results.json of ``python eval.py --policy preview-mpc --seeds 1 ...``): a trained
+#: agent's gain is set against the one whose roads are the run's
+BOUND_DIR = Path(__file__).resolve().parent / "agents" / "bound"
 
 
 def parse_args(argv):
@@ -102,7 +102,7 @@ def parse_args(argv):
         "--bound",
         type=Path,
         help="a trained agent: a preview-mpc results.json on the same roads; the agent's gain is printed per cell "
-        "as a fraction of the bound's (default: agents/bound/preview-mpc.json where its roads are this run's)",
+        "as a fraction of the bound's (default: the shipped bound in agents/bound/ whose roads are this run's)",
     )
     ap.add_argument("--quick", action="store_true", help="smoke run: 12 s roads, one seed, 75 kg only")
     ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -325,6 +325,17 @@ def per_seed_rows(r_pol: dict, r_passive: dict) -> list[dict]:
 
 #: What a bound's run and an agent's must share for their gains to be on the same roads.
 SAME_ROADS = ("seed_base", "duration_s", "discard_s", "road_scale", "fs_hz")
+
+
+def shipped_bound(config: dict) -> tuple[Path | None, dict | None]:
+    """The first shipped bound (:data:`BOUND_DIR`) on the roads of a run with ``config``, or (None, None)."""
+    for path in sorted(BOUND_DIR.glob("*.json")):
+        try:
+            return path, load_bound(path, config)
+        except ValueError:
+            continue
+    print(f"(no bound column: no shipped bound in {BOUND_DIR.name}/ ran these roads)", file=sys.stderr)
+    return None, None
 
 
 def load_bound(path: Path, config: dict) -> dict:
@@ -649,15 +660,15 @@ def main(argv=None) -> int:
         config["mpc"] = {**mpc_settings(args), "preview_s": args.preview_s, "knot_s": policy.knot_s,
                          "sigma_bar": policy.sigma_pa / 1e5, "seed": policy.seed,
                          "temperature": policy.temperature}  # fmt: skip
-    bound, bound_path = None, args.bound or DEFAULT_BOUND
-    if trained and (args.bound is not None or DEFAULT_BOUND.exists()):
+    bound, bound_path = None, args.bound
+    if trained and args.bound is not None:
         try:
             bound = load_bound(bound_path, config)
         except ValueError as e:
-            if args.bound is not None:
-                print(f"eval.py: error: --bound {bound_path}: {e}", file=sys.stderr)
-                return 2
-            print(f"(no bound column: {bound_path.name} {e})", file=sys.stderr)
+            print(f"eval.py: error: --bound {bound_path}: {e}", file=sys.stderr)
+            return 2
+    elif trained:
+        bound_path, bound = shipped_bound(config)
     held_out = trained and not args.no_held_out
     members = []
     if args.ensemble:

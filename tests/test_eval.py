@@ -120,6 +120,7 @@ def test_eval_runs_a_trained_agent_beside_the_baselines(tmp_path):
     passive = {r["road_class"]: r["policy_rms"] for r in data["baselines"]["passive-optimum"]["road"]}
     assert all(passive[r["road_class"]] == r["passive_optimum_rms"] for r in vs["road"])
     assert (out / "agent_pressure.png").read_bytes()[:4] == b"\x89PNG"
+    assert "bound" not in vs  # no shipped bound ran --quick's roads
     assert (out / "table2_vs_passive.csv").is_file()
     # the held-out conditions, each against passive-optimum on the same roads
     held = {r["condition"]: r for r in data["held_out"]}

@@ -1,8 +1,12 @@
 """The core's state copy (SeatCore.clone_from) and the preview-MPC baseline built on it."""
 
+import json
+import math
+
 import numpy as np
 import pytest
 
+import eval as nss_eval
 from nss_gym.envs.core import EnvConfig, SeatCore
 from nss_gym.kernel import HAVE_NUMBA
 
@@ -191,3 +195,32 @@ def test_gain_figure_of_eval_runs(tmp_path):
     assert figures.main([str(tmp_path / "x.png"), f"agent={a}", f"bound={b}"]) == 2
     with pytest.raises(SystemExit):
         figures.main([str(out), str(a)])  # no label
+
+
+@pytest.mark.parametrize("path", sorted(nss_eval.BOUND_DIR.glob("*.json")), ids=lambda p: p.name)
+def test_the_shipped_bound_is_of_this_plant_and_these_roads(path):
+    """agents/bound/*.json, the bounds a trained agent's gain is set against: passive-optimum's rms on each of
+    their realisations is what this plant gives on that road now, and the bound beats it in every cell."""
+    from agents import get_policy
+    from nss_gym import study
+    from nss_gym.envs import rollout
+    from nss_gym.sim import PlantParams
+
+    bound = json.loads(path.read_text())
+    c = bound["config"]
+    assert bound["policy"] == "preview-mpc" and c["mpc"]["preview_s"] is None  # the clairvoyant bound
+    cfg = study.StudyConfig(seeds=c["seeds"], duration_s=c["duration_s"], base_seed=c["seed_base"])
+    assert {k: c[k] for k in ("discard_s", "road_scale")} == {"discard_s": cfg.discard_s, "road_scale": cfg.road_scale}
+    passive = rollout.run_road_study(get_policy("passive-optimum"), cfg, PlantParams())
+    rows = bound["vs_passive_optimum"]["per_seed"]
+    assert len(rows) == passive["rms"].size == 12 * c["seeds"]
+    for r, cls, m, s, rms in zip(
+        rows, passive["class"], passive["mass_kg"], passive["seed"], passive["rms"], strict=True
+    ):
+        assert (r["road_class"], r["mass_kg"], r["seed"]) == (cls, m, s)
+        assert math.isclose(r["passive_optimum_rms"], rms, rel_tol=1e-9), (cls, m, s)
+        assert r["policy_rms"] < rms
+
+
+def test_a_bound_is_shipped():
+    assert sorted(p.name for p in nss_eval.BOUND_DIR.glob("*.json")), "agents/bound/ holds no bound"
