@@ -168,11 +168,13 @@ def gain_figure(runs: list[tuple[str, dict]], path: Path) -> Path:
     ax.set_xticks(x, [f"{c}\n{m:.0f} kg" for c, m in cells])
     seeds = runs[0][1]["config"]["seeds"]
     base = runs[0][1]["config"]["seed_base"]
+    roads = "1 road" if seeds == 1 else f"{seeds} roads"
     ax.set(
         ylabel="Wk rms vs passive-optimum [%]",
-        title=f"Gain of pressure control per Table 2 cell (road seed base {base}, {seeds} seed(s); lower is better)",
+        title=f"Gain of pressure control per Table 2 cell (seed base {base}, {roads} per cell; lower is better)",
     )
-    return save(fig, [ax], path)
+    ax.legend(fontsize=8, ncol=min(len(runs), 4), loc="upper center", bbox_to_anchor=(0.5, -0.2))
+    return save(fig, [ax], path, legend=False)
 
 
 def main(argv=None) -> int:
