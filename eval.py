@@ -657,9 +657,7 @@ def main(argv=None) -> int:
     if trained:
         config["guard"] = bool(policy.env_kwargs.get("guard", False))
     if is_mpc:
-        config["mpc"] = {**mpc_settings(args), "preview_s": args.preview_s, "knot_s": policy.knot_s,
-                         "sigma_bar": policy.sigma_pa / 1e5, "seed": policy.seed,
-                         "temperature": policy.temperature}  # fmt: skip
+        config["mpc"] = policy.settings
     bound, bound_path = None, args.bound
     if trained and args.bound is not None:
         try:

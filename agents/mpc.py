@@ -81,6 +81,20 @@ class PreviewMPC(Policy):
         self.temperature = None if temperature is None else float(temperature)
         self.core = self.planner = None
 
+    @property
+    def settings(self) -> dict:
+        """The planner's settings in the constructor's units (eval.py records them in its JSON)."""
+        return {
+            "horizon_s": self.horizon_s,
+            "samples": self.samples,
+            "iterations": self.iterations,
+            "preview_s": self.preview_s,
+            "knot_s": self.knot_s,
+            "sigma_bar": self.sigma_pa / BAR,
+            "seed": self.seed,
+            "temperature": self.temperature,
+        }
+
     def bind(self, core) -> None:
         """Drive ``core`` (a :class:`nss_gym.envs.core.SeatCore`): plan in a batch of its own kind."""
         from nss_gym.envs.core import SeatCore
