@@ -4,13 +4,14 @@
     python eval.py --policy no-nss --seeds 5 --out results/no-nss
     python eval.py --policy passive-optimum --quick    # a smoke run (short roads, one mass)
     python eval.py --policy sac-pretrained             # the shipped agent (agents/pretrained/) vs the baselines
-    python eval.py --policy runs/NAME/best_model.zip   # a train.py run (its VecNormalize statistics beside it)
+    python eval.py --policy runs/NAME/best_model.zip   # a train.py run (writes results/NAME-best_model/)
 
 Table 2: Wk-weighted rms seat acceleration (ISO 2631-1) on ISO 8608 roads A-D at the paper's speeds,
 60/75/90 kg. Table 3: peak seat acceleration over the Eq 17 speed bump at 30/40/50 km/h. Every cell's
 conventional seat (K = 5 kN/m, C = 1 kN s/m) and NSS seat ride the same road realisation. The policy's seat
 runs through the environment's own core (valve lag, 50 Hz control: what agents train on); the conventional
-seat through the direct simulation. Writes a JSON, CSVs and figures (Figs 6-11 of the paper) to --out.
+seat through the direct simulation. Writes a JSON, CSVs and figures (Figs 6-11 of the paper) to --out
+(default ``results/POLICY/``), each to a temporary name renamed into place.
 
 A trained agent is run beside passive-optimum and zero-stiffness on the same roads (the study's seeds, base
 2020: neither training, which draws its roads from the env's generator, nor train.py's held-out set uses them),
@@ -25,6 +26,7 @@ import csv
 import io
 import json
 import math
+import os
 import sys
 import time
 from dataclasses import replace
@@ -58,7 +60,12 @@ def parse_args(argv):
     )
     ap.add_argument("--seeds", type=int, default=3, help="road realisations per cell, 1-100 (mean +- sd reported)")
     ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds per road cell, 10-3600 [s]")
-    ap.add_argument("--out", type=Path, default=Path("results"), help="folder for CSV, JSON and figures")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        help="folder for CSV, JSON and figures (default results/POLICY/, results/POLICY-quick/ with --quick; a model "
+        "zip's POLICY is its run folder and file name)",
+    )
     ap.add_argument("--json", type=Path, help="also write the JSON to this path (default: OUT/results.json)")
     ap.add_argument(
         "--seed-base",
@@ -107,6 +114,12 @@ def parse_args(argv):
     ap.add_argument("--quick", action="store_true", help="smoke run: 12 s roads, one seed, 75 kg only")
     ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     ap.add_argument(
+        "--allow-pickle",
+        action="store_true",
+        help="a trained agent of an older run: read its X_vecnormalize.pkl (a pickle runs code: only for files you "
+        "made or trust)",
+    )
+    ap.add_argument(
         "--engine",
         choices=("env", "direct"),
         default="env",
@@ -135,7 +148,39 @@ def parse_args(argv):
         ap.error(f"--duration must be within [10, 3600] s, got {args.duration}")
     if args.seed_base < 0:
         ap.error(f"--seed-base must be an integer >= 0, got {args.seed_base}")
+    if args.out is None:
+        args.out = default_out(args.policy, args.quick)
+    try:
+        check_writable(args.out, args.json)
+    except ValueError as e:
+        ap.error(str(e))
     return args
+
+
+def default_out(policy: str, quick: bool) -> Path:
+    """results/POLICY/ (POLICY-quick with --quick, so a smoke run leaves the main job's tables alone); for a model
+    zip, its run folder's name and the zip's stem (runs/ppo/best_model.zip -> results/ppo-best_model/)."""
+    name = policy
+    if is_model_path(policy) and policy not in PRETRAINED:
+        p = Path(policy)
+        name = f"{p.parent.name}-{p.stem}" if p.parent.name else p.stem
+    return Path("results") / (f"{name}-quick" if quick else name)
+
+
+def check_writable(out: Path, json_path: Path | None) -> None:
+    """Before any simulation: --out must be (or become) a writable folder, --json a writable file path."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a folder")
+    for flag, target in (("--out", out), ("--json", json_path.parent if json_path is not None else None)):
+        if target is None:
+            continue
+        probe = target
+        while not probe.exists():
+            probe = probe.parent
+        if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+            raise ValueError(f"{flag} {out if flag == '--out' else json_path}: {probe} is not a writable folder")
+    if json_path is not None and json_path.is_dir():
+        raise ValueError(f"--json {json_path} is a folder: give the path of a file (say {json_path / 'results.json'})")
 
 
 def mpc_settings(args) -> dict:
@@ -633,7 +678,7 @@ def main(argv=None) -> int:
     is_mpc = args.policy == "preview-mpc"
     try:
         if trained:
-            policy = trained_policy(args.policy)
+            policy = trained_policy(args.policy, allow_pickle=args.allow_pickle)
         elif is_mpc:
             policy = PreviewMPC(params.isolator, preview_s=args.preview_s, **mpc_settings(args))
         else:

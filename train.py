@@ -8,8 +8,12 @@
 The run folder (--out) gets: ``run.yml`` (what was trained, with which env arguments and hyperparameters),
 TensorBoard logs in ``tb/``, checkpoints in ``checkpoints/`` every --checkpoint-freq steps, ``best_model.zip``
 (kept by an EvalCallback on held-out roads every --eval-freq steps), ``final_model.zip``, each with its
-VecNormalize statistics beside it (``*_vecnormalize.pkl``), ``evaluations.npz`` and ``learning_curve.png``.
-Ctrl-C saves a checkpoint (and its statistics) and prints the command that resumes from it.
+VecNormalize statistics inside the zip (see agents/trained.py), ``evaluations.npz``, ``heldout.csv`` and
+``learning_curve.png``. Every file is written to a temporary name and renamed, so a kill leaves the previous
+version, never half a file. An existing run folder is refused unless ``--resume`` (continue it) or
+``--overwrite`` (delete it and start again).
+Ctrl-C (or SIGTERM) stops at the next step -- an evaluation under way finishes first -- saves a checkpoint
+and prints the command that resumes from it; a second Ctrl-C while it saves is ignored.
 
 The held-out roads: Table 2's 12 cells (classes A-D at the paper's speeds x 60/75/90 kg) on road realisations
 seeded ``(VALIDATION_SEED, class, mass index)``; training draws its roads from the env's generator and
@@ -20,7 +24,10 @@ from __future__ import annotations
 
 import argparse
 import inspect
+import json
 import math
+import os
+import shutil
 import signal
 import sys
 import time
@@ -28,10 +35,11 @@ from pathlib import Path
 
 import numpy as np
 
+from nss_gym import io
+
 HYPERPARAMS = Path(__file__).resolve().parent / "agents" / "hyperparams.yml"
 VALIDATION_SEED = 8608
 MASSES_KG = (60.0, 75.0, 90.0)
-ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu")
 #: keys of a hyperparameter section that are train.py's own, not the algorithm's constructor arguments
 OWN_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "deploy_env_kwargs")
 
@@ -64,6 +72,17 @@ def parse_args(argv):
     ap.add_argument("--threads", type=int, default=1, help="torch threads, 1-64 (1 is fastest for small MLPs)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     ap.add_argument("--verbose", type=int, default=0, choices=(0, 1, 2), help="SB3 verbosity")
+    ap.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="--out holds a run: delete it and start again (with --resume: go on although the env arguments differ)",
+    )
+    ap.add_argument(
+        "--allow-pickle",
+        action="store_true",
+        help="read an older run's pickles (X_vecnormalize.pkl, a .pkl replay buffer): a pickle runs code, "
+        "so only for files you made or trust",
+    )
     args = ap.parse_args(argv)
     if args.algo is None and args.resume is None:
         ap.error("--algo is required (or --resume PATH)")
@@ -133,28 +152,23 @@ def resolve(hp: dict, algo_cls) -> dict:
 
 
 def schedule(value, name: str):
-    """rl-zoo3's ``lin_X``: a rate decaying linearly from X to 0 over the run; a number stays constant."""
-    if isinstance(value, str) and value.startswith("lin_"):
-        try:
-            start = float(value[4:])
-        except ValueError:
-            raise UsageError(f"{name}: lin_X needs a number X, got {value!r}") from None
-        return lambda progress_remaining: progress_remaining * start
-    return value
+    """rl-zoo3's ``lin_X`` (agents.trained.schedule), with a bad X a usage error."""
+    from agents import trained
+
+    try:
+        return trained.schedule(value, name)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
 
 
 def policy_kwargs(pk: dict | None) -> dict:
-    import torch
+    """The yml's policy_kwargs with activation_fn by name (agents.trained.policy_kwargs), a usage error if bad."""
+    from agents import trained
 
-    pk = dict(pk or {})
-    act = pk.get("activation_fn")
-    if act is not None:
-        if act not in ACTIVATIONS:
-            raise UsageError(f"policy_kwargs.activation_fn must be one of {ACTIVATIONS}, got {act!r}")
-        pk["activation_fn"] = {"relu": torch.nn.ReLU, "tanh": torch.nn.Tanh, "elu": torch.nn.ELU}.get(
-            act, torch.nn.LeakyReLU
-        )
-    return pk
+    try:
+        return trained.policy_kwargs(pk)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
 
 
 #: What the held-out judge (the EvalCallback that picks best_model.zip, and heldout.csv) fixes whatever the
@@ -273,12 +287,10 @@ def comfort_callback(judge: HeldOutComfort, out: Path):
             ch = judge.change_pct(self.model, self.model.get_vec_normalize_env())
             self.logger.record("eval/wk_change_vs_passive_pct", float(ch.mean()))
             f = out / "heldout.csv"
-            new = not f.is_file()
-            with f.open("a") as fh:
-                if new:
-                    fh.write("timesteps,wall_s,mean_change_pct," + ",".join(self.cells()) + "\n")
-                wall = time.perf_counter() - T0[0]
-                fh.write(f"{self.num_timesteps},{wall:.1f},{ch.mean():.3f}," + ",".join(f"{c:.3f}" for c in ch) + "\n")
+            text = f.read_text() if f.is_file() else "timesteps,wall_s,mean_change_pct," + ",".join(self.cells()) + "\n"
+            wall = time.perf_counter() - T0[0]
+            row = f"{self.num_timesteps},{wall:.1f},{ch.mean():.3f}," + ",".join(f"{c:.3f}" for c in ch) + "\n"
+            io.write_text(f, text + row)  # the whole file, renamed into place: a kill never leaves half a row
             return True
 
         def cells(self):
@@ -327,7 +339,8 @@ def learning_curve(out: Path, reference: float | None) -> Path | None:
         axes[1].legend()
     fig.tight_layout()
     path = out / "learning_curve.png"
-    fig.savefig(path, dpi=110)
+    with io.atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return path
 
@@ -352,30 +365,115 @@ def write_run(out: Path, run: dict) -> None:
         def ignore_aliases(self, data):
             return True
 
-    (out / "run.yml").write_text(yaml.dump(run, Dumper=Plain, sort_keys=False))
+    io.write_text(out / "run.yml", yaml.dump(run, Dumper=Plain, sort_keys=False))
 
 
-def save_with_stats(model, path_zip: Path) -> None:
-    """The model and, beside it, the VecNormalize statistics it needs (agents.trained naming)."""
-    from agents.trained import vecnormalize_path
-
-    model.save(path_zip)
-    vn = model.get_vec_normalize_env()
-    if vn is not None:
-        vn.save(vecnormalize_path(path_zip))
-
-
-def continued_stats(model_path: Path, venv):
-    """The VecNormalize statistics saved beside ``model_path``, over the training env ``venv`` (a VecNormalize)
+def continued_stats(model_path: Path, venv, allow_pickle: bool = False):
+    """The VecNormalize statistics saved with ``model_path``, over the training env ``venv`` (a VecNormalize)
     in its place: they go on updating, with the run's reward normalisation and discount (--resume, --init-from)."""
     from agents import trained
 
-    stats = trained.load_vecnormalize(trained.vecnormalize_path(model_path), venv.venv)
+    stats = trained.load_vecnormalize(model_path, venv.venv, allow_pickle=allow_pickle)
     stats.training, stats.norm_reward, stats.gamma = True, venv.norm_reward, venv.gamma
     return stats
 
 
-def init_from(model, venv, path: Path, algo: str, normalize):
+def _plain(x):
+    """``x`` as JSON would give it back (tuples as lists): YAML- and JSON-read settings compare equal."""
+    return json.loads(json.dumps(x, default=str))
+
+
+def check_out(out: Path, *, continuing: bool, overwrite: bool) -> bool:
+    """Refuse an ``--out`` that cannot be written, is a file, or (for a new run) already holds something, unless
+    ``overwrite`` and it is a train.py run folder. Checked before any simulation. True: clear it before writing."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} is a file, not a folder")
+    probe = out
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise UsageError(f"--out {out}: {probe} is not a writable folder")
+    if continuing or not out.is_dir() or not any(out.iterdir()):
+        return False
+    if not overwrite:
+        raise UsageError(
+            f"--out {out} already holds a run: give --resume CHECKPOINT to continue it, --overwrite to delete it "
+            "and start again, or another --out"
+        )
+    if not (out / "run.yml").is_file():
+        raise UsageError(f"--out {out} is not empty and holds no run.yml: --overwrite deletes only a train.py run")
+    return True
+
+
+def resume_differences(args, prev: dict, overrides: dict, out: Path) -> list[str]:
+    """What would make a resumed run another run than the checkpoint's: env arguments or normalisation changed
+    by --hyperparams, a checkpoint whose own env arguments are not its run.yml's (moved from another run), or an
+    --out whose run.yml trained another env."""
+    from agents import trained
+
+    diffs = []
+    for key in ("env_kwargs", "deploy_env_kwargs", "normalize"):
+        if key in overrides and _plain(overrides[key]) != _plain(prev["hyperparams"].get(key)):
+            diffs.append(f"--hyperparams {key} {overrides[key]} (the run's: {prev['hyperparams'].get(key)})")
+    meta = trained.model_meta(args.resume)
+    if meta is not None and _plain(meta["env_kwargs"]) != _plain(prev.get("env_kwargs", {})):
+        diffs.append(
+            f"{args.resume} was trained with env_kwargs {meta['env_kwargs']}, its run.yml says {prev.get('env_kwargs')}"
+        )
+    other = out / trained.RUN_FILE
+    mine = trained.find_run_file(args.resume)
+    if other.is_file() and other.resolve() != mine.resolve():
+        theirs = trained.read_run_file(other)
+        for key in ("algo", "env_kwargs", "deploy_env_kwargs", "normalize"):
+            if _plain(theirs.get(key)) != _plain(prev.get(key)):
+                diffs.append(f"{other} has {key} {theirs.get(key)}, the checkpoint's run {prev.get(key)}")
+    return diffs
+
+
+class Interrupt:
+    """SIGINT / SIGTERM during training: the first sets ``count`` (the :func:`stop_callback` stops the run at the
+    next step, after an evaluation under way); later ones only say the run is being saved."""
+
+    def __init__(self):
+        self.count = 0
+
+    def __call__(self, signum, frame) -> None:
+        self.count += 1
+        if self.count == 1:
+            print("\nstopping at the next step (an evaluation under way finishes first), then saving", file=sys.stderr)
+        else:
+            print("\nstill saving the run: wait (a kill would lose only what is not yet saved)", file=sys.stderr)
+
+
+def stop_callback(interrupt: Interrupt):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class StopOnInterrupt(BaseCallback):
+        def _on_step(self) -> bool:
+            return interrupt.count == 0
+
+    return StopOnInterrupt()
+
+
+def checkpoint_callback(save_freq: int, folder: Path, env_kwargs: dict, replay_buffer: bool):
+    """SB3's CheckpointCallback's files (``rl_model_N_steps.zip``, SAC's buffer beside), written atomically with
+    the statistics in the zip (agents.trained.save_model)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from agents import trained
+
+    class Checkpoint(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.n_calls % save_freq == 0:
+                path = folder / f"rl_model_{self.num_timesteps}_steps.zip"
+                trained.save_model(self.model, path, env_kwargs=env_kwargs, replay_buffer=replay_buffer)
+            return True
+
+    return Checkpoint()
+
+
+def init_from(model, venv, path: Path, algo: str, normalize, allow_pickle: bool = False):
     """Load the weights (policy and optimiser) of the model zip ``path`` into ``model``, and its VecNormalize
     statistics into the training env (they go on updating); returns the training env. The spaces must match."""
     import torch
@@ -384,7 +482,7 @@ def init_from(model, venv, path: Path, algo: str, normalize):
 
     if trained.model_algo(path) != algo:
         raise UsageError(f"--init-from {path} is a {trained.model_algo(path).upper()} model, not {algo.upper()}")
-    src = model.__class__.load(path, device="cpu")
+    src = trained.load_model(path, trained.read_run(path))
     trained.check_spaces(src, venv.observation_space, venv.action_space, str(path))
     try:
         model.set_parameters(src.get_parameters(), exact_match=True, device="cpu")
@@ -394,7 +492,7 @@ def init_from(model, venv, path: Path, algo: str, normalize):
         with torch.no_grad():  # SAC's learned entropy coefficient is a tensor of its own, not in the state dicts
             model.log_ent_coef.copy_(src.log_ent_coef)
     if normalize is not False:
-        stats = continued_stats(path, venv)
+        stats = continued_stats(path, venv, allow_pickle)
         model.set_env(stats)
         return stats
     return venv
@@ -404,7 +502,7 @@ def train(args, extra_callbacks=()) -> dict:
     import stable_baselines3 as sb3
     import torch
     import yaml
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
 
     from agents import trained
 
@@ -417,15 +515,28 @@ def train(args, extra_callbacks=()) -> dict:
         prev = trained.read_run(args.resume)
         if prev["algo"] != algo:
             raise UsageError(f"{args.resume} is a {algo.upper()} model but its run.yml says {prev['algo']!r}")
+        if not isinstance(prev.get("hyperparams"), dict):
+            raise UsageError(f"{trained.find_run_file(args.resume)} has no hyperparams section")
         hp = {**prev["hyperparams"], **overrides}
-        out = args.out or trained.find_run_file(args.resume).parent
+        out = Path(args.out or trained.find_run_file(args.resume).parent)
         seed = prev.get("seed", args.seed)
+        same_run = out.resolve() == trained.find_run_file(args.resume).parent.resolve()
+        diffs = resume_differences(args, prev, overrides, out)
+        if diffs and not args.overwrite:
+            raise UsageError(
+                "--resume would continue another run than the checkpoint's: " + "; ".join(diffs) + "; "
+                "give --overwrite to go on anyway"
+            )
+        for d in diffs:
+            print(f"--overwrite: resuming although {d}", file=sys.stderr)
+        clear = check_out(out, continuing=same_run, overwrite=args.overwrite)
     else:
         algo = args.algo
         hp = load_hyperparams(args.hyperparams_file, algo, trained.ENV_ID)
         hp = {**hp, **overrides}
-        out = args.out or Path("runs") / f"{algo}-seed{args.seed}"
+        out = Path(args.out or Path("runs") / f"{algo}-seed{args.seed}")
         seed = args.seed
+        clear = check_out(out, continuing=False, overwrite=args.overwrite)
     algo_cls = getattr(sb3, algo.upper())
     hp = resolve(hp, algo_cls)
     n_envs = args.n_envs or int(hp.get("n_envs", 8))
@@ -440,21 +551,18 @@ def train(args, extra_callbacks=()) -> dict:
             algo_kw[key] = schedule(algo_kw[key], key)
     gamma = float(algo_kw.get("gamma", 0.99))
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     venv, eval_env = make_envs(n_envs, env_kwargs, normalize, seed, gamma, args.eval_episode_s, deploy)
     judge = HeldOutComfort({**env_kwargs, **deploy}, args.eval_episode_s)
     reference = judge.passive_return  # the line the agent's held-out return must pass
 
     if args.resume is not None:
-        model = algo_cls.load(args.resume, device="cpu")
+        model = trained.load_model(args.resume, prev)
         trained.check_spaces(model, venv.observation_space, venv.action_space, str(args.resume))
         if normalize is not False:
-            venv = continued_stats(args.resume, venv)
-        model = algo_cls.load(args.resume, env=venv, device="cpu", tensorboard_log=str(out / "tb"))
-        buffer = trained.replay_buffer_path(args.resume)
-        if hasattr(model, "load_replay_buffer") and buffer.is_file():
-            model.load_replay_buffer(buffer)
+            venv = continued_stats(args.resume, venv, args.allow_pickle)
+        model = trained.load_model(args.resume, prev, env=venv, tensorboard_log=str(out / "tb"))
+        if hasattr(model, "replay_buffer"):
+            trained.load_replay_buffer(model, trained.replay_buffer_path(args.resume), allow_pickle=args.allow_pickle)
         if total <= model.num_timesteps:
             raise UsageError(f"{args.resume} already has {model.num_timesteps} steps; give --timesteps above that")
     else:
@@ -471,8 +579,14 @@ def train(args, extra_callbacks=()) -> dict:
         except (TypeError, ValueError, AssertionError) as e:
             raise UsageError(f"{algo.upper()} rejected the hyperparameters: {e}") from None
         if args.init_from is not None:
-            venv = init_from(model, venv, args.init_from, algo, normalize)
+            venv = init_from(model, venv, args.init_from, algo, normalize, args.allow_pickle)
 
+    if clear:  # --overwrite: every check has passed, so the old run goes only now
+        shutil.rmtree(out)
+        print(f"--overwrite: deleted the run that was in {out}", file=sys.stderr)
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in out.rglob(f".*{io.TMP_SUFFIX}*"):  # writes a kill cut short: never a result
+        stale.unlink()
     run = {
         "env_id": trained.ENV_ID,
         "algo": algo,
@@ -488,83 +602,97 @@ def train(args, extra_callbacks=()) -> dict:
         "versions": {"stable_baselines3": str(sb3.__version__), "torch": str(torch.__version__)},
     }
     write_run(out, run)
+    evaluations = out / "evaluations.npz"
+    partial = out / f".evaluations{io.TMP_SUFFIX}"  # np.savez adds .npz
 
-    class SaveStatsOnBest(BaseCallback):
+    class SaveBest(BaseCallback):
         def _on_step(self) -> bool:
-            vn = self.model.get_vec_normalize_env()
-            if vn is not None:
-                vn.save(trained.vecnormalize_path(out / "best_model.zip"))
+            trained.save_model(self.model, out / "best_model.zip", env_kwargs=env_kwargs)
             return True
+
+    class AfterEval(BaseCallback):
+        """The EvalCallback's evaluations.npz, written to a temporary name, renamed; then the comfort judge."""
+
+        def __init__(self):
+            super().__init__()
+            self.comfort = comfort_callback(judge, out)
+
+        def _init_callback(self) -> None:
+            self.comfort.init_callback(self.model)
+
+        def _on_step(self) -> bool:
+            done = Path(f"{partial}.npz")
+            if done.is_file():
+                os.replace(done, evaluations)
+            return self.comfort.on_step()
 
     per = max(1, n_envs)
     evaluator = EvalCallback(
         eval_env,
         n_eval_episodes=eval_env.num_envs,
         eval_freq=max(1, args.eval_freq // per),
-        best_model_save_path=str(out),
+        best_model_save_path=None,  # SaveBest writes it, atomically, with its statistics inside
         log_path=str(out),
         deterministic=True,
-        callback_on_new_best=SaveStatsOnBest(),
-        callback_after_eval=comfort_callback(judge, out),
+        callback_on_new_best=SaveBest(),
+        callback_after_eval=AfterEval(),
         verbose=args.verbose,
     )
+    evaluator.log_path = str(partial)
     if args.resume is not None:
-        continue_evaluations(evaluator, out / "evaluations.npz")
+        continue_evaluations(evaluator, evaluations)
+    interrupt = Interrupt()
     callbacks = [
-        CheckpointCallback(
-            save_freq=max(1, args.checkpoint_freq // per),
-            save_path=str(out / "checkpoints"),
-            save_vecnormalize=True,
-            save_replay_buffer=hasattr(model, "replay_buffer"),
+        checkpoint_callback(
+            max(1, args.checkpoint_freq // per), out / "checkpoints", env_kwargs, hasattr(model, "replay_buffer")
         ),
         evaluator,
         *extra_callbacks,
+        stop_callback(interrupt),
     ]
     t0 = T0[0] = time.perf_counter()
     interrupted = False
-    previous = signal.getsignal(signal.SIGINT)
-    signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C raises KeyboardInterrupt, even if ignored
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        model.learn(
-            total_timesteps=total - model.num_timesteps if args.resume is not None else total,
-            callback=CallbackList(callbacks),
-            progress_bar=not args.no_progress,
-            reset_num_timesteps=args.resume is None,
-            tb_log_name=algo,
-        )
-    except KeyboardInterrupt:
-        interrupted = True
+        try:
+            model.learn(
+                total_timesteps=total - model.num_timesteps if args.resume is not None else total,
+                callback=CallbackList(callbacks),
+                progress_bar=not args.no_progress,
+                reset_num_timesteps=args.resume is None,
+                tb_log_name=algo,
+            )
+        except KeyboardInterrupt:
+            interrupted = True
+        interrupted = interrupted or interrupt.count > 0
+        wall = time.perf_counter() - t0
+        if interrupted:
+            saved = out / "checkpoints" / f"interrupted_{model.num_timesteps}_steps.zip"
+            trained.save_model(model, saved, env_kwargs=env_kwargs, replay_buffer=hasattr(model, "replay_buffer"))
+            print(f"\ninterrupted at {model.num_timesteps} steps: saved {saved} (its statistics inside)")
+            print(f"resume with: python train.py --resume {saved} --timesteps {total}")
+        else:
+            saved = out / "final_model.zip"
+            trained.save_model(model, saved, env_kwargs=env_kwargs)
+        curve = learning_curve(out, reference)
+        summary = {
+            "steps": int(model.num_timesteps),
+            "wall_s": round(wall, 1),
+            "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None,
+            "interrupted": interrupted,
+            "saved": str(saved),
+            "passive_return": reference,
+        }
+        if evaluations.is_file():
+            d = np.load(evaluations)
+            best = int(np.argmax(d["results"].mean(axis=1)))
+            summary["best_return"] = float(d["results"].mean(axis=1)[best])
+            summary["best_at_steps"] = int(d["timesteps"][best])
+        run["result"] = summary
+        write_run(out, run)
     finally:
-        signal.signal(signal.SIGINT, previous)
-    wall = time.perf_counter() - t0
-    if interrupted:
-        saved = out / "checkpoints" / f"interrupted_{model.num_timesteps}_steps.zip"
-        saved.parent.mkdir(parents=True, exist_ok=True)
-        save_with_stats(model, saved)
-        if hasattr(model, "save_replay_buffer"):  # SAC: what --resume needs to go on learning off-policy
-            model.save_replay_buffer(trained.replay_buffer_path(saved))
-        print(f"\ninterrupted at {model.num_timesteps} steps: saved {saved} (+ its VecNormalize statistics)")
-        print(f"resume with: python train.py --resume {saved} --timesteps {total}")
-    else:
-        saved = out / "final_model.zip"
-        save_with_stats(model, saved)
-    curve = learning_curve(out, reference)
-    summary = {
-        "steps": int(model.num_timesteps),
-        "wall_s": round(wall, 1),
-        "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None,
-        "interrupted": interrupted,
-        "saved": str(saved),
-        "passive_return": reference,
-    }
-    ev = out / "evaluations.npz"
-    if ev.is_file():
-        d = np.load(ev)
-        best = int(np.argmax(d["results"].mean(axis=1)))
-        summary["best_return"] = float(d["results"].mean(axis=1)[best])
-        summary["best_at_steps"] = int(d["timesteps"][best])
-    run["result"] = summary
-    write_run(out, run)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     print(yaml.safe_dump({"result": summary}, sort_keys=False), end="")
     if curve:
         print(f"wrote {curve}")
@@ -578,6 +706,9 @@ def main(argv=None) -> int:
     except ValueError as e:  # UsageError and agents.trained's checks on files
         print(f"train.py: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("train.py: interrupted before training began: nothing saved", file=sys.stderr)
+        return 130
     return 130 if summary["interrupted"] else 0
 
 

@@ -1,15 +1,32 @@
-"""Trained agents: find, check and load an SB3 model with its VecNormalize statistics, as a :class:`Policy`.
+"""Trained agents: save, find, check and load an SB3 model with its VecNormalize statistics, as a :class:`Policy`.
 
-A run folder written by ``train.py`` holds ``run.yml`` (algorithm, env arguments, hyperparameters) and, for
-every saved model ``X.zip``, its observation statistics ``X_vecnormalize.pkl`` beside it (checkpoints:
-``rl_model_N_steps.zip`` with ``rl_model_vecnormalize_N_steps.pkl``, SB3's CheckpointCallback naming).
+A run folder written by ``train.py`` holds ``run.yml`` (algorithm, env arguments, hyperparameters) and the
+saved models ``X.zip`` (checkpoints: ``checkpoints/rl_model_N_steps.zip``, SB3's CheckpointCallback naming).
+
+**Nothing is unpickled.** Every model zip the project writes carries, as the entry ``nss_gym.json``, its
+VecNormalize statistics (plain numbers), the env arguments it was trained with and its step count, so that a
+model and its statistics are one file, renamed into place in one step (:func:`save_model`). Loading
+(:func:`load_model`) reads the zip's ``data`` as JSON and replaces every entry SB3 would unpickle
+(``:serialized:``: the spaces, the policy class, its keyword arguments, the schedules, buffers of the last
+rollout) with objects rebuilt from the readable part of the zip and from ``run.yml``; an entry it cannot
+rebuild is refused. The network weights are read by ``torch.load(weights_only=True)``. SAC's replay buffer is
+saved beside a checkpoint as plain arrays (``*_replay_buffer_N_steps.npz``, loaded with
+``allow_pickle=False``).
+
+Files of older runs -- ``X_vecnormalize.pkl`` statistics and ``*_replay_buffer*.pkl`` buffers beside a model --
+are pickles, which run whatever code they were made to run; they are read only when asked (``allow_pickle``,
+``--allow-pickle`` on the command lines). ``python -m agents.trained OLD.zip DEST --allow-pickle`` converts
+such a model once, into the form above.
+
 Everything that can be wrong with such files -- missing, another algorithm, another env, another observation
 size, statistics that do not fit the model -- is found here and reported as a ``ValueError`` that says what
-was expected, before torch or pickle sees the file.
+was expected.
 """
 
 from __future__ import annotations
 
+import inspect
+import io
 import json
 import re
 import zipfile
@@ -17,34 +34,59 @@ from pathlib import Path
 
 import numpy as np
 
+from nss_gym.io import atomic_path
+
 from .base import Policy
 
 ENV_ID = "NSSSeat-v0"
 ALGOS = ("ppo", "sac")
 RUN_FILE = "run.yml"
+#: the zip entry with what nss-gym saves beside SB3's: VecNormalize statistics, env arguments, step count
+META = "nss_gym.json"
+META_FORMAT = 1
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 #: ``eval.py --policy NAME`` for the agents shipped in ``agents/pretrained/NAME-without-suffix``.
 PRETRAINED = {f"{a}-pretrained": PRETRAINED_DIR / a / "model.zip" for a in ALGOS}
+ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu")
+#: entries of a model zip SB3 pickles that loading does without (None: SB3 rebuilds them on the next learn())
+NOT_NEEDED = (
+    "_last_obs",
+    "_last_episode_starts",
+    "_last_original_obs",
+    "ep_info_buffer",
+    "ep_success_buffer",
+    "rollout_buffer_class",
+    "replay_buffer_class",
+)
+ALLOW_PICKLE_HINT = (
+    "a pickle can run any code it was made to run: pass --allow-pickle (allow_pickle=True) only for files you "
+    "made or trust, or convert the model once with python -m agents.trained MODEL.zip DEST --allow-pickle"
+)
 
 
-def _beside(model_path: Path, kind: str) -> Path:
-    """A file saved with a model: ``X.zip`` -> ``X_<kind>.pkl``; SB3's checkpoint ``P_N_steps.zip`` ->
-    ``P_<kind>_N_steps.pkl`` (CheckpointCallback's naming)."""
+def _beside(model_path: Path, kind: str, suffix: str) -> Path:
+    """A file saved with a model: ``X.zip`` -> ``X_<kind><suffix>``; SB3's checkpoint ``P_N_steps.zip`` ->
+    ``P_<kind>_N_steps<suffix>`` (CheckpointCallback's naming)."""
     model_path = Path(model_path)
     m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", model_path.name)
     if m:
-        return model_path.with_name(f"{m.group(1)}_{kind}_{m.group(2)}_steps.pkl")
-    return model_path.with_name(f"{model_path.stem}_{kind}.pkl")
+        return model_path.with_name(f"{m.group(1)}_{kind}_{m.group(2)}_steps{suffix}")
+    return model_path.with_name(f"{model_path.stem}_{kind}{suffix}")
 
 
 def vecnormalize_path(model_path: Path) -> Path:
-    """Where the VecNormalize statistics of a saved model lie (the naming of ``train.py`` and SB3's checkpoints)."""
-    return _beside(model_path, "vecnormalize")
+    """Where an older run kept a model's VecNormalize statistics (a pickle; nss-gym now keeps them in the zip)."""
+    return _beside(model_path, "vecnormalize", ".pkl")
 
 
 def replay_buffer_path(model_path: Path) -> Path:
-    """SAC's replay buffer beside a checkpoint (SB3's CheckpointCallback naming); resuming SAC reloads it."""
-    return _beside(model_path, "replay_buffer")
+    """SAC's replay buffer beside a checkpoint, as plain arrays; resuming SAC reloads it."""
+    return _beside(model_path, "replay_buffer", ".npz")
+
+
+def legacy_replay_buffer_path(model_path: Path) -> Path:
+    """Where an older run (SB3's CheckpointCallback) pickled the replay buffer."""
+    return _beside(model_path, "replay_buffer", ".pkl")
 
 
 def find_run_file(model_path: Path) -> Path | None:
@@ -55,38 +97,193 @@ def find_run_file(model_path: Path) -> Path | None:
     return None
 
 
-def read_run(model_path: Path) -> dict:
+def read_run_file(f: Path) -> dict:
+    """A ``run.yml``: YAML (never unsafe tags), of this env and a known algorithm; ValueError otherwise."""
     import yaml
 
+    try:
+        run = yaml.safe_load(Path(f).read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
+        first = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise ValueError(f"{f} is not a readable YAML file ({first})") from None
+    if not isinstance(run, dict):
+        raise ValueError(f"{f} is not a train.py run file (a mapping with env_id, algo, hyperparams, ...)")
+    if run.get("env_id") != ENV_ID:
+        raise ValueError(f"{f} is a run on env {run.get('env_id')!r}, not {ENV_ID}")
+    if run.get("algo") not in ALGOS:
+        raise ValueError(f"{f}: algo must be one of {ALGOS}, got {run.get('algo')!r}")
+    for key in ("hyperparams", "env_kwargs"):
+        if not isinstance(run.get(key, {}), dict):
+            raise ValueError(f"{f}: {key} must be a mapping, got {type(run[key]).__name__}")
+    return run
+
+
+def read_run(model_path: Path) -> dict:
     f = find_run_file(model_path)
     if f is None:
         raise ValueError(
             f"no {RUN_FILE} beside {model_path} or one folder up: it records the env arguments the model was "
             "trained with (train.py writes it)"
         )
-    run = yaml.safe_load(f.read_text()) or {}
-    if run.get("env_id") != ENV_ID:
-        raise ValueError(f"{f} is a run on env {run.get('env_id')!r}, not {ENV_ID}")
-    if run.get("algo") not in ALGOS:
-        raise ValueError(f"{f}: algo must be one of {ALGOS}, got {run.get('algo')!r}")
-    return run
+    return read_run_file(f)
 
 
-def model_algo(model_path: Path) -> str:
-    """'ppo' or 'sac', read off the saved zip's metadata without unpickling anything; ValueError otherwise."""
+def _zip_json(model_path: Path, entry: str):
+    """One JSON entry of a model zip (None if absent); ValueError if the file is no zip or the entry no JSON."""
     model_path = Path(model_path)
     if not model_path.is_file():
         raise ValueError(f"no model file at {model_path}")
     try:
         with zipfile.ZipFile(model_path) as z:
-            data = json.loads(z.read("data"))
-    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError) as e:
+            if entry not in z.namelist():
+                return None
+            return json.loads(z.read(entry))
+    except (zipfile.BadZipFile, json.JSONDecodeError, UnicodeDecodeError, OSError, EOFError) as e:
         raise ValueError(f"{model_path} is not a stable-baselines3 model zip ({e})") from None
+
+
+def model_data(model_path: Path) -> dict:
+    """The zip's ``data`` entry as plain JSON (nothing unpickled); ValueError if it is not an SB3 model zip."""
+    data = _zip_json(model_path, "data")
+    if not isinstance(data, dict):
+        raise ValueError(f"{model_path} is not a stable-baselines3 model zip (no 'data' entry)")
+    return data
+
+
+def model_meta(model_path: Path) -> dict | None:
+    """What :func:`save_model` stored in the zip (statistics, env arguments), or None for a zip without it."""
+    meta = _zip_json(model_path, META)
+    if meta is not None and not (isinstance(meta, dict) and meta.get("format") == META_FORMAT):
+        raise ValueError(f"{model_path}: its {META} is not of format {META_FORMAT}")
+    return meta
+
+
+def model_algo(model_path: Path) -> str:
+    """'ppo' or 'sac', read off the saved zip's metadata without unpickling anything; ValueError otherwise."""
+    data = model_data(model_path)
     if "n_epochs" in data and "gae_lambda" in data:
         return "ppo"
     if "tau" in data and "target_entropy" in data:
         return "sac"
     raise ValueError(f"{model_path} is an SB3 model of an algorithm other than {ALGOS}")
+
+
+def schedule(value, name: str):
+    """rl-zoo3's ``lin_X``: a rate decaying linearly from X to 0 over the run; a number stays constant."""
+    if isinstance(value, str) and value.startswith("lin_"):
+        try:
+            start = float(value[4:])
+        except ValueError:
+            raise ValueError(f"{name}: lin_X needs a number X, got {value!r}") from None
+        return lambda progress_remaining: progress_remaining * start
+    return value
+
+
+def policy_kwargs(pk: dict | None) -> dict:
+    """``policy_kwargs`` of a hyperparameter section, with ``activation_fn`` by name turned into its torch class."""
+    import torch
+
+    if pk is not None and not isinstance(pk, dict):
+        raise ValueError(f"policy_kwargs must be a mapping, got {pk!r}")
+    pk = dict(pk or {})
+    act = pk.get("activation_fn")
+    if act is not None:
+        if act not in ACTIVATIONS:
+            raise ValueError(f"policy_kwargs.activation_fn must be one of {ACTIVATIONS}, got {act!r}")
+        pk["activation_fn"] = {"relu": torch.nn.ReLU, "tanh": torch.nn.Tanh, "elu": torch.nn.ELU}.get(
+            act, torch.nn.LeakyReLU
+        )
+    return pk
+
+
+def _numbers(text: str, where: str) -> np.ndarray:
+    """The numbers of numpy's printed array (``'[ -200. 20.]'``); ValueError if elided or not numbers."""
+    if "..." in text:
+        raise ValueError(f"{where}: the array is printed elided")
+    try:
+        return np.array(text.replace("[", " ").replace("]", " ").split(), dtype=np.float64)
+    except ValueError:
+        raise ValueError(f"{where}: {text[:60]!r} is not an array of numbers") from None
+
+
+def box_from_description(item: dict, where: str):
+    """A gymnasium Box from the readable part of SB3's serialized entry (dtype, _shape, low, high)."""
+    from gymnasium.spaces import Box
+
+    if not str(item.get(":type:", "")).endswith("gymnasium.spaces.box.Box'>"):
+        raise ValueError(f"{where} is a {item.get(':type:')}, not a Box (nss-gym's spaces are boxes)")
+    try:
+        raw = item["_shape"]
+        shape = tuple(int(n) for n in (json.loads(raw) if isinstance(raw, str) else raw))
+        dtype = np.dtype(item["dtype"])
+        low = _numbers(item["low"], where).reshape(shape).astype(dtype)
+        high = _numbers(item["high"], where).reshape(shape).astype(dtype)
+        return Box(low, high, shape=shape, dtype=dtype)
+    except (KeyError, TypeError, ValueError, json.JSONDecodeError) as e:
+        raise ValueError(f"{where} does not describe a Box ({e})") from None
+
+
+def _as_shown(value):
+    """A value as SB3 writes it in the readable part of a serialized entry: itself if JSON can hold it, else str."""
+    try:
+        return json.loads(json.dumps(value))
+    except (TypeError, ValueError):
+        return str(value)
+
+
+def custom_objects(model_path: Path, data: dict, run: dict, algo_cls) -> dict:
+    """A replacement for every entry of ``data`` SB3 would unpickle: rebuilt from the zip's readable description
+    (spaces) and from the run's hyperparameters (policy class, its kwargs, schedules, train_freq). The policy's
+    keyword arguments rebuilt must print as the zip's readable ones. An entry it cannot rebuild is refused."""
+    hp = run.get("hyperparams") or {}
+    defaults = inspect.signature(algo_cls.__init__).parameters
+    out = {}
+    for key, item in data.items():
+        if not (isinstance(item, dict) and ":serialized:" in item):
+            continue
+        where = f"{model_path} ({key})"
+        if key in NOT_NEEDED:
+            out[key] = None
+        elif key == "policy_class":
+            name = hp.get("policy", "MlpPolicy")
+            if name not in algo_cls.policy_aliases:
+                raise ValueError(f"{where}: policy must be one of {sorted(algo_cls.policy_aliases)}, got {name!r}")
+            out[key] = algo_cls.policy_aliases[name]
+        elif key == "policy_kwargs":
+            pk = policy_kwargs(hp.get("policy_kwargs"))
+            shown = {k: v for k, v in item.items() if not k.startswith(":")}
+            if shown != {k: _as_shown(v) for k, v in pk.items()}:
+                raise ValueError(f"{where}: the zip's policy_kwargs {shown} are not the run.yml's {pk}")
+            out[key] = pk
+        elif key in ("learning_rate", "lr_schedule"):
+            out[key] = schedule(hp.get("learning_rate", defaults["learning_rate"].default), "learning_rate")
+        elif key in ("clip_range", "clip_range_vf") and key in defaults:
+            out[key] = schedule(hp.get(key, defaults[key].default), key)
+        elif key in ("observation_space", "action_space"):
+            out[key] = box_from_description(item, where)
+        elif key == "train_freq" and key in defaults:
+            tf = hp.get("train_freq", defaults["train_freq"].default)
+            out[key] = tuple(tf) if isinstance(tf, list) else tf
+        else:
+            raise ValueError(f"{where}: a pickled entry nss-gym cannot rebuild, and does not unpickle")
+    return out
+
+
+def load_model(model_path: Path, run: dict, env=None, **kwargs):
+    """An SB3 model from a zip, with nothing in the zip unpickled (:func:`custom_objects`); the weights are read
+    with ``torch.load(weights_only=True)``. ValueError, in one line, for anything SB3 cannot load."""
+    import stable_baselines3 as sb3
+
+    model_path = Path(model_path)
+    algo = model_algo(model_path)
+    algo_cls = getattr(sb3, algo.upper())
+    objects = custom_objects(model_path, model_data(model_path), run, algo_cls)
+    try:
+        return algo_cls.load(model_path, env=env, device="cpu", custom_objects=objects, **kwargs)
+    except Exception as e:  # a corrupt policy.pth, weights of other shapes, a pickle torch refuses ...
+        first = (str(e).strip().splitlines() or [""])[0][:200]
+        kind = type(e).__name__
+        raise ValueError(f"{model_path} does not load as a {algo.upper()} model ({kind}: {first})") from None
 
 
 def check_spaces(model, env_obs_space, env_action_space, where: str) -> None:
@@ -103,36 +300,169 @@ def check_spaces(model, env_obs_space, env_action_space, where: str) -> None:
         raise ValueError(f"{where} acts in {ma}, but {ENV_ID}'s action space is {env_action_space}")
 
 
-def load_vecnormalize(path: Path, venv):
-    """VecNormalize statistics for ``venv``; ValueError if missing or of another observation size."""
+def vecnormalize_state(vn) -> dict | None:
+    """VecNormalize statistics and settings as plain JSON numbers (float64 round-trips exactly), or None."""
+    if vn is None:
+        return None
+    if isinstance(vn.obs_rms, dict):
+        raise ValueError("VecNormalize of dict observations is not supported (NSSSeat-v0's are a Box)")
+
+    def rms(r):
+        return {"mean": np.asarray(r.mean).tolist(), "var": np.asarray(r.var).tolist(), "count": float(r.count)}
+
+    return {
+        "norm_obs": bool(vn.norm_obs),
+        "norm_reward": bool(vn.norm_reward),
+        "clip_obs": float(vn.clip_obs),
+        "clip_reward": float(vn.clip_reward),
+        "gamma": float(vn.gamma),
+        "epsilon": float(vn.epsilon),
+        "obs_rms": rms(vn.obs_rms),
+        "ret_rms": rms(vn.ret_rms),
+    }
+
+
+def vecnormalize_from_state(state: dict, venv, where: str):
+    """A VecNormalize over ``venv`` (frozen: training False) with the statistics of :func:`vecnormalize_state`."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    try:
+        vn = VecNormalize(
+            venv,
+            training=False,
+            norm_obs=bool(state["norm_obs"]),
+            norm_reward=bool(state["norm_reward"]),
+            clip_obs=float(state["clip_obs"]),
+            clip_reward=float(state["clip_reward"]),
+            gamma=float(state["gamma"]),
+            epsilon=float(state["epsilon"]),
+        )
+        for name in ("obs_rms", "ret_rms"):
+            r, s = getattr(vn, name), state[name]
+            mean, var, count = np.asarray(s["mean"], float), np.asarray(s["var"], float), float(s["count"])
+            if mean.shape != np.shape(r.mean) or var.shape != np.shape(r.var):
+                raise ValueError(
+                    f"the VecNormalize statistics in {where} are for observations of shape {mean.shape}, "
+                    f"but the env gives {np.shape(r.mean)}"
+                )
+            if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(var)) and np.all(var >= 0) and count > 0):
+                raise ValueError(f"the VecNormalize statistics in {where} are not finite, or a variance is < 0")
+            r.mean, r.var, r.count = mean, var, count
+    except (KeyError, TypeError) as e:
+        raise ValueError(f"the VecNormalize statistics in {where} are incomplete ({type(e).__name__}: {e})") from None
+    return vn
+
+
+def load_pickled_vecnormalize(path: Path, venv):
+    """An older run's ``X_vecnormalize.pkl`` (a pickle: only ever called with allow_pickle)."""
     import pickle
 
     from stable_baselines3.common.vec_env import VecNormalize
 
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"no VecNormalize statistics at {path} (train.py saves them beside every model)")
     try:
-        with path.open("rb") as fh:
+        with Path(path).open("rb") as fh:
             vn = pickle.load(fh)
     except Exception as e:  # a truncated or foreign pickle
         raise ValueError(f"{path} is not a VecNormalize file ({type(e).__name__}: {e})") from None
     if not isinstance(vn, VecNormalize):
         raise ValueError(f"{path} holds a {type(vn).__name__}, not VecNormalize statistics")
-    shape = np.shape(vn.obs_rms.mean) if vn.norm_obs else venv.observation_space.shape
-    if shape != venv.observation_space.shape:
+    return vecnormalize_from_state(vecnormalize_state(vn), venv, str(path))
+
+
+def load_vecnormalize(model_path: Path, venv, *, allow_pickle: bool = False):
+    """The VecNormalize statistics of a saved model over ``venv``: from the zip's ``nss_gym.json``; for an older
+    model, from the pickle beside it, only with ``allow_pickle``. ValueError if missing or of another size."""
+    model_path = Path(model_path)
+    meta = model_meta(model_path)
+    if meta is not None:
+        if meta.get("vecnormalize") is None:
+            raise ValueError(f"{model_path} was saved without VecNormalize statistics, but its run normalises")
+        return vecnormalize_from_state(meta["vecnormalize"], venv, str(model_path))
+    old = vecnormalize_path(model_path)
+    if not old.is_file():
         raise ValueError(
-            f"the VecNormalize statistics in {path} are for observations of shape {shape}, "
-            f"but the env gives {venv.observation_space.shape}"
+            f"no VecNormalize statistics in {model_path} (train.py saves them in the zip) nor beside it at {old}"
         )
-    vn.set_venv(venv)
-    return vn
+    if not allow_pickle:
+        raise ValueError(f"{model_path} keeps its VecNormalize statistics in the pickle {old}: {ALLOW_PICKLE_HINT}")
+    return load_pickled_vecnormalize(old, venv)
 
 
-def load_agent(model_path: Path, venv=None):
+def _buffer_arrays(buffer) -> dict:
+    return {k: v for k, v in vars(buffer).items() if isinstance(v, np.ndarray)}
+
+
+def save_replay_buffer(model, path: Path) -> Path:
+    """SAC's replay buffer as plain arrays (``.npz``), atomically."""
+    buf = model.replay_buffer
+    with atomic_path(path) as tmp, tmp.open("wb") as fh:
+        np.savez(fh, pos=np.int64(buf.pos), full=np.bool_(buf.full), **_buffer_arrays(buf))
+    return Path(path)
+
+
+def load_replay_buffer(model, path: Path, *, allow_pickle: bool = False) -> bool:
+    """Fill ``model``'s replay buffer from :func:`save_replay_buffer`'s file (no pickle); an older run's pickle
+    (SB3's) only with ``allow_pickle``. False if there is none; ValueError if it does not fit the model's."""
+    path = Path(path)
+    legacy = path.with_suffix(".pkl")
+    if not path.is_file():
+        if legacy.is_file() and allow_pickle:
+            model.load_replay_buffer(legacy)
+            return True
+        if legacy.is_file():
+            raise ValueError(f"the replay buffer beside this checkpoint is the pickle {legacy}: {ALLOW_PICKLE_HINT}")
+        return False
+    buf = model.replay_buffer
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
+        raise ValueError(f"{path} is not a replay buffer file ({type(e).__name__}: {e})") from None
+    mine = _buffer_arrays(buf)
+    for k, v in mine.items():
+        if k not in arrays or arrays[k].shape != v.shape or arrays[k].dtype != v.dtype:
+            got = arrays[k].shape if k in arrays else "nothing"
+            raise ValueError(f"{path}: {k} is {got}, but the model's replay buffer holds {v.shape} {v.dtype}")
+    for k in mine:
+        setattr(buf, k, arrays[k])
+    buf.pos, buf.full = int(arrays["pos"]), bool(arrays["full"])
+    return True
+
+
+def save_model(model, path: Path, *, env_kwargs: dict, replay_buffer: bool = False) -> Path:
+    """Save ``model`` to ``path`` with its VecNormalize statistics, env arguments and step count inside the zip
+    (``nss_gym.json``), written to a temporary name and renamed: the model and its statistics appear together,
+    and a reader sees the old file or the whole new one. ``replay_buffer``: SAC's buffer too, beside it
+    (written first, so that a checkpoint on disk has its buffer)."""
+    path = Path(path)
+    if replay_buffer:
+        save_replay_buffer(model, replay_buffer_path(path))
+    meta = {
+        "format": META_FORMAT,
+        "num_timesteps": int(model.num_timesteps),
+        "env_kwargs": env_kwargs,
+        "vecnormalize": vecnormalize_state(model.get_vec_normalize_env()),
+        "replay_buffer": replay_buffer_path(path).name if replay_buffer else None,
+    }
+    raw = io.BytesIO()
+    model.save(raw)
+    write_model_zip(raw.getvalue(), path, meta)
+    return path
+
+
+def write_model_zip(zip_bytes: bytes, path: Path, meta: dict) -> Path:
+    """An SB3 zip (its bytes) with ``meta`` as its ``nss_gym.json`` entry, written atomically to ``path``."""
+    src = zipfile.ZipFile(io.BytesIO(zip_bytes))
+    with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+        for info in src.infolist():
+            if info.filename != META:
+                dst.writestr(info, src.read(info.filename))
+        dst.writestr(META, json.dumps(meta, indent=1))
+    return Path(path)
+
+
+def load_agent(model_path: Path, venv=None, *, allow_pickle: bool = False):
     """Load a trained agent: (model, VecNormalize or None, run dict). ``venv`` defaults to one env of the run."""
-    import stable_baselines3 as sb3
-
     from nss_gym.envs import NSSSeatSB3VecEnv
 
     model_path = Path(model_path)
@@ -142,11 +472,10 @@ def load_agent(model_path: Path, venv=None):
         raise ValueError(f"{model_path} is a {algo.upper()} model but its {RUN_FILE} says {run['algo']!r}")
     if venv is None:
         venv = NSSSeatSB3VecEnv(1, **run.get("env_kwargs", {}))
-    model = getattr(sb3, algo.upper()).load(model_path, device="cpu")
+    model = load_model(model_path, run)
     check_spaces(model, venv.observation_space, venv.action_space, str(model_path))
-    vn = load_vecnormalize(vecnormalize_path(model_path), venv) if run.get("normalize", True) else None
-    if vn is not None:
-        vn.training, vn.norm_reward = False, False
+    normalize = run.get("normalize", True)
+    vn = load_vecnormalize(model_path, venv, allow_pickle=allow_pickle) if normalize is not False else None
     return model, vn, run
 
 
@@ -159,9 +488,9 @@ class TrainedPolicy(Policy):
     the action mapping are the ones the agent knows, and the deployed rules apply.
     """
 
-    def __init__(self, model_path: Path | str, name: str | None = None):
+    def __init__(self, model_path: Path | str, name: str | None = None, *, allow_pickle: bool = False):
         self.path = Path(model_path)
-        self.model, self.vecnorm, self.run = load_agent(self.path)
+        self.model, self.vecnorm, self.run = load_agent(self.path, allow_pickle=allow_pickle)
         self.name = name or str(self.path)
         self.env_kwargs = {**self.run.get("env_kwargs", {}), **(self.run.get("deploy_env_kwargs") or {})}
         self.core = None  # set by bind(): the env core whose action mapping turns actions into pressures
@@ -183,30 +512,36 @@ def is_model_path(name: str) -> bool:
     return name in PRETRAINED or name.endswith(".zip")
 
 
-def trained_policy(name: str) -> TrainedPolicy:
+def trained_policy(name: str, *, allow_pickle: bool = False) -> TrainedPolicy:
     """``sac-pretrained`` / ``ppo-pretrained`` (shipped in agents/pretrained/) or a path to a model zip."""
     path = PRETRAINED.get(name, Path(name))
     if name in PRETRAINED and not path.is_file():
         raise ValueError(f"{name}: no shipped agent at {path}")
-    return TrainedPolicy(path, name=name)
+    return TrainedPolicy(path, name=name, allow_pickle=allow_pickle)
 
 
-def export(model_path: Path, dest: Path) -> list[Path]:
-    """Copy a trained agent (model, its VecNormalize statistics, run.yml) into ``dest`` as ``model.zip``,
-    ``model_vecnormalize.pkl`` and ``run.yml``: the layout of ``agents/pretrained/<algo>/``."""
-    import shutil
-
+def export(model_path: Path, dest: Path, *, allow_pickle: bool = False) -> list[Path]:
+    """Write a trained agent into ``dest`` as ``model.zip`` (the model's own bytes, with its VecNormalize
+    statistics and env arguments inside, see :func:`save_model`) and ``run.yml``: the layout of
+    ``agents/pretrained/<algo>/``. With ``allow_pickle`` it converts an older model whose statistics are a
+    pickle beside it; the result loads without one."""
     model_path = Path(model_path)
-    load_agent(model_path)  # refuse to export what would not load
+    model, vn, run = load_agent(model_path, allow_pickle=allow_pickle)  # refuse to export what would not load
     dest = Path(dest)
-    dest.mkdir(parents=True, exist_ok=True)
-    pairs = [(model_path, dest / "model.zip"), (find_run_file(model_path), dest / RUN_FILE)]
-    stats = vecnormalize_path(model_path)
-    if stats.is_file():
-        pairs.append((stats, dest / "model_vecnormalize.pkl"))
-    for src, dst in pairs:
-        shutil.copyfile(src, dst)
-    return [dst for _, dst in pairs]
+    meta = {
+        "format": META_FORMAT,
+        "num_timesteps": int(model.num_timesteps),
+        "env_kwargs": run.get("env_kwargs", {}),
+        "vecnormalize": vecnormalize_state(vn),
+        "replay_buffer": None,
+    }
+    from nss_gym.io import write_bytes
+
+    run_text = find_run_file(model_path).read_bytes()
+    written = [write_model_zip(model_path.read_bytes(), dest / "model.zip", meta)]
+    written.append(write_bytes(dest / RUN_FILE, run_text))
+    load_agent(dest / "model.zip")  # the result loads with nothing unpickled
+    return written
 
 
 def main(argv=None) -> int:
@@ -215,10 +550,15 @@ def main(argv=None) -> int:
 
     ap = argparse.ArgumentParser(description="Ship a trained agent: python -m agents.trained MODEL.zip DEST_DIR")
     ap.add_argument("model", type=Path, help="a model zip of a train.py run (best_model.zip, say)")
-    ap.add_argument("dest", type=Path, help="folder to write model.zip, model_vecnormalize.pkl, run.yml into")
+    ap.add_argument("dest", type=Path, help="folder to write model.zip (statistics inside) and run.yml into")
+    ap.add_argument(
+        "--allow-pickle",
+        action="store_true",
+        help="read an older model's X_vecnormalize.pkl (a pickle runs code: only for files you trust)",
+    )
     args = ap.parse_args(argv)
     try:
-        for p in export(args.model, args.dest):
+        for p in export(args.model, args.dest, allow_pickle=args.allow_pickle):
             print(f"wrote {p}")
     except ValueError as e:
         print(f"agents.trained: error: {e}", file=sys.stderr)

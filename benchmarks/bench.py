@@ -10,7 +10,6 @@ Figures, not assertions: the targets of the performance issue are printed beside
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import resource
@@ -321,7 +320,9 @@ def main(argv=None) -> int:
         f"{k['vector_ceiling_env_steps_per_s']:,.0f} env-steps/s"
     )
     if args.json:
-        args.json.write_text(json.dumps(res, indent=2))
+        from nss_gym.io import write_json
+
+        write_json(args.json, res)
         print(f"wrote {args.json}")
     return 0
 

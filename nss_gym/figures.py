@@ -24,7 +24,10 @@ def save(fig, axes, path: Path, legend: bool = True) -> Path:
         if legend:
             ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    from .io import atomic_path
+
+    with atomic_path(path) as tmp:  # a kill leaves the old figure or the new one, never half a PNG
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return path
 

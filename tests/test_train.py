@@ -1,6 +1,5 @@
 """train.py end to end on tiny runs: what a run folder holds, resuming, Ctrl-C, and the errors for bad files."""
 
-import pickle
 import shutil
 import zipfile
 
@@ -33,11 +32,13 @@ def test_run_folder_holds_models_with_their_statistics(ppo_run):
     assert summary["steps"] >= 2048 and not summary["interrupted"]
     for name in ("best_model", "final_model"):
         assert zipfile.is_zipfile(out / f"{name}.zip")
-        assert (out / f"{name}_vecnormalize.pkl").is_file()
+        meta = trained.model_meta(out / f"{name}.zip")  # the statistics travel inside the zip, as plain numbers
+        assert len(meta["vecnormalize"]["obs_rms"]["mean"]) == 7 and meta["env_kwargs"]["episode_s"] == 6.0
+    assert not list(out.rglob("*.pkl")), "a pickle in the run folder"
     ckpts = sorted((out / "checkpoints").glob("rl_model_*_steps.zip"))
     assert ckpts, "no periodic checkpoint"
     for c in ckpts:
-        assert trained.vecnormalize_path(c).is_file()
+        assert trained.model_meta(c)["num_timesteps"] == int(c.stem.split("_")[2])
     assert (out / "learning_curve.png").read_bytes()[:4] == b"\x89PNG"
     assert list((out / "tb").rglob("events.out.tfevents.*"))
     heldout = np.genfromtxt(out / "heldout.csv", delimiter=",", names=True)
@@ -88,7 +89,6 @@ def test_init_from_starts_a_new_run_from_another_models_weights_and_statistics(p
     which go on counting; a new run folder and step count; another algorithm is refused."""
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
 
     out, _ = ppo_run
     src = out / "final_model.zip"
@@ -97,13 +97,12 @@ def test_init_from_starts_a_new_run_from_another_models_weights_and_statistics(p
     argv = ["--algo", "ppo", "--timesteps", "1024", "--out", str(new), *TINY, "--init-from", str(src)]
     res = train.train(train.parse_args([*argv, "--hyperparams", *hp]))
     assert res["steps"] == 1024  # counted from 0: a new run
-    a, b = PPO.load(src, device="cpu").policy.state_dict(), PPO.load(new / "final_model.zip").policy.state_dict()
+    a = PPO.load(src, device="cpu").policy.state_dict()  # the test's own file: SB3's own loader as the reference
+    b = trained.load_model(new / "final_model.zip", trained.read_run(new / "final_model.zip")).policy.state_dict()
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
-    with open(trained.vecnormalize_path(src), "rb") as f:
-        s0 = pickle.load(f)  # the test's own files
-    with open(trained.vecnormalize_path(new / "final_model.zip"), "rb") as f:
-        s1 = pickle.load(f)
-    assert isinstance(s1, VecNormalize) and s1.obs_rms.count == pytest.approx(s0.obs_rms.count + 1024, abs=8)
+    n0 = trained.model_meta(src)["vecnormalize"]["obs_rms"]["count"]
+    n1 = trained.model_meta(new / "final_model.zip")["vecnormalize"]["obs_rms"]["count"]
+    assert n1 == pytest.approx(n0 + 1024, abs=8)
     assert yaml.safe_load((new / "run.yml").read_text())["init_from"] == str(src)
     with pytest.raises(ValueError, match="is a PPO model, not SAC"):
         train.train(train.parse_args(["--algo", "sac", "--out", str(tmp_path / "s"), *TINY, "--init-from", str(src)]))
@@ -124,8 +123,11 @@ def test_ctrl_c_saves_a_checkpoint_that_resumes(tmp_path):
     res = train.train(tiny("sac", out, steps=5000), extra_callbacks=[CtrlC()])
     assert res["interrupted"] and 600 <= res["steps"] < 5000
     saved = out / "checkpoints" / f"interrupted_{res['steps']}_steps.zip"
-    assert saved.is_file() and trained.vecnormalize_path(saved).is_file()
-    assert trained.replay_buffer_path(saved).is_file()  # SAC resumes with its replay buffer
+    assert saved.is_file() and trained.model_meta(saved)["vecnormalize"] is not None
+    assert trained.replay_buffer_path(saved).suffix == ".npz"  # SAC resumes with its replay buffer: plain arrays
+    with np.load(trained.replay_buffer_path(saved), allow_pickle=False) as z:
+        # every transition up to the interrupted step (the callback runs before that step's is stored), 4 plants
+        assert res["steps"] - 4 <= int(z["pos"]) * 4 <= res["steps"] and z["observations"].shape[1:] == (4, 7)
     res2 = train.train(train.parse_args(["--resume", str(saved), "--timesteps", "1200", *TINY]))
     assert res2["steps"] >= 1200 and not res2["interrupted"]
 
@@ -145,27 +147,46 @@ def test_bad_files_give_clear_errors(ppo_run, tmp_path, capsys):
     other.mkdir()
     shutil.copy(out / "run.yml", other / "run.yml")
     PPO("MlpPolicy", gym.make("Pendulum-v1"), n_steps=64, batch_size=64, device="cpu").save(other / "m.zip")
-    shutil.copy(out / "best_model_vecnormalize.pkl", other / "m_vecnormalize.pkl")
     with pytest.raises(ValueError, match=r"observations of shape \(3,\)"):
         trained.TrainedPolicy(other / "m.zip")
 
-    # the right model beside statistics of another observation size
-    mixed = tmp_path / "mixed"
-    mixed.mkdir()
-    shutil.copy(out / "run.yml", mixed / "run.yml")
-    shutil.copy(out / "best_model.zip", mixed / "m.zip")
+    # the right model with statistics of another observation size inside
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
 
-    VecNormalize(make_vec_env("Pendulum-v1", n_envs=1)).save(mixed / "m_vecnormalize.pkl")
+    mixed = tmp_path / "mixed"
+    mixed.mkdir()
+    shutil.copy(out / "run.yml", mixed / "run.yml")
+    meta = trained.model_meta(out / "best_model.zip")
+    pendulum = VecNormalize(make_vec_env("Pendulum-v1", n_envs=1))
+    trained.write_model_zip(
+        (out / "best_model.zip").read_bytes(),
+        mixed / "m.zip",
+        {**meta, "vecnormalize": trained.vecnormalize_state(pendulum)},
+    )
     with pytest.raises(ValueError, match=r"VecNormalize statistics .* shape \(3,\)"):
         trained.TrainedPolicy(mixed / "m.zip")
-    (mixed / "m_vecnormalize.pkl").write_bytes(b"not a pickle")
-    with pytest.raises(ValueError, match="not a VecNormalize file"):
+    bad = {**meta["vecnormalize"], "obs_rms": {**meta["vecnormalize"]["obs_rms"], "var": [-1.0] * 7}}
+    trained.write_model_zip((out / "best_model.zip").read_bytes(), mixed / "m.zip", {**meta, "vecnormalize": bad})
+    with pytest.raises(ValueError, match="variance is < 0"):
         trained.TrainedPolicy(mixed / "m.zip")
-    (mixed / "m_vecnormalize.pkl").unlink()
+
+    # an older run's layout: the statistics a pickle beside a zip without them, read only with allow_pickle
+    with zipfile.ZipFile(out / "best_model.zip") as z, zipfile.ZipFile(mixed / "m.zip", "w") as w:
+        for name in z.namelist():
+            if name != trained.META:
+                w.writestr(name, z.read(name))
     with pytest.raises(ValueError, match="no VecNormalize statistics"):
         trained.TrainedPolicy(mixed / "m.zip")
+    stats = trained.load_vecnormalize(out / "best_model.zip", trained.load_agent(out / "best_model.zip")[1].venv)
+    stats.save(mixed / "m_vecnormalize.pkl")
+    with pytest.raises(ValueError, match="allow-pickle"):
+        trained.TrainedPolicy(mixed / "m.zip")
+    old = trained.TrainedPolicy(mixed / "m.zip", allow_pickle=True)
+    assert np.array_equal(old.vecnorm.obs_rms.mean, stats.obs_rms.mean)
+    (mixed / "m_vecnormalize.pkl").write_bytes(b"not a pickle")
+    with pytest.raises(ValueError, match="not a VecNormalize file"):
+        trained.TrainedPolicy(mixed / "m.zip", allow_pickle=True)
     (mixed / "m.zip").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="not a stable-baselines3 model zip"):
         trained.TrainedPolicy(mixed / "m.zip")
