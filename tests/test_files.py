@@ -1,0 +1,331 @@
+"""What the project saves and loads: nothing in a model folder runs code, an existing run is never overwritten
+unasked, a kill never leaves half a file, Ctrl-C always saves, and --resume continues only its own run."""
+
+import base64
+import json
+import os
+import pickle
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import eval as evaluate
+import train
+from agents import trained
+from nss_gym import io
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["--n-envs", "4", "--eval-episode-s", "6", "--no-progress"]
+HP = ["--hyperparams", "n_steps:128", "batch_size:128", "env_kwargs:{action_mode: residual, episode_s: 6.0}"]
+
+
+def tiny_argv(out, steps=1024, freq=512):
+    every = ["--eval-freq", str(freq), "--checkpoint-freq", str(freq)]
+    return ["--algo", "ppo", "--timesteps", str(steps), "--out", str(out), *TINY, *HP, *every]
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("files") / "ppo"
+    assert train.main(tiny_argv(out)) == 0
+    return out
+
+
+class Payload:
+    """Unpickled, it creates ``marker``: the proof that loading ran code planted in a file."""
+
+    def __init__(self, marker: Path):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def planted(marker: Path) -> bytes:
+    return pickle.dumps(Payload(marker))
+
+
+def rewrite_zip(src: Path, dst: Path, replace: dict[str, bytes]) -> None:
+    with zipfile.ZipFile(src) as z, zipfile.ZipFile(dst, "w") as w:
+        for name in z.namelist():
+            w.writestr(name, replace.get(name, z.read(name)))
+
+
+# -- 1. nothing in a model folder is unpickled ------------------------------------------------------------------
+
+
+def test_pickles_planted_in_a_model_zips_data_do_not_run(run, tmp_path):
+    """Every ``:serialized:`` entry of the zip's data carries a payload; loading rebuilds them all instead, and
+    a payload under a name it cannot rebuild is refused, not unpickled."""
+    marker = tmp_path / "ran"
+    folder = tmp_path / "m"
+    folder.mkdir()
+    shutil.copy(run / "run.yml", folder / "run.yml")
+    with zipfile.ZipFile(run / "best_model.zip") as z:
+        data = json.loads(z.read("data"))
+    blob = base64.b64encode(planted(marker)).decode()
+    serialized = [k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v]
+    assert {"policy_class", "observation_space", "action_space", "lr_schedule"} <= set(serialized)
+    for k in serialized:
+        data[k][":serialized:"] = blob
+    rewrite_zip(run / "best_model.zip", folder / "m.zip", {"data": json.dumps(data).encode()})
+    pol = trained.TrainedPolicy(folder / "m.zip")
+    assert pol.model.observation_space.shape == (6,) and not marker.exists()  # rebuilt from the readable part
+
+    data["learning_rate_hook"] = {":type:": "<class 'function'>", ":serialized:": blob}
+    rewrite_zip(run / "best_model.zip", folder / "m.zip", {"data": json.dumps(data).encode()})
+    with pytest.raises(ValueError, match=r"learning_rate_hook\).*does not unpickle"):
+        trained.TrainedPolicy(folder / "m.zip")
+    assert not marker.exists()
+
+
+def test_a_pickle_in_place_of_the_weights_does_not_run(run, tmp_path):
+    marker = tmp_path / "ran"
+    folder = tmp_path / "m"
+    folder.mkdir()
+    shutil.copy(run / "run.yml", folder / "run.yml")
+    rewrite_zip(run / "best_model.zip", folder / "m.zip", {"policy.pth": planted(marker)})
+    with pytest.raises(ValueError, match=r"does not load as a PPO model \(UnpicklingError"):
+        trained.TrainedPolicy(folder / "m.zip")
+    rewrite_zip(run / "best_model.zip", folder / "m.zip", {"policy.pth": b"\x00corrupt"})
+    with pytest.raises(ValueError, match="does not load as a PPO model"):
+        trained.TrainedPolicy(folder / "m.zip")
+    assert not marker.exists()
+
+
+def test_pickled_statistics_and_replay_buffers_are_read_only_when_asked(run, tmp_path):
+    """An older run's layout -- a zip without statistics, X_vecnormalize.pkl and a .pkl replay buffer beside
+    it -- with payloads in the pickles: refused with a pointer to --allow-pickle, and the payload never runs."""
+    marker = tmp_path / "ran"
+    folder = tmp_path / "old"
+    (folder / "checkpoints").mkdir(parents=True)
+    shutil.copy(run / "run.yml", folder / "run.yml")
+    ckpt = folder / "checkpoints" / "rl_model_512_steps.zip"
+    with zipfile.ZipFile(run / "best_model.zip") as z, zipfile.ZipFile(ckpt, "w") as w:
+        for name in z.namelist():
+            if name != trained.META:
+                w.writestr(name, z.read(name))
+    trained.vecnormalize_path(ckpt).write_bytes(planted(marker))
+    trained.legacy_replay_buffer_path(ckpt).write_bytes(planted(marker))
+    with pytest.raises(ValueError, match="allow-pickle"):
+        trained.TrainedPolicy(ckpt)
+    assert train.main(["--resume", str(ckpt), "--timesteps", "2048", *TINY]) == 2
+    assert evaluate.main(["--policy", str(ckpt), "--quick", "--out", str(tmp_path / "e")]) == 2
+    model = trained.load_model(run / "best_model.zip", trained.read_run(run / "best_model.zip"))
+    model.replay_buffer = None  # a PPO stands in: the .pkl is refused before the buffer is looked at
+    with pytest.raises(ValueError, match="allow-pickle"):
+        trained.load_replay_buffer(model, trained.replay_buffer_path(ckpt))
+    assert not marker.exists()
+
+
+def test_a_run_file_with_python_tags_is_refused(run, tmp_path):
+    marker = tmp_path / "ran"
+    folder = tmp_path / "m"
+    folder.mkdir()
+    shutil.copy(run / "best_model.zip", folder / "m.zip")
+    (folder / "run.yml").write_text(f"env_id: !!python/object/apply:builtins.open ['{marker}', 'w']\n")
+    with pytest.raises(ValueError, match="not a readable YAML file"):
+        trained.TrainedPolicy(folder / "m.zip")
+    (folder / "run.yml").write_text("env_id: NSSSeat-v0\nalgo: ppo\nhyperparams: [1, 2]\n")
+    with pytest.raises(ValueError, match="hyperparams must be a mapping"):
+        trained.TrainedPolicy(folder / "m.zip")
+    assert not marker.exists()
+
+
+def test_the_shipped_agents_hold_no_pickle():
+    for path in trained.PRETRAINED.values():
+        assert not list(path.parent.glob("*.pkl")), path.parent
+        meta = trained.model_meta(path)
+        assert meta["vecnormalize"]["obs_rms"]["count"] > 0 and meta["env_kwargs"]
+        trained.load_agent(path)  # allow_pickle is off by default
+
+
+# -- 2. an existing run is not overwritten unasked ---------------------------------------------------------------
+
+
+def digest(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_out_holding_a_run_is_refused_unless_overwrite(run, tmp_path, capsys):
+    out = tmp_path / "again"
+    shutil.copytree(run, out)
+    before = digest(out)
+    assert train.main(tiny_argv(out)) == 2
+    assert "already holds a run" in capsys.readouterr().err and digest(out) == before
+    foreign = tmp_path / "notes"
+    foreign.mkdir()
+    (foreign / "thesis.tex").write_text("mine")
+    assert train.main([*tiny_argv(foreign), "--overwrite"]) == 2
+    assert "holds no run.yml" in capsys.readouterr().err and (foreign / "thesis.tex").read_text() == "mine"
+    (out / "checkpoints" / "rl_model_999999_steps.zip").write_bytes(b"an old checkpoint")
+    assert train.main([*tiny_argv(out, steps=512), "--overwrite"]) == 0
+    assert "deleted the run" in capsys.readouterr().err
+    assert not (out / "checkpoints" / "rl_model_999999_steps.zip").exists()  # started clean: nothing of the old
+    assert yaml.safe_load((out / "run.yml").read_text())["result"]["steps"] == 512
+
+
+# -- 3. no torn file ---------------------------------------------------------------------------------------------
+
+
+def loads_all(folder: Path) -> list[str]:
+    """Open every file of a run folder (TensorBoard's append-only event logs aside); the names of those opened."""
+    seen = []
+    for p in sorted(folder.rglob("*")):
+        if not p.is_file() or "tb" in p.relative_to(folder).parts or p.name.endswith(io.TMP_SUFFIX):
+            continue
+        if p.suffix == ".zip":
+            trained.load_agent(p)
+        elif p.suffix == ".npz":
+            with np.load(p, allow_pickle=False) as z:
+                [z[k] for k in z.files]
+        elif p.suffix == ".yml":
+            assert isinstance(trained.read_run_file(p), dict)
+        elif p.suffix == ".csv":
+            rows = p.read_text().splitlines()
+            assert all(len(r.split(",")) == len(rows[0].split(",")) for r in rows)
+        elif p.suffix == ".png":
+            assert p.read_bytes()[-8:] == b"IEND\xaeB`\x82"
+        else:
+            raise AssertionError(f"an unexpected file {p}")
+        seen.append(p.name)
+    return seen
+
+
+WRITER = """
+import sys, numpy as np
+from pathlib import Path
+from agents import trained
+from nss_gym import io
+src, out = Path(sys.argv[1]), Path(sys.argv[2])
+raw, meta = src.read_bytes(), trained.model_meta(src)
+big = np.random.default_rng(0).normal(size=(200_000, 7))
+i = 0
+while True:
+    i += 1
+    trained.write_model_zip(raw, out / "best_model.zip", {**meta, "num_timesteps": i})
+    io.write_text(out / "heldout.csv", "a,b\\n" + "1,2\\n" * i)
+    with io.atomic_path(out / "buffer.npz") as tmp, tmp.open("wb") as fh:
+        np.savez(fh, x=big * i)
+    if i == 1:
+        print("ready", flush=True)
+"""
+
+
+def test_files_survive_a_kill_at_any_moment(run, tmp_path):
+    """A writer of the project's file kinds (model zip, CSV, arrays), SIGKILLed at 12 moments: every file left
+    on disk loads whole, the run.yml beside it included."""
+    out = tmp_path / "w"
+    out.mkdir()
+    shutil.copy(run / "run.yml", out / "run.yml")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    rng = np.random.default_rng(12)
+    for delay in rng.uniform(0.0, 0.4, size=12):
+        p = subprocess.Popen([sys.executable, "-c", WRITER, str(run / "best_model.zip"), str(out)], env=env,
+                             stdout=subprocess.PIPE, cwd=ROOT)  # fmt: skip
+        assert p.stdout.readline().strip() == b"ready"
+        time.sleep(delay)
+        os.kill(p.pid, signal.SIGKILL)
+        p.wait()
+        assert {"best_model.zip", "heldout.csv", "buffer.npz"} <= set(loads_all(out))
+
+
+def test_a_training_run_killed_mid_run_leaves_only_whole_files(tmp_path):
+    """train.py saving every 256 steps, SIGKILLed at a random moment after its first checkpoint: every file
+    it left loads (models with their statistics, run.yml, evaluations.npz, heldout.csv)."""
+    out = tmp_path / "killed"
+    argv = tiny_argv(out, steps=100_000, freq=256)
+    p = subprocess.Popen([sys.executable, "train.py", *argv], cwd=ROOT, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while not list((out / "checkpoints").glob("rl_model_*_steps.zip")) and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(np.random.default_rng().uniform(0.0, 3.0))
+    os.kill(p.pid, signal.SIGKILL)
+    p.wait()
+    seen = loads_all(out)
+    assert "run.yml" in seen and any(s.startswith("rl_model_") for s in seen)
+
+
+# -- 4. Ctrl-C ---------------------------------------------------------------------------------------------------
+
+
+def test_ctrl_c_twice_during_an_evaluation_still_saves_everything(tmp_path, monkeypatch):
+    """Two SIGINTs arrive while the held-out judge runs: the evaluation finishes (its heldout.csv row is
+    written), the run stops, a checkpoint is saved and run.yml gets its result; no KeyboardInterrupt escapes."""
+    real = train.HeldOutComfort.change_pct
+
+    def interrupted_twice(self, model, vecnorm):
+        os.kill(os.getpid(), signal.SIGINT)
+        os.kill(os.getpid(), signal.SIGINT)
+        return real(self, model, vecnorm)
+
+    monkeypatch.setattr(train.HeldOutComfort, "change_pct", interrupted_twice)
+    out = tmp_path / "ctrl-c"
+    assert train.main(tiny_argv(out, steps=4096)) == 130
+    res = yaml.safe_load((out / "run.yml").read_text())["result"]
+    assert res["interrupted"] and res["steps"] < 4096
+    rows = np.atleast_1d(np.genfromtxt(out / "heldout.csv", delimiter=",", names=True))
+    assert len(rows) == len(np.load(out / "evaluations.npz")["timesteps"]) == 1
+    trained.load_agent(Path(res["saved"]))
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handler is given back
+
+
+# -- 5. --resume continues its own run only ---------------------------------------------------------------------
+
+
+def test_resume_refuses_a_run_with_other_env_arguments(run, tmp_path, capsys):
+    ckpt = sorted((run / "checkpoints").glob("rl_model_*_steps.zip"))[0]
+    changed = "env_kwargs:{action_mode: residual, episode_s: 6.0, sensor_noise: true}"
+    assert train.main(["--resume", str(ckpt), "--timesteps", "4096", *TINY, "--hyperparams", changed]) == 2
+    assert "--hyperparams env_kwargs" in capsys.readouterr().err
+
+    other = tmp_path / "other"  # a run of another env, with this checkpoint moved into it
+    (other / "checkpoints").mkdir(parents=True)
+    doc = yaml.safe_load((run / "run.yml").read_text())
+    doc["env_kwargs"] = {**doc["env_kwargs"], "weighted_obs": True}
+    doc["hyperparams"]["env_kwargs"] = doc["env_kwargs"]
+    (other / "run.yml").write_text(yaml.safe_dump(doc))
+    shutil.copy(ckpt, other / "checkpoints" / ckpt.name)
+    assert train.main(["--resume", str(other / "checkpoints" / ckpt.name), "--timesteps", "4096", *TINY]) == 2
+    assert "was trained with env_kwargs" in capsys.readouterr().err
+
+    assert train.main(["--resume", str(ckpt), "--out", str(other), "--timesteps", "4096", *TINY]) == 2
+    assert f"{other / 'run.yml'} has env_kwargs" in capsys.readouterr().err
+    assert "result" in yaml.safe_load((run / "run.yml").read_text())  # nothing was started in the run
+
+
+# -- 14. eval.py's default folder --------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("argv", "out"),
+    [
+        (["--policy", "passive-optimum"], "results/passive-optimum"),
+        (["--policy", "passive-optimum", "--quick"], "results/passive-optimum-quick"),
+        (["--policy", "ppo-pretrained"], "results/ppo-pretrained"),
+        (["--policy", "runs/ppo/best_model.zip"], "results/ppo-best_model"),
+    ],
+)
+def test_eval_writes_to_a_folder_of_its_policy(argv, out):
+    assert evaluate.parse_args(argv).out == Path(out)
+
+
+def test_eval_refuses_unwritable_outputs_before_simulating(tmp_path, capsys):
+    f = tmp_path / "a-file"
+    f.write_text("x")
+    for argv, msg in (
+        (["--out", str(f)], "is a file, not a folder"),
+        (["--out", str(f / "sub")], "is not a writable folder"),
+        (["--out", str(tmp_path / "o"), "--json", str(tmp_path)], "is a folder: give the path of a file"),
+    ):
+        with pytest.raises(SystemExit) as e:
+            evaluate.parse_args(["--policy", "passive-optimum", *argv])
+        assert e.value.code == 2 and msg in capsys.readouterr().err
