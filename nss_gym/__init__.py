@@ -27,7 +27,9 @@ def _register() -> None:
             id="NSSSeat-v0",
             entry_point="nss_gym.envs.seat_env:NSSSeatEnv",
             vector_entry_point="nss_gym.envs.vector:NSSSeatVectorEnv",
-            max_episode_steps=1000,  # 20 s at 50 Hz, the env's default episode_s * control_hz
+            # no registered step limit: the env truncates itself after episode_s * control_hz steps (1000 by
+            # default), so gym.make, make_vec and the SB3 VecEnv give the same episode for the same arguments
+            max_episode_steps=None,
         )
 
 

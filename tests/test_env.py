@@ -48,13 +48,46 @@ def test_sb3_check_env_passes_without_warnings():
 
 def test_registration_make_and_make_vec():
     env = gym.make("NSSSeat-v0")
-    assert env.spec.max_episode_steps == 1000
+    assert env.spec.max_episode_steps is None  # the env truncates itself, after episode_s * control_hz steps
     env2 = gym.make("nss_gym:NSSSeat-v0")
     assert isinstance(env2.unwrapped, NSSSeatEnv)
     venv = gym.make_vec("NSSSeat-v0", num_envs=3)
     assert isinstance(venv.unwrapped if hasattr(venv, "unwrapped") else venv, NSSSeatVectorEnv)
     obs, _ = venv.reset(seed=0)
     assert obs.shape == (3, 6) and obs.dtype == np.float32
+
+
+def _episode_steps(step, reset, action):
+    reset()
+    for k in range(1, 10**5):
+        out = step(action)
+        if np.any(out[3] if len(out) == 5 else out[2]):
+            return k
+    raise AssertionError("no episode end")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "steps"),
+    [
+        ({}, 1000),
+        ({"episode_s": 60.0}, 3000),
+        ({"control_hz": 100.0}, 2000),
+        ({"episode_s": 6.0, "control_hz": 25.0}, 150),
+    ],
+)
+def test_episode_length_is_episode_s_times_control_hz_through_every_maker(kwargs, steps):
+    """gym.make, make_vec (the vector entry point and sync copies of gym.make) and the SB3 VecEnv end the
+    episode after episode_s * control_hz steps: no registered limit cuts it short or lengthens it."""
+    from nss_gym.envs import NSSSeatSB3VecEnv
+
+    a = np.zeros(1, dtype=np.float32)
+    env = gym.make("NSSSeat-v0", **kwargs)
+    assert _episode_steps(env.step, lambda: env.reset(seed=0), a) == steps
+    for mode in ("vector_entry_point", "sync"):
+        venv = gym.make_vec("NSSSeat-v0", num_envs=2, vectorization_mode=mode, **kwargs)
+        assert _episode_steps(venv.step, lambda v=venv: v.reset(seed=0), np.zeros((2, 1), np.float32)) == steps, mode
+    sb3 = NSSSeatSB3VecEnv(2, **kwargs)
+    assert _episode_steps(sb3.step, sb3.reset, np.zeros((2, 1), np.float32)) == steps
 
 
 def test_seeded_rollouts_are_identical_and_seeds_differ():

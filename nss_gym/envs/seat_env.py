@@ -100,7 +100,8 @@ class NSSSeatEnv(gym.Env):
     ``info["scenario"]`` reports what was drawn: road class, speed, mass, bump, plant index, valve lag.
 
     ## Episode End
-    Truncated after ``episode_s`` (default 20 s = 1000 steps; also the registered ``max_episode_steps``).
+    Truncated after ``episode_s * control_hz`` steps (default 20 s x 50 Hz = 1000), by the env itself: the
+    registration sets no step limit, so ``gym.make`` and ``make_vec`` keep the episode the arguments ask for.
     Terminated only on a physical failure: the state no longer finite or an observation outside its bounds
     (that step's reward is -100 and its observation is clipped into the bounds). The end stops keep the
     seat within reach, so with the default parameters this does not happen.
@@ -149,7 +150,8 @@ class NSSSeatEnv(gym.Env):
     * v0: initial version; the plant recalibrated with one seat structure for both seats (the guide's friction
       on the conventional seat too), and the ``plant="ensemble"`` and ``road_scale`` arguments added; then
       ``valve_jitter`` and the ``valve_time_constant_s`` reset option, and ``peak_penalty`` charged on the
-      episode's peak instead of every step's (the reward with ``peak_penalty > 0`` changed).
+      episode's peak instead of every step's (the reward with ``peak_penalty > 0`` changed); then no registered
+      ``max_episode_steps`` (it cut ``gym.make(..., episode_s=60)`` to 1000 steps).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
