@@ -37,6 +37,11 @@ from ..vehicle import build_car
 #: Speeds [km/h] of the scenarios per class: the paper's for A-D (§4.1); chosen for E-H
 #: (rough roads are driven slowly), each drawn within +-``speed_jitter``.
 CLASS_SPEEDS_KMH = {**road.PAPER_SPEEDS_KMH, "E": 50.0, "F": 40.0, "G": 30.0, "H": 20.0}
+#: Fastest speed per class the env drives [km/h] (the ``speed_kmh`` reset option is refused above it): 200 on
+#: A-D, twice the class's speed above on E-H. Chosen, measured with benchmarks/option_limits.py: at these
+#: speeds, with bumps, at 40 and 150 kg, no plant fails (the seat's peak acceleration stays below a quarter of
+#: the observation bound), while class H at 160-200 km/h drives the seat past it (the plant "fails").
+MAX_SPEED_KMH = {c: (200.0 if c in "ABCD" else 2.0 * CLASS_SPEEDS_KMH[c]) for c in road.CLASSES}
 
 WEIGHTED_FIELD = ("aw_m_s2", "m/s^2", "Wk-weighted seat acceleration (streaming ISO 2631-1 filter)")
 #: Observation bounds, far beyond what the plant reaches (+-40 mm travel, ~5 g): leaving them is a physical
@@ -69,6 +74,75 @@ OPTION_KEYS = (
 MAX_VALVE_TIME_CONSTANT_S = 2.0
 #: What ``plant`` names: the nominal calibrated plant, or a member of the plausible-plant ensemble per episode.
 PLANT_SETS = ("nominal", "ensemble")
+
+
+#: Largest penalty weight the env takes [-]: a step's comfort reward is of order 1, so a weight of 1000 already
+#: outweighs any comfort; beyond it the reward only loses precision (chosen).
+MAX_PENALTY = 1000.0
+#: Range of the comfort reference a_ref [m/s^2]: ISO 2631-1 Annex C's comfort scale spans 0.315 ("not
+#: uncomfortable") to 2 ("extremely uncomfortable"); a tenth of the first to five times the last (chosen).
+REFERENCE_RANGE_M_S2 = (0.03, 10.0)
+
+
+def real(name: str, value, lo: float, hi: float, *, unit: str = "", lo_open: bool = False, hi_open: bool = False):
+    """``value`` as a float if it is a real number (Python or numpy; not a bool or a string) within the range
+    ``lo .. hi`` (open at an end if asked); ValueError naming ``name`` and the range otherwise."""
+    ok = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool | np.bool_)
+    v = float(value) if ok else math.nan
+    inside = math.isfinite(v) and (lo < v if lo_open else lo <= v) and (v < hi if hi_open else v <= hi)
+    if not inside:
+        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}{' ' + unit if unit else ''}"
+        raise ValueError(f"{name} must be within {rng} (a real number), got {value!r}")
+    return v
+
+
+def flag(name: str, value) -> bool:
+    """``value`` if it is a bool (Python or numpy): a truthy string or a number is not one."""
+    if not isinstance(value, bool | np.bool_):
+        raise ValueError(f"{name} must be a bool (True or False), got {value!r}")
+    return bool(value)
+
+
+def choice(name: str, value, valid: tuple) -> str:
+    if not (isinstance(value, str) and value in valid):
+        raise ValueError(f"{name} must be one of {valid}, got {value!r}")
+    return value
+
+
+def seed_value(name: str, value):
+    """A seed: None, an integer >= 0 (Python or numpy, not a bool), or for ``road_seed`` a sequence of them
+    (numpy's SeedSequence entropy, as train.py's held-out roads use)."""
+
+    def one(x):
+        return isinstance(x, int | np.integer) and not isinstance(x, bool | np.bool_) and x >= 0
+
+    if value is None or one(value):
+        return None if value is None else int(value)
+    if name == "road_seed" and isinstance(value, tuple | list) and value and all(one(x) for x in value):
+        return tuple(int(x) for x in value)
+    what = "an integer >= 0 or a sequence of them" if name == "road_seed" else "None or an integer >= 0"
+    raise ValueError(f"{name} must be {what}, got {value!r}")
+
+
+def check_num_envs(num_envs) -> int:
+    """A batch size: an integer (Python or numpy, not a bool) within [1, 65536]."""
+    if (
+        isinstance(num_envs, bool | np.bool_)
+        or not isinstance(num_envs, int | np.integer)
+        or not 1 <= num_envs <= 65536
+    ):
+        raise ValueError(f"num_envs must be an integer within [1, 65536], got {num_envs!r}")
+    return int(num_envs)
+
+
+def check_batch(actions, n: int) -> np.ndarray:
+    """A vector env's action batch: real numbers of shape (n, 1) exactly (never reshaped), as float64."""
+    raw = np.asarray(actions) if not isinstance(actions, str | bytes) else np.asarray(actions, dtype=object)
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"actions must be real numbers of shape ({n}, 1), got {raw.dtype} {actions!r}")
+    if raw.shape != (n, 1):
+        raise ValueError(f"actions must be of shape ({n}, 1), one [-1, 1] number per sub-env, got shape {raw.shape}")
+    return raw.astype(np.float64)
 
 
 @dataclass(frozen=True)
@@ -120,82 +194,83 @@ class EnvConfig:
             raise ValueError(f"plant must be one of {PLANT_SETS} or a PlantParams, got {type(self.plant).__name__}")
         if self.plant_set not in PLANT_SETS:
             raise ValueError(f"plant_set must be one of {PLANT_SETS}, got {self.plant_set!r}")
+        set_ = object.__setattr__  # normalise what passed (numpy scalars to floats) on the frozen instance
         if self.road_scale is not None:
             rs = self.road_scale
             if not isinstance(rs, dict) or not all(
-                c in road.CLASSES and isinstance(v, int | float) and 0.5 <= v <= 2.0 for c, v in rs.items()
+                c in road.CLASSES
+                and len(c) == 1
+                and isinstance(v, int | float | np.floating)
+                and not isinstance(v, bool)
+                and 0.5 <= v <= 2.0
+                for c, v in rs.items()
             ):
                 raise ValueError(f"road_scale must map road classes (A-H) to factors within [0.5, 2], got {rs!r}")
         iso = self.plant.isolator
         cls = self.road_classes
         if not (isinstance(cls, str) and cls and all(c in road.CLASSES for c in cls)):
             raise ValueError(f"road_classes must be letters from {road.CLASSES} (ISO 8608), got {cls!r}")
-        if not (0.0 <= self.speed_jitter <= 0.5):
-            raise ValueError(f"speed_jitter must be within [0, 0.5], got {self.speed_jitter}")
-        lo, hi = self.mass_range_kg
+        set_(self, "speed_jitter", real("speed_jitter", self.speed_jitter, 0.0, 0.5))
         mlo, mhi = iso.mass_range_kg
-        if not (mlo <= lo <= hi <= mhi):
-            raise ValueError(
-                f"mass_range_kg must lie within [{mlo:g}, {mhi:g}] kg with min <= max, got {self.mass_range_kg}"
-            )
-        if not (0.0 <= self.bump_probability <= 1.0):
-            raise ValueError(f"bump_probability must be within [0, 1], got {self.bump_probability}")
-        if not (math.isfinite(self.episode_s) and 6.0 <= self.episode_s <= 600.0):
-            raise ValueError(f"episode_s must be within [6, 600] s, got {self.episode_s}")
-        ratio = self.plant.fs_hz / self.control_hz if self.control_hz > 0 else 0.0
-        if not (1.0 <= ratio and abs(ratio - round(ratio)) < 1e-9 and 1.0 <= self.control_hz <= 500.0):
+        mr = self.mass_range_kg
+        if not (isinstance(mr, tuple | list) and len(mr) == 2):
+            raise ValueError(f"mass_range_kg must be (min, max) within [{mlo:g}, {mhi:g}] kg, got {mr!r}")
+        lo = real("mass_range_kg[0]", mr[0], mlo, mhi, unit="kg")
+        hi = real("mass_range_kg[1]", mr[1], lo, mhi, unit="kg")
+        set_(self, "mass_range_kg", (lo, hi))
+        set_(self, "bump_probability", real("bump_probability", self.bump_probability, 0.0, 1.0))
+        set_(self, "episode_s", real("episode_s", self.episode_s, 6.0, 600.0, unit="s"))
+        hz = real("control_hz", self.control_hz, 1.0, 500.0, unit="Hz")
+        ratio = self.plant.fs_hz / hz
+        if not (1.0 <= ratio and abs(ratio - round(ratio)) < 1e-9):
             raise ValueError(
                 f"control_hz must be within [1, 500] Hz and divide the plant rate {self.plant.fs_hz:g} Hz, "
                 f"got {self.control_hz}"
             )
+        set_(self, "control_hz", hz)
         tau = check_valve_time_constant(self.valve_time_constant_s)
-        j = self.valve_jitter
-        if not (isinstance(j, int | float) and 0.0 <= j <= 0.9 and tau * (1.0 + j) <= MAX_VALVE_TIME_CONSTANT_S):
+        set_(self, "valve_time_constant_s", tau)
+        j = real("valve_jitter", self.valve_jitter, 0.0, 0.9)
+        if tau * (1.0 + j) > MAX_VALVE_TIME_CONSTANT_S:
             raise ValueError(
                 f"valve_jitter must be within [0, 0.9] with valve_time_constant_s * (1 + valve_jitter) <= "
                 f"{MAX_VALVE_TIME_CONSTANT_S:g} s, got {j!r}"
             )
+        set_(self, "valve_jitter", j)
         pa, pmax = iso.ambient_pressure_pa / BAR, iso.max_pla_pressure_pa / BAR
-        if not (pa + 0.5 <= self.max_pressure_bar <= pmax):
-            raise ValueError(
-                f"max_pressure_bar must be within [{pa + 0.5:.3f}, {pmax:g}] bar abs, got {self.max_pressure_bar}"
-            )
+        set_(self, "max_pressure_bar", real("max_pressure_bar", self.max_pressure_bar, pa + 0.5, pmax, unit="bar abs"))
         lim_mm = 1e3 * self.plant.isolator.end_stop.travel_limit_m
-        if not (self.travel_penalty >= 0 and 0.0 < self.travel_soft_limit_mm < lim_mm):
-            raise ValueError(
-                f"travel_penalty must be >= 0 and travel_soft_limit_mm within (0, {lim_mm:g}) mm (the end stops), "
-                f"got {self.travel_penalty}, {self.travel_soft_limit_mm}"
-            )
-        if not self.peak_penalty >= 0:
-            raise ValueError(f"peak_penalty must be >= 0, got {self.peak_penalty}")
+        for name in ("end_stop_penalty", "travel_penalty", "peak_penalty"):
+            set_(self, name, real(name, getattr(self, name), 0.0, MAX_PENALTY))
+        soft = real("travel_soft_limit_mm", self.travel_soft_limit_mm, 0.0, lim_mm, unit="mm (the end stops)",
+                    lo_open=True, hi_open=True)  # fmt: skip
+        set_(self, "travel_soft_limit_mm", soft)
+        a_lo, a_hi = REFERENCE_RANGE_M_S2
+        set_(
+            self,
+            "reward_reference_m_s2",
+            real("reward_reference_m_s2", self.reward_reference_m_s2, a_lo, a_hi, unit="m/s^2"),
+        )
+        choice("reward_baseline", self.reward_baseline, REWARD_BASELINES)
         if self.peak_penalty > 0 and self.reward_baseline != "passive":
             raise ValueError("peak_penalty > 0 needs reward_baseline='passive' (it penalises peaks above the twin's)")
-        if self.reward_baseline not in REWARD_BASELINES:
-            raise ValueError(f"reward_baseline must be one of {REWARD_BASELINES}, got {self.reward_baseline!r}")
-        if not isinstance(self.reward_per_road, bool | np.bool_):
-            raise ValueError(f"reward_per_road must be a bool, got {self.reward_per_road!r}")
-        if not (self.reward_reference_m_s2 > 0 and self.end_stop_penalty >= 0):
-            raise ValueError("reward_reference_m_s2 must be > 0 and end_stop_penalty >= 0")
-        if self.action_mode not in ACTION_MODES:
-            raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {self.action_mode!r}")
-        if not (math.isfinite(self.residual_range_bar) and 0.05 <= self.residual_range_bar <= 10.0):
-            raise ValueError(f"residual_range_bar must be within [0.05, 10] bar, got {self.residual_range_bar}")
-        if not isinstance(self.guard, bool | np.bool_):
-            raise ValueError(f"guard must be a bool, got {self.guard!r}")
+        for name in ("reward_per_road", "sensor_noise", "weighted_obs", "guard"):
+            set_(self, name, flag(name, getattr(self, name)))
+        choice("action_mode", self.action_mode, ACTION_MODES)
+        set_(self, "residual_range_bar", real("residual_range_bar", self.residual_range_bar, 0.05, 10.0, unit="bar"))
         if self.guard and self.action_mode != "residual":
             raise ValueError("guard=True needs action_mode='residual' (it acts about the fixed optimum)")
-        if not (0.0 < self.guard_travel_mm <= lim_mm and 0.0 <= self.guard_horizon_s <= 1.0):
-            raise ValueError(
-                f"guard_travel_mm must be within (0, {lim_mm:g}] mm and guard_horizon_s within [0, 1] s, "
-                f"got {self.guard_travel_mm}, {self.guard_horizon_s}"
-            )
-        if not (0.0 <= self.guard_stiffen_bar <= 10.0 and self.guard_shock_m_s2 > 0):
-            raise ValueError(
-                f"guard_stiffen_bar must be within [0, 10] bar and guard_shock_m_s2 > 0, "
-                f"got {self.guard_stiffen_bar}, {self.guard_shock_m_s2}"
-            )
-        if self.backend not in ("auto", "numba", "numpy"):
-            raise ValueError(f"backend must be 'auto', 'numba' or 'numpy', got {self.backend!r}")
+        set_(
+            self, "guard_travel_mm", real("guard_travel_mm", self.guard_travel_mm, 0.0, lim_mm, unit="mm", lo_open=True)
+        )
+        set_(self, "guard_horizon_s", real("guard_horizon_s", self.guard_horizon_s, 0.0, 1.0, unit="s"))
+        set_(self, "guard_stiffen_bar", real("guard_stiffen_bar", self.guard_stiffen_bar, 0.0, 10.0, unit="bar"))
+        set_(
+            self,
+            "guard_shock_m_s2",
+            real("guard_shock_m_s2", self.guard_shock_m_s2, 0.0, 100.0, unit="m/s^2", lo_open=True),
+        )
+        choice("backend", self.backend, ("auto", "numba", "numpy"))
         if self.backend == "numba" and not kernel.HAVE_NUMBA:
             raise ValueError("backend='numba' needs numba installed (pip install numba)")
         if self.plant.substeps != 1:
@@ -233,37 +308,47 @@ def check_options(options: dict | None, cfg: EnvConfig) -> dict:
         raise ValueError(f"unknown reset options {sorted(unknown)}; valid: {', '.join(OPTION_KEYS)}")
     out = dict(options)
     if "road_class" in out:
-        out["road_class"] = road.check_class(out["road_class"])
+        c = out["road_class"]
+        if not (isinstance(c, str) and len(c) == 1 and c in road.CLASSES):
+            raise ValueError(f"road_class must be one of {', '.join(road.CLASSES)} (ISO 8608), got {c!r}")
     if "speed_kmh" in out:
-        out["speed_kmh"] = road.check_speed(out["speed_kmh"])
+        classes = out.get("road_class") or cfg.road_classes
+        cap = min(MAX_SPEED_KMH[c] for c in classes)
+        out["speed_kmh"] = real("speed_kmh", out["speed_kmh"], 1.0, 200.0, unit="km/h")
+        if out["speed_kmh"] > cap:
+            worst = min(classes, key=MAX_SPEED_KMH.get)
+            raise ValueError(
+                f"speed_kmh must be within [1, {cap:g}] km/h on road class {worst} (the fastest the env drives it, "
+                f"see MAX_SPEED_KMH), got {out['speed_kmh']:g}"
+            )
     if "mass_kg" in out:
         lo, hi = cfg.plant.isolator.mass_range_kg
-        m = out["mass_kg"]
-        if not (isinstance(m, int | float) and math.isfinite(m) and lo <= m <= hi):
-            raise ValueError(f"mass_kg must be within [{lo:g}, {hi:g}] kg, got {m!r}")
-        out["mass_kg"] = float(m)
+        out["mass_kg"] = real("mass_kg", out["mass_kg"], lo, hi, unit="kg")
     for key in ("bump", "flat_road"):
-        if key in out and not isinstance(out[key], bool | np.bool_):
-            raise ValueError(f"{key} must be a bool, got {out[key]!r}")
+        if key in out:
+            out[key] = flag(key, out[key])
+    if "road_seed" in out:
+        out["road_seed"] = seed_value("road_seed", out["road_seed"])
     if "plant_index" in out:
         if cfg.plant_set != "ensemble":
             raise ValueError("plant_index needs the plant ensemble (plant='ensemble')")
-        out["plant_index"] = ensemble.check_index(out["plant_index"])
+        i = out["plant_index"]
+        out["plant_index"] = ensemble.check_index(int(i) if isinstance(i, np.integer) else i)
     if "valve_time_constant_s" in out:
         out["valve_time_constant_s"] = check_valve_time_constant(out["valve_time_constant_s"])
     if "bump_at_s" in out:
-        t = out["bump_at_s"]
-        if not (isinstance(t, int | float) and 0.0 <= t <= cfg.episode_s - 1.0):
-            raise ValueError(f"bump_at_s must be within [0, {cfg.episode_s - 1.0:g}] s, got {t!r}")
+        if out.get("bump") is False:
+            raise ValueError("bump_at_s places a bump: it contradicts bump=False")
+        out["bump_at_s"] = real("bump_at_s", out["bump_at_s"], 0.0, cfg.episode_s - 1.0, unit="s")
         out["bump"] = True
+    if out.get("flat_road") and out.get("road_seed") is not None:
+        raise ValueError("road_seed draws the road's roughness: it contradicts flat_road=True")
     return out
 
 
 def check_valve_time_constant(tau) -> float:
     """A valve time constant [s] (the constructor argument or the reset option) as a float; ValueError otherwise."""
-    if not (isinstance(tau, int | float) and not isinstance(tau, bool) and 0.0 < tau <= MAX_VALVE_TIME_CONSTANT_S):
-        raise ValueError(f"valve_time_constant_s must be within (0, {MAX_VALVE_TIME_CONSTANT_S:g}] s, got {tau!r}")
-    return float(tau)
+    return real("valve_time_constant_s", tau, 0.0, MAX_VALVE_TIME_CONSTANT_S, unit="s", lo_open=True)
 
 
 def valve_alpha(time_constant_s: float, dt_s: float) -> float:
@@ -648,8 +733,12 @@ class SeatCore:
 
     def _advance(self, action, active) -> tuple[np.ndarray, np.ndarray]:
         """One control step of the plants ``active`` (all if None): (obs (N x d, float32), out (N x OUT_FIELDS))."""
+        raw = np.asarray(action) if not isinstance(action, str | bytes) else np.asarray(action, dtype=object)
+        if raw.dtype.kind not in "iuf":  # bools, complex numbers, strings, objects: not an action
+            what = type(action).__name__ if raw.dtype.kind == "O" else f"{type(action).__name__} of {raw.dtype}"
+            raise ValueError(f"action must be real numbers, one per plant in [-1, 1], got {what}: {action!r}")
         try:
-            a = np.ascontiguousarray(action, dtype=np.float64).reshape(self.n)
+            a = np.ascontiguousarray(raw, dtype=np.float64).reshape(self.n)
         except (TypeError, ValueError) as e:
             raise ValueError(f"action must hold {self.n} number(s), one per plant in [-1, 1], got {action!r}") from e
         act = self._all if active is None else np.asarray(active, dtype=bool)

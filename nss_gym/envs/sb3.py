@@ -14,7 +14,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env import VecEnv
 
-from .core import SeatCore, check_options, info_from_row
+from .core import SeatCore, check_batch, check_num_envs, check_options, info_from_row, seed_value
 from .seat_env import make_config, observation_space, scenario_info
 
 
@@ -27,10 +27,11 @@ class NSSSeatSB3VecEnv(VecEnv):
     """
 
     def __init__(self, num_envs: int = 1, scenarios: list[dict] | None = None, **kwargs: Any):
-        if not (isinstance(num_envs, int) and 1 <= num_envs <= 65536):
-            raise ValueError(f"num_envs must be an integer within [1, 65536], got {num_envs!r}")
+        num_envs = check_num_envs(num_envs)
         self.config = make_config(kwargs)
         if scenarios is not None:
+            if not isinstance(scenarios, list | tuple) or not all(isinstance(o, dict) for o in scenarios):
+                raise ValueError("scenarios must be a list of num_envs reset-option dicts")
             if len(scenarios) != num_envs:
                 raise ValueError(f"scenarios must hold num_envs = {num_envs} option dicts, got {len(scenarios)}")
             scenarios = [check_options(dict(o), self.config) for o in scenarios]
@@ -39,10 +40,14 @@ class NSSSeatSB3VecEnv(VecEnv):
         self.render_mode = None
         super().__init__(num_envs, observation_space(self.config), spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
         self._actions = None
+        self._ready = False
+        self.closed = False
 
     def reset(self):
         """Reset every plant with the seeds of ``seed()`` and the options of ``set_options()``, once."""
-        for i, s in enumerate(self._seeds):
+        self._ready = False  # a reset that raises leaves the env needing one
+        seeds = [seed_value(f"seed of sub-env {i}", s) for i, s in enumerate(self._seeds)]
+        for i, s in enumerate(seeds):
             if s is not None or self.core.rngs[i] is None:
                 self.core.rngs[i] = seeding.np_random(s)[0]
         for i in range(self.num_envs):
@@ -51,13 +56,19 @@ class NSSSeatSB3VecEnv(VecEnv):
         self._reset_options()
         self._scenario_info = [scenario_info(s) for s in self.core.scenario]
         self.reset_infos = [{"scenario": s} for s in self._scenario_info]
+        self._ready = True
         return self.core.observe()
 
     def step_async(self, actions) -> None:
-        self._actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
+        if not self._ready:
+            raise RuntimeError("call reset() before step() (and again after a failed reset or close())")
+        self._actions = check_batch(actions, self.num_envs)
 
     def step_wait(self):
-        obs, out = self.core._advance(self._actions, None)
+        if self._actions is None:
+            raise RuntimeError("step_wait() needs step_async(actions) first")
+        actions, self._actions = self._actions, None
+        obs, out = self.core._advance(actions, None)
         reward = out[:, 0].astype(np.float32)
         done = (out[:, 1] > 0) | (out[:, 2] > 0)
         infos: list[dict] = []
@@ -82,21 +93,46 @@ class NSSSeatSB3VecEnv(VecEnv):
         return {**self.scenarios[i], **(options or {})}
 
     def close(self) -> None:
-        pass
+        self._ready = False
+        self.closed = True
+
+    # The sub-envs are rows of one batched core: an attribute or a method is the whole env's. So get_attr and
+    # env_method answer once per index asked for, and set_attr / env_method (which change the env) take only
+    # all of them; a subset would silently change every sub-env, and is refused.
 
     def get_attr(self, attr_name: str, indices=None) -> list:
         return [getattr(self, attr_name)] * len(self._get_indices(indices))
 
     def set_attr(self, attr_name: str, value, indices=None) -> None:
+        self._all_indices(indices, "set_attr")
         setattr(self, attr_name, value)
 
     def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list:
-        return [getattr(self, method_name)(*args, **kwargs) for _ in self._get_indices(indices)]
+        idx = self._all_indices(indices, "env_method")
+        return [getattr(self, method_name)(*args, **kwargs)] * len(idx)
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list:
         return [False] * len(self._get_indices(indices))
 
-    def _get_indices(self, indices):
+    def _get_indices(self, indices) -> list[int]:
+        """``indices`` (None, an integer or a sequence of them) as a list of sub-env indices; ValueError if bad."""
         if indices is None:
-            return range(self.num_envs)
-        return [indices] if isinstance(indices, int) else indices
+            return list(range(self.num_envs))
+        items = [indices] if isinstance(indices, int | np.integer) else indices
+        try:
+            out = [int(i) for i in items if isinstance(i, int | np.integer) and not isinstance(i, bool)]
+            ok = len(out) == len(items) and all(0 <= i < self.num_envs for i in out)
+        except TypeError:
+            ok = False
+        if not ok:
+            raise ValueError(f"indices must be sub-env indices within [0, {self.num_envs - 1}], got {indices!r}")
+        return out
+
+    def _all_indices(self, indices, what: str) -> list[int]:
+        idx = self._get_indices(indices)
+        if sorted(set(idx)) != list(range(self.num_envs)):
+            raise ValueError(
+                f"{what} with indices={indices!r}: the {self.num_envs} sub-envs share one batched core, so it can "
+                "only act on all of them (indices=None)"
+            )
+        return idx

@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..sim import OBS_FIELDS
-from .core import OPTION_KEYS, WEIGHTED_FIELD, EnvConfig, SeatCore
+from .core import OPTION_KEYS, WEIGHTED_FIELD, EnvConfig, SeatCore, seed_value
 
 ENV_KWARGS = tuple(f.name for f in fields(EnvConfig) if f.name != "plant_set")  # plant_set is set from plant
 
@@ -103,8 +103,10 @@ class NSSSeatEnv(gym.Env):
     Truncated after ``episode_s * control_hz`` steps (default 20 s x 50 Hz = 1000), by the env itself: the
     registration sets no step limit, so ``gym.make`` and ``make_vec`` keep the episode the arguments ask for.
     Terminated only on a physical failure: the state no longer finite or an observation outside its bounds
-    (that step's reward is -100 and its observation is clipped into the bounds). The end stops keep the
-    seat within reach, so with the default parameters this does not happen.
+    (that step's reward is -100 and its observation is clipped into the bounds). The reset options refuse
+    speeds above each class's cap (``MAX_SPEED_KMH``: 200 km/h on A-D, twice the class's speed on E-H);
+    within them no plant failed in ``benchmarks/option_limits.py`` (every class at its cap, 40-150 kg, bumps,
+    the pressure held, vented, highest or switched at random), while class H at 160-200 km/h did.
 
     ## Arguments
     | name | type | default | meaning |
@@ -169,7 +171,8 @@ class NSSSeatEnv(gym.Env):
         self._ready = False
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
+        self._ready = False  # a reset that raises leaves the env needing one
+        super().reset(seed=seed_value("seed", seed))
         self._core.rngs[0] = self.np_random
         self._core.reset_plants([0], options)
         self._ready = True
@@ -177,7 +180,9 @@ class NSSSeatEnv(gym.Env):
 
     def step(self, action):
         if not self._ready:
-            raise RuntimeError("call reset() before step()")
+            raise RuntimeError(
+                "call reset() before step() (and again after an episode ends, a failed reset or close())"
+            )
         obs, reward, terminated, truncated, info = self._core.step_single(action)
         info["scenario"] = dict(self._scenario)
         if terminated or truncated:
@@ -199,6 +204,7 @@ class NSSSeatEnv(gym.Env):
         return self._renderer.draw(self._core, 0)
 
     def close(self):
+        self._ready = False
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

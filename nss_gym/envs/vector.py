@@ -10,7 +10,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .core import SeatCore
+from .core import SeatCore, check_batch, check_num_envs, seed_value
 from .seat_env import make_config, observation_space, scenario_info
 
 
@@ -28,8 +28,7 @@ class NSSSeatVectorEnv(VectorEnv):
     def __init__(
         self, num_envs: int = 1, render_mode: str | None = None, max_episode_steps: int | None = None, **kwargs: Any
     ):
-        if not (isinstance(num_envs, int) and 1 <= num_envs <= 65536):
-            raise ValueError(f"num_envs must be an integer within [1, 65536], got {num_envs!r}")
+        num_envs = check_num_envs(num_envs)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.config = make_config(kwargs)
@@ -54,14 +53,15 @@ class NSSSeatVectorEnv(VectorEnv):
         self._ready = False
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
+        self._ready = False  # a reset that raises leaves the env needing one
         if seed is None:
             seeds = [None] * self.num_envs
-        elif isinstance(seed, int | np.integer):
-            seeds = [int(seed) + i for i in range(self.num_envs)]
+        elif isinstance(seed, int | np.integer) and not isinstance(seed, bool | np.bool_):
+            seeds = [seed_value("seed", seed) + i for i in range(self.num_envs)]
+        elif isinstance(seed, list | tuple) and len(seed) == self.num_envs:
+            seeds = [seed_value(f"seed[{i}]", s) for i, s in enumerate(seed)]
         else:
-            seeds = list(seed)
-            if len(seeds) != self.num_envs:
-                raise ValueError(f"seed must be an int or a list of {self.num_envs} ints, got {len(seeds)}")
+            raise ValueError(f"seed must be None, an integer >= 0 or a list of {self.num_envs} of them, got {seed!r}")
         for i, s in enumerate(seeds):
             if s is not None or self.core.rngs[i] is None:
                 self.core.rngs[i] = seeding.np_random(s)[0]
@@ -73,8 +73,8 @@ class NSSSeatVectorEnv(VectorEnv):
 
     def step(self, actions):
         if not self._ready:
-            raise RuntimeError("call reset() before step()")
-        actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
+            raise RuntimeError("call reset() before step() (and again after a failed reset or close())")
+        actions = check_batch(actions, self.num_envs)
         done_before = self.prev_done.copy()
         idx = np.flatnonzero(done_before)
         if idx.size:
@@ -101,6 +101,7 @@ class NSSSeatVectorEnv(VectorEnv):
         return self._renderer.draw(self.core, 0)
 
     def close_extras(self, **kwargs):
+        self._ready = False
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
