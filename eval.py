@@ -668,6 +668,17 @@ def print_ensemble(summary: dict, policy: str) -> None:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    try:
+        return run(args)
+    except KeyboardInterrupt:
+        print("eval.py: interrupted: the files of this run were not written", file=sys.stderr)
+        return 130
+    except OSError as e:  # a disk that filled, a folder that went away: one line, not a traceback
+        print(f"eval.py: error: {e.strerror or e}: {e.filename or ''}", file=sys.stderr)
+        return 1
+
+
+def run(args) -> int:
     t0 = time.perf_counter()
     params = PlantParams()
     cfg = study.StudyConfig(seeds=args.seeds, duration_s=args.duration, base_seed=args.seed_base)
@@ -684,7 +695,7 @@ def main(argv=None) -> int:
         else:
             policy = get_policy(args.policy, params.isolator)
     except ValueError as e:
-        print(f"eval.py: error: {e}", file=sys.stderr)
+        print(f"eval.py: error: {' '.join(str(e).split())}", file=sys.stderr)
         return 2
     if args.no_guard:
         policy.env_kwargs["guard"] = False

@@ -63,7 +63,12 @@ def parse_args(argv):
         "hyperparameters and env arguments, step count from 0)",
     )
     ap.add_argument(
-        "--hyperparams", nargs="+", default=[], metavar="KEY:VALUE", help="override the yml, values as YAML"
+        "--hyperparams",
+        nargs="+",
+        action="extend",
+        default=[],
+        metavar="KEY:VALUE",
+        help="override the yml, values as YAML (the flag may be repeated; a key given twice is refused)",
     )
     ap.add_argument("--hyperparams-file", type=Path, default=HYPERPARAMS, help="the hyperparameter yml")
     ap.add_argument("--eval-freq", type=int, default=50_000, help="env steps between evaluations on held-out roads")
@@ -110,10 +115,13 @@ def parse_overrides(items: list[str]) -> dict:
         key, sep, value = item.partition(":")
         if not sep or not key:
             raise UsageError(f"--hyperparams takes KEY:VALUE pairs, got {item!r}")
+        if key in out:
+            raise UsageError(f"--hyperparams {key} is given twice: give it once")
         try:
             out[key] = yaml.safe_load(value)
         except yaml.YAMLError as e:
-            raise UsageError(f"--hyperparams {key}: {value!r} is not a YAML value ({e})") from None
+            first = str(e).splitlines()[0] if str(e) else type(e).__name__
+            raise UsageError(f"--hyperparams {key}: {value!r} is not a YAML value ({first})") from None
         if isinstance(out[key], str):  # YAML 1.1 reads 1e-4 (no dot) as a string
             try:
                 out[key] = float(out[key])
@@ -127,7 +135,11 @@ def load_hyperparams(path: Path, algo: str, env_id: str) -> dict:
 
     if not path.is_file():
         raise UsageError(f"no hyperparameter file at {path}")
-    doc = yaml.safe_load(path.read_text()) or {}
+    try:
+        doc = yaml.safe_load(path.read_text()) or {}
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
+        first = " ".join(str(e).split())[:200] or type(e).__name__
+        raise UsageError(f"{path} is not a readable YAML file ({first})") from None
     try:
         return dict(doc[algo][env_id])
     except (KeyError, TypeError):
@@ -149,6 +161,17 @@ def resolve(hp: dict, algo_cls) -> dict:
     if not isinstance(hp.get("normalize", True), bool | dict):
         raise UsageError("normalize must be true, false or a mapping of VecNormalize arguments")
     return hp
+
+
+def count(value, name: str, most: int) -> int:
+    """A positive whole number from the yml or --hyperparams (``2e6`` is read as 2000000); UsageError otherwise."""
+    try:
+        v = float(value) if not isinstance(value, bool) else math.nan
+    except (TypeError, ValueError):
+        v = math.nan
+    if not (math.isfinite(v) and v == int(v) and 1 <= v <= most):
+        raise UsageError(f"{name} must be a whole number within [1, {most}], got {value!r}")
+    return int(v)
 
 
 def schedule(value, name: str):
@@ -539,8 +562,8 @@ def train(args, extra_callbacks=()) -> dict:
         clear = check_out(out, continuing=False, overwrite=args.overwrite)
     algo_cls = getattr(sb3, algo.upper())
     hp = resolve(hp, algo_cls)
-    n_envs = args.n_envs or int(hp.get("n_envs", 8))
-    total = args.timesteps or int(float(hp.get("n_timesteps", 100_000)))
+    n_envs = args.n_envs or count(hp.get("n_envs", 8), "n_envs", 4096)
+    total = args.timesteps or count(hp.get("n_timesteps", 100_000), "n_timesteps", 10**10)
     env_kwargs = dict(hp.get("env_kwargs", {}))
     deploy = dict(hp.get("deploy_env_kwargs", {}))
     normalize = hp.get("normalize", True)
@@ -704,11 +727,14 @@ def main(argv=None) -> int:
     try:
         summary = train(args)
     except ValueError as e:  # UsageError and agents.trained's checks on files
-        print(f"train.py: error: {e}", file=sys.stderr)
+        print(f"train.py: error: {' '.join(str(e).split())}", file=sys.stderr)  # one line, whatever raised it
         return 2
     except KeyboardInterrupt:
         print("train.py: interrupted before training began: nothing saved", file=sys.stderr)
         return 130
+    except OSError as e:  # a disk that filled, a folder that went away
+        print(f"train.py: error: {e.strerror or e}: {e.filename or ''}", file=sys.stderr)
+        return 1
     return 130 if summary["interrupted"] else 0
 
 

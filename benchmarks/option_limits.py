@@ -4,10 +4,11 @@ Every road class at its speed cap (``MAX_SPEED_KMH``), the lightest, a mid and t
 without the bump, 4 road seeds, 60 s, under four pressure policies: the passive optimum, the PLA vented
 (action -1), at its highest (+1), and random bang-bang at 50 Hz. A plant "fails" when its state is no longer
 finite or an observation leaves its bounds (the env's ``terminated``). Prints, per class, the failures and the
-seat's peak acceleration against the observation bound; ``--beyond`` runs 1.5 x the cap instead, to show the
-margin. Takes about 2 min on 2 cores.
+seat's peak acceleration against the observation bound; ``--factor X`` runs X times the caps (at most
+200 km/h; reset() refuses these, so the plants are started on them directly), to show the margin. Takes about
+2 min on 2 cores.
 
-    python benchmarks/option_limits.py [--beyond]
+    python benchmarks/option_limits.py [--factor 1.5]
 """
 
 from __future__ import annotations
@@ -24,10 +25,12 @@ POLICIES = ("passive", "vented", "highest", "bang-bang")
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--beyond", action="store_true", help="1.5 x the speed caps (not accepted by the env)")
+    ap.add_argument("--factor", type=float, default=1.0, help="times the speed caps, >= 1 (at most 200 km/h)")
     ap.add_argument("--episode-s", type=float, default=60.0)
     args = ap.parse_args(argv)
-    factor = 1.5 if args.beyond else 1.0
+    factor = args.factor
+    if not factor >= 1.0:
+        ap.error(f"--factor must be >= 1, got {factor}")
     cfg = EnvConfig(episode_s=args.episode_s, road_classes="ABCDEFGH")
     lo, hi = cfg.plant.isolator.mass_range_kg
     combos = list(itertools.product("ABCDEFGH", (lo, 75.0, hi), (False, True), range(4), POLICIES))
@@ -36,7 +39,7 @@ def main(argv=None) -> int:
         core.rngs[i] = np.random.default_rng(s)
         v = min(200.0, factor * MAX_SPEED_KMH[c])
         opts = {"road_class": c, "speed_kmh": v, "mass_kg": float(m), "road_seed": 100 + s, "bump": bump}
-        if args.beyond:  # past what reset() accepts: start the plant on the drawn scenario directly
+        if factor > 1.0:  # past what reset() accepts: start the plant on the drawn scenario directly
             sc = core.draw_scenario(core.rngs[i], opts)
             core._start(i, sc, core.make_road(sc))
             core._started(np.array([i]))

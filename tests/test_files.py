@@ -329,3 +329,83 @@ def test_eval_refuses_unwritable_outputs_before_simulating(tmp_path, capsys):
         with pytest.raises(SystemExit) as e:
             evaluate.parse_args(["--policy", "passive-optimum", *argv])
         assert e.value.code == 2 and msg in capsys.readouterr().err
+
+
+# -- 13. every CLI failure is one line ---------------------------------------------------------------------------
+
+
+def one_line_error(capsys, prog: str, needle: str) -> None:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"{prog}: error:") and needle in err[0], err
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--hyperparams", "n_timesteps:0"], "n_timesteps must be a whole number within [1, 10000000000], got 0"),
+        (["--hyperparams", "n_timesteps:-5"], "n_timesteps must be a whole number"),
+        (["--hyperparams", "n_timesteps:abc"], "n_timesteps must be a whole number"),
+        (["--hyperparams", "n_timesteps:1.5"], "n_timesteps must be a whole number"),
+        (["--hyperparams", "n_envs:100000"], "n_envs must be a whole number within [1, 4096]"),
+        (["--hyperparams", "n_envs:true"], "n_envs must be a whole number"),
+        (["--hyperparams", "gamma:0.9", "--hyperparams", "gamma:0.8"], "--hyperparams gamma is given twice"),
+        (["--hyperparams", "env_kwargs:{a: [}"], "is not a YAML value"),
+    ],
+)
+def test_train_py_hyperparameter_errors_are_one_line(extra, needle, tmp_path, capsys):
+    out = tmp_path / "x"
+    assert train.main(["--algo", "ppo", "--out", str(out), "--no-progress", *extra]) == 2
+    one_line_error(capsys, "train.py", needle)
+    assert not out.exists()  # refused before anything was written
+
+
+def test_repeated_hyperparams_flags_are_merged():
+    args = train.parse_args(["--algo", "ppo", "--hyperparams", "gamma:0.9", "--hyperparams", "n_steps:64"])
+    assert train.parse_overrides(args.hyperparams) == {"gamma": 0.9, "n_steps": 64}
+
+
+def test_train_py_file_errors_are_one_line(run, tmp_path, capsys):
+    bad = tmp_path / "bad.yml"
+    bad.write_text("ppo:\n  NSSSeat-v0: {n_steps: [1, 2\n")
+    assert train.main(["--algo", "ppo", "--hyperparams-file", str(bad), "--out", str(tmp_path / "a")]) == 2
+    one_line_error(capsys, "train.py", "is not a readable YAML file")
+
+    folder = tmp_path / "run"
+    (folder / "checkpoints").mkdir(parents=True)
+    ckpt = folder / "checkpoints" / "m.zip"
+    shutil.copy(run / "best_model.zip", ckpt)
+    (folder / "run.yml").write_text("env_id: NSSSeat-v0\nalgo: ppo\n")  # no hyperparams section
+    assert train.main(["--resume", str(ckpt), "--timesteps", "4096", *TINY]) == 2
+    one_line_error(capsys, "train.py", "has no hyperparams section")
+    (folder / "run.yml").write_text("env_id: [NSSSeat-v0\n")
+    assert train.main(["--resume", str(ckpt), "--timesteps", "4096", *TINY]) == 2
+    one_line_error(capsys, "train.py", "is not a readable YAML file")
+
+    shutil.copy(run / "run.yml", folder / "run.yml")
+    rewrite_zip(run / "best_model.zip", ckpt, {"policy.pth": b"\x00corrupt"})
+    assert train.main(["--init-from", str(ckpt), "--algo", "ppo", "--out", str(tmp_path / "b"), *TINY, *HP]) == 2
+    one_line_error(capsys, "train.py", "does not load as a PPO model")
+
+    f = tmp_path / "a-file"
+    f.write_text("x")
+    assert train.main(tiny_argv(f / "sub")) == 2
+    one_line_error(capsys, "train.py", "is not a writable folder")
+    assert train.main(tiny_argv(f)) == 2
+    one_line_error(capsys, "train.py", "is a file, not a folder")
+
+
+def test_eval_py_file_errors_are_one_line(run, tmp_path, capsys):
+    folder = tmp_path / "m"
+    folder.mkdir()
+    shutil.copy(run / "run.yml", folder / "run.yml")
+    rewrite_zip(run / "best_model.zip", folder / "m.zip", {"policy.pth": b"\x00corrupt"})
+    assert evaluate.main(["--policy", str(folder / "m.zip"), "--quick", "--out", str(tmp_path / "e")]) == 2
+    one_line_error(capsys, "eval.py", "does not load as a PPO model")
+    shutil.copy(run / "best_model.zip", folder / "m.zip")
+    (folder / "run.yml").write_text("{{{")
+    assert evaluate.main(["--policy", str(folder / "m.zip"), "--quick", "--out", str(tmp_path / "e")]) == 2
+    one_line_error(capsys, "eval.py", "is not a readable YAML file")
+    (folder / "run.yml").write_text("- a list\n")
+    assert evaluate.main(["--policy", str(folder / "m.zip"), "--quick", "--out", str(tmp_path / "e")]) == 2
+    one_line_error(capsys, "eval.py", "is not a train.py run file")
+    assert not (tmp_path / "e").exists()
