@@ -18,20 +18,30 @@ road is linear in between). :func:`rk4_maps` builds Y, M, y_ij and m_i once by r
 seat-force evaluations per plant sample, instead of four 16-state derivative evaluations. The maps carry
 the passenger mass only through the seat row of Eq 7 (z_p'' = f / m), so the f-coefficients are stored as
 ``car part + (1/m) * seat part`` and combined per plant.
+
+**Compiled on first use.** Importing this module imports no numba: the layouts and the pure-Python bodies
+below are all it defines. :func:`compiled` jits them the first time a compiled backend steps (so
+``backend="numpy"`` never touches numba), caching the machine code on disk when numba can. Where it cannot
+-- a read-only install with no writable cache folder -- it compiles without caching, with a one-line warning;
+a corrupt cache is emptied and recompiled (:func:`call`). ``NUMBA_DISABLE_JIT=1`` leaves nothing to compile:
+:func:`jit_enabled` is False and ``backend="auto"`` takes the numpy reference.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import os
+import pickle
+import warnings
+from types import SimpleNamespace
 
 import numpy as np
 
-try:
-    import numba
-
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover - exercised only without numba
-    HAVE_NUMBA = False
+#: numba is installed (found without importing it)
+HAVE_NUMBA = importlib.util.find_spec("numba") is not None
+#: ``numba.prange`` once :func:`compiled` has run (numba reads this global when it compiles the loops below)
+prange = range
 
 N_W = 24  #: inputs of the maps: x (16), z0 at the step's start (4) and end (4)
 #: Rows of the map: x_{k+1} (0-15), stage travel and rate y_2, y_3, y_4 (16-21), floor acceleration (22), unused.
@@ -491,42 +501,114 @@ def _simulate_serial(x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, 
                         zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec)  # fmt: skip
 
 
-if HAVE_NUMBA:
-    _jit = numba.njit(cache=True)
-    _seat_force = numba.njit(cache=True, inline="always")(_seat_force)  # ~2 % faster env step, measured
-    _travel = numba.njit(cache=True, inline="always")(_travel)
-    _force_coefficients = _jit(_force_coefficients)
-    _rk4_sample = _jit(_rk4_sample)
-    _readings = _jit(_readings)
-    _env_plant = _jit(_env_plant)
-    _env_row = _jit(_env_row)
-    _env_check = _jit(_env_check)
-    _unpack_constants = _jit(_unpack_constants)
-    env_step_serial = _jit(_env_step_serial)
+def _env_step_parallel(action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant,
+                       sensors, trace, rec, consts):  # fmt: skip
+    """:func:`_env_step_serial` with the plants spread over threads (``prange``)."""
+    gt, gf, gs, jb, c, cfg, sos, lo, hi = _unpack_constants(consts, fst.shape[0], obs.shape[1])
+    status = _env_check(action, active, steps, cfg[C_MAX_STEPS])
+    if status:
+        return status
+    for i in prange(action.shape[0]):
+        _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant, sensors,
+                 trace, rec, gt, gf, gs, jb, c, cfg, sos, lo, hi)  # fmt: skip
+    return 0
 
-    @numba.njit(cache=True, parallel=True)
-    def env_step_parallel(action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant,
-                          sensors, trace, rec, consts):  # fmt: skip
-        gt, gf, gs, jb, c, cfg, sos, lo, hi = _unpack_constants(consts, fst.shape[0], obs.shape[1])
-        status = _env_check(action, active, steps, cfg[C_MAX_STEPS])
-        if status:
-            return status
-        for i in numba.prange(action.shape[0]):
-            _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant, sensors,
-                     trace, rec, gt, gf, gs, jb, c, cfg, sos, lo, hi)  # fmt: skip
-        return 0
 
-    _simulate_plant = _jit(_simulate_plant)
-    simulate_serial = _jit(_simulate_serial)
+def _simulate_parallel(x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, jb, c,
+                       zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
+    for i in prange(x0.shape[0]):
+        _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, jb, c,
+                        zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec)  # fmt: skip
 
-    @numba.njit(cache=True, parallel=True)
-    def simulate_parallel(x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, jb, c,
-                          zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
-        for i in numba.prange(x0.shape[0]):
-            _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, jb, c,
-                            zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec)  # fmt: skip
-else:  # pragma: no cover
-    env_step_serial = env_step_parallel = simulate_serial = simulate_parallel = None
+
+def jit_enabled() -> bool:
+    """numba is installed and not switched off (``NUMBA_DISABLE_JIT``, read as numba reads it, without importing it)."""
+    if not HAVE_NUMBA:
+        return False
+    try:
+        return int(os.environ.get("NUMBA_DISABLE_JIT", "0") or 0) == 0
+    except ValueError:
+        return True
+
+
+#: what :func:`compiled` jits: helpers inlined, inner functions, and the entry points (name: (body, parallel))
+_HELPERS = ("_seat_force", "_travel")
+_INNER = ("_force_coefficients", "_rk4_sample", "_readings", "_env_plant", "_env_row", "_env_check",
+          "_unpack_constants", "_simulate_plant")  # fmt: skip
+_ENTRY = {
+    "env_step_serial": ("_env_step_serial", False),
+    "env_step_parallel": ("_env_step_parallel", True),
+    "simulate_serial": ("_simulate_serial", False),
+    "simulate_parallel": ("_simulate_parallel", True),
+}
+_COMPILED: SimpleNamespace | None = None
+#: why the kernel compiles without a disk cache, if it does (None: it caches)
+CACHE_PROBLEM: str | None = None
+
+
+def _jit_all(cache: bool) -> SimpleNamespace:
+    import numba
+
+    g = globals()
+    python = g.setdefault("_PYTHON", {n: g[n] for n in (*_HELPERS, *_INNER, *(v[0] for v in _ENTRY.values()))})
+    g["prange"] = numba.prange
+    for name in _HELPERS:  # inlined: ~2 % faster env step, measured
+        g[name] = numba.njit(cache=cache, inline="always")(python[name])
+    for name in _INNER:
+        g[name] = numba.njit(cache=cache)(python[name])
+    return SimpleNamespace(
+        **{k: numba.njit(cache=cache, parallel=par)(python[src]) for k, (src, par) in _ENTRY.items()}
+    )
+
+
+def compiled() -> SimpleNamespace:
+    """The compiled entry points (``env_step_serial``, ``env_step_parallel``, ``simulate_serial``,
+    ``simulate_parallel``), jitted on the first call: with numba's disk cache if it can write one, else
+    without (a read-only install: one warning, and every new process compiles again, ~20 s)."""
+    global _COMPILED, CACHE_PROBLEM
+    if _COMPILED is None:
+        if not HAVE_NUMBA:
+            raise RuntimeError("the compiled kernel needs numba installed (pip install numba)")
+        try:
+            _COMPILED = _jit_all(cache=True)
+        except RuntimeError as e:  # numba: "cannot cache function ...: no locator available" (nowhere to write)
+            CACHE_PROBLEM = str(e).splitlines()[0]
+            warnings.warn(
+                f"nss_gym: numba cannot write its cache here ({CACHE_PROBLEM}); compiling without it (set "
+                "NUMBA_CACHE_DIR to a writable folder to keep the compiled code)",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            _COMPILED = _jit_all(cache=False)
+    return _COMPILED
+
+
+def _dispatchers():
+    g = globals()
+    yield from (g[n] for n in (*_HELPERS, *_INNER) if hasattr(g[n], "_cache"))
+    if _COMPILED is not None:
+        yield from vars(_COMPILED).values()
+
+
+def call(fn, *args):
+    """``fn(*args)`` for a compiled entry point; if numba's disk cache turns out corrupt (a half-written or
+    foreign index: an unpickling error when numba loads it), the caches are emptied and ``fn`` recompiled."""
+    try:
+        return fn(*args)
+    except (pickle.UnpicklingError, EOFError) as e:
+        for d in {fn, *_dispatchers()}:
+            if hasattr(d, "_cache"):
+                d._cache.flush()  # an empty index: numba compiles anew and writes a sound one
+        warnings.warn(f"nss_gym: numba's cache was unreadable ({type(e).__name__}); recompiled", RuntimeWarning,
+                      stacklevel=2)  # fmt: skip
+        return fn(*args)
+
+
+def __getattr__(name):  # kernel.env_step_serial and the others: compiled when first asked for
+    if name in _ENTRY:
+        return getattr(compiled(), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 #: Batches at least this large use the multi-threaded kernel (below it, threading costs more than it gives).
 PARALLEL_FROM = 64

@@ -325,7 +325,7 @@ def simulate(
     if controller is None and backend != "numpy" and plant.params.substeps == 1 and plant.batch.seat is None:
         from . import kernel
 
-        if kernel.HAVE_NUMBA:
+        if kernel.jit_enabled() or (backend == "numba" and kernel.HAVE_NUMBA):
             return _simulate_kernel(road, road_index, p0, x, plant, progress)
         if backend == "numba":
             raise ValueError("backend='numba' needs numba installed (pip install numba)")
@@ -362,10 +362,12 @@ def _simulate_kernel(road, road_index, p0, x, plant: Plant, progress) -> dict:
     n, n_t = plant.batch.n, road.shape[1]
     rec = {k: np.empty((n, n_t), dtype=bool if k == "end_stop" else float) for k in RECORD}
     packed = kernel.pack(plant)
-    fn = kernel.simulate_parallel if n >= 2 else kernel.simulate_serial
-    fn(x, np.ascontiguousarray(road), road_index, p0, plant.params.fs_hz, np.asarray(plant.batch.ps0_pa, float),
-       np.asarray(plant.batch.mass_kg, float), np.asarray(plant.batch.nss, bool), *packed,
-       rec["zs_m"], rec["zs_dot_m_s"], rec["seat_acc_m_s2"], rec["floor_acc_m_s2"], rec["end_stop"])  # fmt: skip
+    k = kernel.compiled()
+    fn = k.simulate_parallel if n >= 2 else k.simulate_serial
+    kernel.call(fn, x, np.ascontiguousarray(road), road_index, p0, plant.params.fs_hz,
+                np.asarray(plant.batch.ps0_pa, float), np.asarray(plant.batch.mass_kg, float),
+                np.asarray(plant.batch.nss, bool), *packed, rec["zs_m"], rec["zs_dot_m_s"], rec["seat_acc_m_s2"],
+                rec["floor_acc_m_s2"], rec["end_stop"])  # fmt: skip
     if progress is not None:
         progress(n_t)
     rec["pla_pressure_pa"] = np.repeat(p0[:, None], n_t, axis=1)

@@ -271,7 +271,7 @@ class EnvConfig:
             real("guard_shock_m_s2", self.guard_shock_m_s2, 0.0, 100.0, unit="m/s^2", lo_open=True),
         )
         choice("backend", self.backend, ("auto", "numba", "numpy"))
-        if self.backend == "numba" and not kernel.HAVE_NUMBA:
+        if self.backend == "numba" and not kernel.HAVE_NUMBA:  # (NUMBA_DISABLE_JIT: it runs, as Python)
             raise ValueError("backend='numba' needs numba installed (pip install numba)")
         if self.plant.substeps != 1:
             raise ValueError(
@@ -413,7 +413,7 @@ class SeatCore:
                 replace(cfg, reward_baseline="none", peak_penalty=0.0, sensor_noise=False, guard=False),
                 eager_optimum=True,
             )
-        self.use_kernel = cfg.backend == "numba" or (cfg.backend == "auto" and kernel.HAVE_NUMBA)
+        self.use_kernel = cfg.backend == "numba" or (cfg.backend == "auto" and kernel.jit_enabled())
         self._packed = kernel.pack(self.plant)
         lim = iso.end_stop.travel_limit_m
         cfg_values = {
@@ -440,7 +440,8 @@ class SeatCore:
                 self._obs_lo,
                 self._obs_hi,
             )
-            fn = kernel.env_step_parallel if self.n >= kernel.PARALLEL_FROM else kernel.env_step_serial
+            k = kernel.compiled()
+            fn = k.env_step_parallel if self.n >= kernel.PARALLEL_FROM else k.env_step_serial
             fixed = (self.x, self.roads, self.steps, self.filter.state, self._plant_values, self._sensors, self._trace,
                      self._recorded, consts)  # fmt: skip
             self._kernel_call = (fn, fixed)
@@ -753,7 +754,7 @@ class SeatCore:
             obs = np.empty(self._obs_shape, dtype=np.float32)
             out = np.empty(self._out_shape)
             fn, fixed = self._kernel_call
-            if fn(a, act, noise, twin, self._trace_pos, self.record, obs, out, *fixed):
+            if kernel.call(fn, a, act, noise, twin, self._trace_pos, self.record, obs, out, *fixed):
                 self._check_step(a, act)  # raises the error the kernel found, before anything moved
         else:
             self._check_step(a, act)
