@@ -121,7 +121,7 @@ class PreviewMPC(Policy):
             guard=False,
             episode_s=max(6.0, 2.0 * self.horizon_s),
         )
-        self.planner = SeatCore(core.n * self.samples, cfg)
+        self.planner = SeatCore(core.n * self.samples, cfg, road_window=None)  # whole roads: the stretch ahead
         self.reset()
 
     def reset(self) -> None:

@@ -158,12 +158,13 @@ N_SEAT = 27  #: seat scalars in :func:`pack`'s last array
 #: Per-plant values of ``env_step`` (rows of its ``plant`` array); rows 7-9 are the plant's seat parameters
 #: (:func:`nss_gym.params.with_seat`: an ensemble member's), which override the seat scalars' (c[5], c[15], c[12]);
 #: then the valve's first-order lag per plant sample, 1 - exp(-dt / tau) (the episode's valve); the last two are the
-#: episode's peak |z_p''| so far and its excess over the passive twin's, max(peak - twin's peak, 0) [m/s^2].
+#: episode's peak |z_p''| so far and its excess over the passive twin's, max(peak - twin's peak, 0) [m/s^2]; then
+#: the road sample (of the episode) that row 0 of the plant's road window holds (a whole number, as a float).
 PLANT_ROWS = ("mass_kg", "ps0_pa", "p_opt_pa", "a_ref_m_s2", "pla_pressure_pa", "aw_m_s2", "nss",
               "seat_damping_n_per_m", "guide_friction_n", "pla_friction_area_m2", "valve_alpha", "episode_peak_m_s2",
-              "peak_excess_m_s2")  # fmt: skip
+              "peak_excess_m_s2", "road_base")  # fmt: skip
 (P_MASS, P_PS0, P_OPT, P_AREF, P_PRESSURE, P_AW, P_NSS, P_EPS_S, P_GUIDE, P_EPS_2, P_ALPHA, P_PEAK,
- P_EXCESS) = range(len(PLANT_ROWS))  # fmt: skip
+ P_EXCESS, P_BASE) = range(len(PLANT_ROWS))  # fmt: skip
 SEAT_ROWS = slice(P_EPS_S, P_EPS_2 + 1)  #: the plant rows of the seat parameters (as sim.Batch.seat)
 
 
@@ -385,7 +386,8 @@ def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roa
     ci[5] = plant[P_EPS_S, i] * c[13]
     ci[12] = plant[P_EPS_2, i]
     ci[15] = plant[P_GUIDE, i]
-    sq, peak, contact, y = _env_plant(i, x, roads, steps[i] * n_sub, n_sub, plant[P_PRESSURE], p, sos, fst, m, ps0, nss,
+    k0 = steps[i] * n_sub - int(plant[P_BASE, i])  # the step's first road sample, in the plant's road window
+    sq, peak, contact, y = _env_plant(i, x, roads, k0, n_sub, plant[P_PRESSURE], p, sos, fst, m, ps0, nss,
                                       gt, gf, gs, jb, ci, plant[P_ALPHA, i], rec, record, out4)  # fmt: skip
     plant[P_AW, i] = y
     steps[i] += 1

@@ -213,3 +213,151 @@ def bump_road(
     front = bump_elevation(v * (t - lead_s), form=form)
     rear = bump_elevation(v * (t - lead_s) - wheelbase_m, form=form)
     return np.stack([front, front, rear, rear], axis=-1)
+
+
+#: Samples of a track a :class:`RoadStream` regenerates at a time (a divisor of :data:`NOISE_BLOCK`).
+PIECE = 512
+
+
+class RoadStream:
+    """The wheel inputs of :func:`random_road` (plus an Eq 17 bump), produced a window at a time as a plant
+    drives, equal sample for sample to the whole road of the same seed, without holding the road.
+
+    ``take(a, b)`` returns wheel inputs [a, b) (b <= ``n_samples``), shape (b - a, 4) [m]; successive calls must
+    not go back (``a`` never below the last call's). How: the profile noise is drawn in blocks of
+    :data:`NOISE_BLOCK` samples per track (:func:`_white_noise`) and the integrators are causal, so when the
+    stream first reaches a block it draws it once, keeping the generator's state and the integrators' state
+    at the start of every :data:`PIECE` samples of each track; a piece is then regenerated from them when a
+    window needs it. Memory per plant is those states (a few kB), whatever the road's length;
+    ``cache_blocks`` keeps the block's tracks too (64 kB a plant), so that a window costs no regeneration.
+    ``flat``: no roughness (the generator is not used). ``bump_at_s``: the front wheels meet the bump then
+    (:func:`bump_road`).
+    """
+
+    def __init__(
+        self,
+        road_class: str,
+        speed_kmh: float,
+        n_samples: int,
+        fs_hz: float,
+        wheelbase_m: float,
+        rng: np.random.Generator,
+        *,
+        constants: SayersConstants | None = None,
+        flat: bool = False,
+        bump_at_s: float | None = None,
+        bump_form: str = "literal",
+        cache_blocks: bool = False,
+    ):
+        check_class(road_class)
+        self.v = check_speed(speed_kmh) / 3.6
+        self.fs, self.wheelbase, self.n_samples = float(fs_hz), float(wheelbase_m), int(n_samples)
+        self.dx = self.v / self.fs
+        c = constants if constants is not None else iso8608_constants(road_class)
+        used = [] if flat else [(n, s) for n, s in (("e", c.elevation), ("s", c.slope), ("a", c.acceleration)) if s > 0]
+        #: per noise: its scale sqrt(S / (2 dx)) and its integrators (0: elevation, 1: slope, 2: acceleration)
+        self.noises = [(np.sqrt(s / (2 * self.dx)), {"e": 0, "s": 1, "a": 2}[n]) for n, s in used]
+        self.rng = rng
+        self.bump_at_s, self.bump_form = bump_at_s, bump_form
+        self.cache_blocks = bool(cache_blocks)
+        #: the next block to draw, and the generator's and the integrators' state (noise, track, stage) at its start
+        self.next_block = 0
+        self.next_state = rng.bit_generator.state
+        self.next_zi = [np.zeros((k, 2, 1)) for _, k in self.noises]
+        #: drawn blocks still needed: block -> (piece states [noise][track][piece], piece zi, tracks or None)
+        self.blocks: dict[int, tuple] = {}
+        self.last_a = 0
+
+    def _filter(self, u: np.ndarray, scale: float, zi: np.ndarray) -> tuple[np.ndarray, list]:
+        """One noise's contribution to both tracks (2 x n): its scaled white noise ``u`` through its integrators
+        (_leaky_integral's, from states ``zi`` (stages x 2 x 1)); also each stage's output, whose sample j is the
+        stage's state before sample j (b0 = 0: y[j] = z[j - 1] exactly), and the states after the last sample."""
+        from scipy.signal import lfilter
+
+        w = u * scale
+        a = np.exp(-2.0 * np.pi * DRIFT_CUTOFF * self.dx)
+        stages, zf = [], []
+        for q in range(zi.shape[0]):
+            stages.append(w)
+            w, z = lfilter([0.0, self.dx], [1.0, -a], w, axis=-1, zi=zi[q])
+            stages[-1] = w
+            zf.append(z)
+        return w, stages, zf
+
+    def _draw_block(self) -> None:
+        """Draw the next block once, keeping the generator's state at each piece's start per track, and each
+        integrator's state there (and the block's tracks, if caching)."""
+        b, rng = self.next_block, self.rng
+        rng.bit_generator.state = self.next_state
+        n_pieces = NOISE_BLOCK // PIECE
+        kept, tracks = [], np.zeros((2, NOISE_BLOCK))
+        for k, (scale, _) in enumerate(self.noises):
+            states = [[None] * n_pieces for _ in range(2)]
+            if self.cache_blocks:  # the tracks are kept: no piece will be regenerated, no state is needed
+                u = rng.standard_normal((2, NOISE_BLOCK))  # _white_noise's order: track 0's block, then track 1's
+            else:
+                u = np.empty((2, NOISE_BLOCK))
+                for t in range(2):
+                    for p in range(n_pieces):
+                        states[t][p] = rng.bit_generator.state
+                        u[t, p * PIECE : (p + 1) * PIECE] = rng.standard_normal(PIECE)
+            zi = self.next_zi[k]
+            w, stages, zf = self._filter(u, scale, zi)
+            starts = [np.concatenate([zi[q][:, :, None], y[:, PIECE::PIECE, None]], axis=1) for q, y in
+                      enumerate(stages)]  # fmt: skip
+            kept.append((states, np.stack(starts) if starts else np.zeros((0, 2, n_pieces, 1))))
+            self.next_zi[k] = np.stack(zf) if zf else zi
+            tracks += w
+        self.blocks[b] = (kept, tracks if self.cache_blocks else None)
+        self.next_block, self.next_state = b + 1, rng.bit_generator.state
+
+    def _run(self, b: int, p0: int, p1: int) -> np.ndarray:
+        """Pieces p0 .. p1 of block ``b``, both tracks (2 x (p1 - p0) PIECE), regenerated from the kept states."""
+        kept, tracks = self.blocks[b]
+        if tracks is not None:
+            return tracks[:, p0 * PIECE : p1 * PIECE]
+        z = np.zeros((2, (p1 - p0) * PIECE))
+        u = np.empty_like(z)
+        for (scale, _), (states, starts) in zip(self.noises, kept, strict=True):
+            for t in range(2):
+                self.rng.bit_generator.state = states[t][p0]
+                u[t] = self.rng.standard_normal(u.shape[1])
+            z += self._filter(u, scale, starts[:, :, p0])[0]
+        return z
+
+    def _tracks(self, j0: int, j1: int) -> np.ndarray:
+        """Track samples [j0, j1) (2, j1 - j0); blocks before j0's are let go (no later call goes back)."""
+        if not self.noises:
+            return np.zeros((2, j1 - j0))
+        for b in [b for b in self.blocks if b < j0 // NOISE_BLOCK]:
+            del self.blocks[b]
+        while self.next_block * NOISE_BLOCK < j1:
+            self._draw_block()
+        per = NOISE_BLOCK // PIECE
+        q0, q1 = j0 // PIECE, -(-j1 // PIECE)
+        runs = []
+        for b in range(q0 // per, (q1 - 1) // per + 1):  # the pieces needed, one run per block
+            runs.append(self._run(b, max(q0 - b * per, 0), min(q1 - b * per, per)))
+        z = np.concatenate(runs, axis=1) if len(runs) > 1 else runs[0]
+        return z[:, j0 - q0 * PIECE : j1 - q0 * PIECE]
+
+    def take(self, a: int, b: int) -> np.ndarray:
+        """Wheel inputs [a, b) (b - a, 4) [m], order fl, fr, rl, rr: random_road's (plus the bump) exactly."""
+        if not (self.last_a <= a < b <= self.n_samples):
+            raise ValueError(f"take needs {self.last_a} <= a < b <= {self.n_samples}, got {a}, {b}")
+        self.last_a = a
+        dx = self.dx
+        j1 = b + int(np.ceil(self.wheelbase / dx)) + 2  # the front wheels' look-ahead
+        tracks = self._tracks(a, j1)
+        x = np.arange(a, b) * dx
+        grid = np.arange(a, j1) * dx
+        out = np.empty((b - a, 4))
+        out[:, 0] = np.interp(x + self.wheelbase, grid, tracks[0])
+        out[:, 1] = np.interp(x + self.wheelbase, grid, tracks[1])
+        out[:, 2:] = tracks[:, : b - a].T
+        if self.bump_at_s is not None:
+            t = np.arange(a, b) / self.fs
+            front = bump_elevation(self.v * (t - self.bump_at_s), form=self.bump_form)
+            rear = bump_elevation(self.v * (t - self.bump_at_s) - self.wheelbase, form=self.bump_form)
+            out = out + np.stack([front, front, rear, rear], axis=-1)
+        return out

@@ -241,3 +241,23 @@ def test_num_envs_must_be_a_positive_integer(n):
 def test_numpy_integers_are_accepted_as_num_envs():
     assert NSSSeatVectorEnv(np.int64(2), **SHORT).num_envs == 2
     assert NSSSeatSB3VecEnv(np.int32(3), **SHORT).num_envs == 3
+
+
+# -- 11. memory ----------------------------------------------------------------------------------------------------
+
+
+def test_the_memory_a_batch_needs_is_checked_before_it_is_allocated(monkeypatch):
+    """The road is generated as the plants drive, so a plant's memory does not grow with episode_s; a batch the
+    machine cannot hold is refused up front, naming num_envs, instead of meeting the OOM killer."""
+    from nss_gym.envs import core
+
+    short, long = core.check_memory(1024, core.ROAD_WINDOW, twin=True), None
+    long = NSSSeatVectorEnv(2, episode_s=600.0).core.roads.nbytes
+    assert long == 2 * core.ROAD_WINDOW * 4 * 8  # a 600 s episode holds a window, not 600,001 samples
+    assert short < 100 * 2**20  # 1024 plants' windows and state: under 100 MB
+    monkeypatch.setattr(core, "available_memory_bytes", lambda: 64 * 2**20)
+    with pytest.raises(ValueError, match=r"num_envs=4096 needs about \d+ MB, more than the 64 MB"):
+        NSSSeatVectorEnv(4096, **SHORT)
+    with pytest.raises(ValueError, match="num_envs=4096 needs"):
+        NSSSeatSB3VecEnv(4096, **SHORT)
+    NSSSeatVectorEnv(64, **SHORT)  # what fits is made

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import eval as nss_eval
-from nss_gym.envs.core import EnvConfig, SeatCore
+from nss_gym.envs.core import ROAD_WINDOW, EnvConfig, SeatCore
 from nss_gym.kernel import HAVE_NUMBA
 
 BACKENDS = ["numpy"] + (["numba"] if HAVE_NUMBA else [])
@@ -26,8 +26,8 @@ CLONE_CFG = dict(
 )
 
 
-def _core(n, backend, seed0=0, **kw):
-    core = SeatCore(n, EnvConfig(backend=backend, **{**CLONE_CFG, **kw}))
+def _core(n, backend, seed0=0, road_window=ROAD_WINDOW, **kw):
+    core = SeatCore(n, EnvConfig(backend=backend, **{**CLONE_CFG, **kw}), road_window=road_window)
     for i in range(n):
         core.rngs[i] = np.random.default_rng(seed0 + i)
     core.reset_plants(np.arange(n))
@@ -40,7 +40,8 @@ def test_a_cloned_row_steps_bit_identically_to_its_source(backend):
     rng = np.random.default_rng(7)
     for _ in range(37):
         src.step(rng.uniform(-1, 1, 3))
-    dst = _core(4, backend, seed0=100)  # other scenarios, roads, members and valves in every row
+    # other scenarios, roads, members and valves in every row; the whole road ahead, while src moves on in windows
+    dst = _core(4, backend, seed0=100, road_window=None)
     dst.clone_from(src, 1, [0, 2])
     np.testing.assert_array_equal(dst.observe()[[0, 2]], src.observe()[[1, 1]])
     for k in range(60):
@@ -58,7 +59,9 @@ def test_a_cloned_row_steps_bit_identically_to_its_source(backend):
 
 def test_clone_copies_only_the_road_asked_for_and_holds_the_last_sample_past_the_end():
     src = _core(1, "numpy", bump_probability=1.0)
-    dst = _core(2, "numpy", seed0=5)
+    dst = _core(2, "numpy", seed0=5, road_window=None)
+    with pytest.raises(ValueError, match="whole road"):
+        _core(1, "numpy").clone_from(src, 0, [0])  # a core of road windows cannot take a whole road
     before = dst.roads[0].copy()
     m = src.cfg.samples_per_step
     dst.clone_from(src, 0, [0], steps_ahead=10)
@@ -66,7 +69,7 @@ def test_clone_copies_only_the_road_asked_for_and_holds_the_last_sample_past_the
     np.testing.assert_array_equal(dst.roads[0, 10 * m + 1 :], before[10 * m + 1 :])  # left as it was
     src.steps[0] = src.cfg.max_episode_steps - 5  # 5 steps from the end of src's road
     dst.clone_from(src, 0, [1])
-    tail = src.roads[0, -(5 * m + 1) :]
+    tail = src.make_road(src.scenario[0])[-(5 * m + 1) :]
     np.testing.assert_array_equal(dst.roads[1, : tail.shape[0]], tail)
     assert np.all(dst.roads[1, tail.shape[0] :] == tail[-1])
     assert dst.steps[1] == 0
@@ -133,7 +136,7 @@ def test_preview_limits_what_the_planner_knows_of_the_road():
     k0 = 20 * m
     for i in range(2):
         rows = slice(4 * i, 4 * i + 4)
-        truth = src.roads[i, k0 : k0 + 50 * m + 1]
+        truth = src.make_road(src.scenario[i])[k0 : k0 + 50 * m + 1]
         seen = mpc.planner.roads[rows, : 50 * m + 1]
         front = int(0.1 * fs)
         rear = int(0.1 * fs + src.cfg.plant.car.wheelbase_m / (src.scenario[i]["speed_kmh"] / 3.6) * fs)

@@ -79,3 +79,23 @@ def test_a_shorter_road_is_the_prefix_of_a_longer_one_with_the_same_seed(road_cl
     np.testing.assert_array_equal(short, long[: short.shape[0]])
     other = road.random_road(road_class, speed_kmh, 60.0, 1000.0, 2.559, np.random.default_rng((2020, 3, 1)))
     assert not np.allclose(other, short)
+
+
+@pytest.mark.parametrize(("road_class", "speed_kmh", "bump_at_s"), [("A", 120.0, None), ("D", 60.0, 3.3),
+                                                                     ("H", 20.0, None), ("C", 200.0, 0.5)])  # fmt: skip
+def test_a_road_stream_is_the_whole_road_taken_in_pieces(road_class, speed_kmh, bump_at_s):
+    """RoadStream, taken in windows of random sizes, gives random_road (plus the bump) bit for bit."""
+    n = 20001
+    full = road.random_road(road_class, speed_kmh, 20.0, 1000.0, 2.6, np.random.default_rng(7))
+    if bump_at_s is not None:
+        full = full + road.bump_road(speed_kmh, 20.0, 1000.0, 2.6, lead_s=bump_at_s)
+    stream = road.RoadStream(road_class, speed_kmh, n, 1000.0, 2.6, np.random.default_rng(7), bump_at_s=bump_at_s)
+    sizes = np.random.default_rng(1)
+    parts, a = [], 0
+    while a < n:
+        b = min(n, a + int(sizes.integers(1, 3000)))
+        parts.append(stream.take(a, b))
+        a = b
+    np.testing.assert_array_equal(np.concatenate(parts), full[:n])
+    with pytest.raises(ValueError, match="take needs"):
+        stream.take(0, 10)  # a stream does not go back

@@ -70,6 +70,17 @@ OPTION_KEYS = (
     "road_class", "speed_kmh", "mass_kg", "bump", "road_seed", "bump_at_s", "flat_road", "plant_index",
     "valve_time_constant_s",
 )  # fmt: skip
+#: Road samples each plant keeps (its road window) [samples]: the road is generated as the plant drives
+#: (:class:`nss_gym.road.RoadStream`), a window at a time, so memory per plant is bounded whatever ``episode_s``
+#: (1024 samples x 4 wheels: 32 kB). Chosen: ~1 s of road, refilled every ~50 control steps.
+ROAD_WINDOW = 1024
+#: Cores of at most this many plants keep each plant's current noise block of road (64 kB a plant), so that
+#: moving a window regenerates nothing; larger ones regenerate the pieces a window needs (chosen: 64 plants
+#: keep 4 MB; 1024 would keep 64 MB).
+CACHE_BLOCKS_UP_TO = 64
+#: Memory a plant takes besides its road window [bytes] (state, filter, sensors, trace, per-plant values),
+#: for the estimate a core checks before it allocates (measured: ~6 kB; rounded up).
+PLANT_OVERHEAD_BYTES = 16_000
 #: Longest valve time constant the env takes [s] (a valve this slow no longer follows a 0.5 Hz seat motion).
 MAX_VALVE_TIME_CONSTANT_S = 2.0
 #: What ``plant`` names: the nominal calibrated plant, or a member of the plausible-plant ensemble per episode.
@@ -122,6 +133,32 @@ def seed_value(name: str, value):
         return tuple(int(x) for x in value)
     what = "an integer >= 0 or a sequence of them" if name == "road_seed" else "None or an integer >= 0"
     raise ValueError(f"{name} must be {what}, got {value!r}")
+
+
+def available_memory_bytes() -> int | None:
+    """What the machine can still give a process [bytes] (Linux's MemAvailable), or None where unknown."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def check_memory(n: int, road_len: int, *, twin: bool) -> int:
+    """The memory [bytes] a core of ``n`` plants with road windows of ``road_len`` samples will take (a twin
+    shares the windows, its state doubles the rest); ValueError, before anything is allocated, if it is more
+    than the machine has available."""
+    need = n * (road_len * 4 * 8 + PLANT_OVERHEAD_BYTES * (2 if twin else 1))
+    avail = available_memory_bytes()
+    if avail is not None and need > avail:
+        raise ValueError(
+            f"num_envs={n} needs about {need / 2**20:.0f} MB, more than the {avail / 2**20:.0f} MB this machine has "
+            "available: use fewer envs or shorter episodes"
+        )
+    return need
 
 
 def check_num_envs(num_envs) -> int:
@@ -367,8 +404,14 @@ class SeatCore:
     in one call.
     """
 
-    def __init__(self, n: int, cfg: EnvConfig, *, eager_optimum: bool = False):
+    def __init__(
+        self, n: int, cfg: EnvConfig, *, eager_optimum: bool = False, road_window: int | None = ROAD_WINDOW, _roads=None
+    ):
         self.n, self.cfg = int(n), cfg
+        n_samples = cfg.max_episode_steps * cfg.samples_per_step + 1
+        #: samples of road each plant holds: the episode's, or a window of it refilled as the plant drives
+        self.road_len = n_samples if road_window is None else min(n_samples, max(int(road_window), 64))
+        check_memory(self.n, self.road_len, twin=cfg.reward_baseline == "passive")
         p = cfg.plant
         iso = p.isolator
         self.pa = iso.ambient_pressure_pa
@@ -390,8 +433,13 @@ class SeatCore:
         self._p_opt_stale = np.zeros(self.n, dtype=bool)
         self._eager_optimum = eager_optimum or cfg.action_mode == "residual"
         self.a_ref[:] = cfg.reward_reference_m_s2  # the reward's a_ref per plant [m/s^2]
-        self.n_samples = cfg.max_episode_steps * cfg.samples_per_step + 1
-        self.roads = np.zeros((self.n, self.n_samples, 4))
+        self.n_samples = n_samples
+        #: each plant's road window (N x road_len x 4) [m]: samples road_base .. road_base + road_len of its episode
+        self.roads = np.zeros((self.n, self.road_len, 4)) if _roads is None else _roads
+        self.streams: list[road.RoadStream | None] = [None] * self.n
+        #: the control step at which each plant's window must move on (never, for a core holding whole roads)
+        self._refill_at = np.full(self.n, np.iinfo(np.int64).max)
+        self._calm = 0  # calls of _move_windows left before it must look (each moves a plant one step at most)
         self.x = np.zeros((self.n, 16))
         self.pressure[:] = self.pa  # [Pa abs]
         self.filter = comfort.StreamingFilter(self.n, p.fs_hz)
@@ -408,10 +456,12 @@ class SeatCore:
         if cfg.reward_baseline == "passive":
             from dataclasses import replace
 
-            self.twin = SeatCore(
+            self.twin = SeatCore(  # on the same road windows (the same array): this core moves them for both
                 self.n,
                 replace(cfg, reward_baseline="none", peak_penalty=0.0, sensor_noise=False, guard=False),
                 eager_optimum=True,
+                road_window=road_window,
+                _roads=self.roads,
             )
         self.use_kernel = cfg.backend == "numba" or (cfg.backend == "auto" and kernel.jit_enabled())
         self._packed = kernel.pack(self.plant)
@@ -447,7 +497,7 @@ class SeatCore:
             self._kernel_call = (fn, fixed)
 
     _VIEWS = ("mass", "ps0", "_p_opt", "a_ref", "pressure", "aw", "seat", "valve_alpha", "episode_peak", "peak_excess",
-              "samples", "plant")  # fmt: skip
+              "road_base", "samples", "plant")  # fmt: skip
 
     def _link_views(self) -> None:
         """The per-plant attributes as views of the arrays the kernel reads, and the plant over them (at
@@ -459,6 +509,8 @@ class SeatCore:
         self.valve_alpha = self._plant_values[kernel.P_ALPHA]
         #: each plant's peak |z_p''| of the episode so far, and its excess over the passive twin's [m/s^2]
         self.episode_peak, self.peak_excess = self._plant_values[kernel.P_PEAK], self._plant_values[kernel.P_EXCESS]
+        #: the episode's road sample in row 0 of each plant's road window
+        self.road_base = self._plant_values[kernel.P_BASE]
         self.samples = {"seat_acc_m_s2": self._recorded[0], "aw_m_s2": self._recorded[1]}
         nss = np.ones(self.n, dtype=bool)
         batch = Batch(self.mass, nss, self.ps0, seat=self.seat)
@@ -518,17 +570,20 @@ class SeatCore:
             "flat_road": bool(options.get("flat_road", False)),
         }
 
-    def make_road(self, sc: dict) -> np.ndarray:
+    def road_stream(self, sc: dict) -> road.RoadStream:
+        """Scenario ``sc``'s road as a stream: the ISO 8608 profile of its seed (or flat), plus its bump."""
         cfg, p = self.cfg, self.cfg.plant
         c = sc["road_class"]
         consts = road.iso8608_constants(c, {**road.PAPER_ROAD_SCALE, **(cfg.road_scale or {})}.get(c, 1.0))
-        rng = np.random.default_rng(sc["road_seed"])
-        z = road.random_road(c, sc["speed_kmh"], cfg.episode_s, p.fs_hz, p.car.wheelbase_m, rng, constants=consts)
-        if sc["flat_road"]:
-            z = np.zeros_like(z)
-        if sc["bump"]:
-            z = z + road.bump_road(sc["speed_kmh"], cfg.episode_s, p.fs_hz, p.car.wheelbase_m, lead_s=sc["bump_at_s"])
-        return z[: self.n_samples]
+        return road.RoadStream(
+            c, sc["speed_kmh"], self.n_samples, p.fs_hz, p.car.wheelbase_m, np.random.default_rng(sc["road_seed"]),
+            constants=consts, flat=sc["flat_road"], bump_at_s=sc["bump_at_s"] if sc["bump"] else None,
+            cache_blocks=self.n <= CACHE_BLOCKS_UP_TO,
+        )  # fmt: skip
+
+    def make_road(self, sc: dict) -> np.ndarray:
+        """Scenario ``sc``'s whole road (n_samples x 4) [m] at once (what the plants' windows hold, piece by piece)."""
+        return self.road_stream(sc).take(0, self.n_samples)
 
     def reset_plants(self, idx, options: dict | None = None) -> None:
         """Reset plants ``idx`` (array of indices), drawing from their own generators, and take their first
@@ -540,7 +595,7 @@ class SeatCore:
             if rng is None:
                 raise RuntimeError("seed the plant's generator before resetting it")
             sc = self.draw_scenario(rng, opts)
-            self._start(i, sc, self.make_road(sc))
+            self._start(i, sc, self.road_stream(sc))
         self._started(idx)
         if self.twin is not None:  # the passive twin starts the same episode on the same road
             self.twin.start_like(self, idx)
@@ -549,11 +604,12 @@ class SeatCore:
         """Start plants ``idx`` on ``other``'s scenarios and roads (the passive twin of ``reward_baseline``)."""
         idx = np.atleast_1d(idx)
         for i in idx:
-            self._start(i, other.scenario[i], other.roads[i])
+            self._start(i, other.scenario[i], None)  # the road windows are other's (shared), which it moves
         self._started(idx)
 
-    def _start(self, i: int, sc: dict, road_i: np.ndarray) -> None:
-        """Plant ``i`` at rest at the start of scenario ``sc`` on road ``road_i`` (then :meth:`_started`)."""
+    def _start(self, i: int, sc: dict, stream: road.RoadStream | None) -> None:
+        """Plant ``i`` at rest at the start of scenario ``sc`` on the road of ``stream`` (None: the window is in
+        place already, a twin's), then :meth:`_started`."""
         iso = self.cfg.plant.isolator
         self.scenario[i] = sc
         member = sc.get("plant_index")
@@ -567,7 +623,13 @@ class SeatCore:
             self._p_opt_stale[i] = True
         if self.cfg.reward_per_road:
             self.a_ref[i] = ROAD_REFERENCE_M_S2[sc["road_class"]]
-        self.roads[i] = road_i
+        self.road_base[i] = 0.0
+        self._calm = 0
+        self.streams[i] = stream
+        if stream is not None:
+            self.roads[i] = stream.take(0, self.road_len)
+            if self.road_len < self.n_samples:
+                self._refill_at[i] = self._refill_step(0)
         self.x[i] = static_state(self.roads[i, :1], self.plant.car)[0]  # at rest on the road under it
         self.pressure[i] = self.pa  # the PLAs start vented; the valve fills them
         self.steps[i] = 0
@@ -625,9 +687,56 @@ class SeatCore:
         shock = np.abs(floor) > cfg.guard_shock_m_s2
         return np.where(shock, self.p_opt, p), outward | shock
 
+    # --- road windows --------------------------------------------------------------------
+    def _refill_step(self, base: int) -> int:
+        """The first control step whose samples (k0 .. k0 + samples_per_step) a window at ``base`` lacks."""
+        m = self.cfg.samples_per_step
+        return (base + self.road_len - 1 - m) // m + 1
+
+    def _move_windows(self) -> None:
+        """Move on the road windows of the plants about to leave them (idle ones too: the numpy reference steps
+        every row and restores the idle), so that the window starts a sample before the step's first (the
+        sensors read the one behind); the rest is generated by the plant's stream."""
+        if self._calm > 0:  # no plant can reach its window's end within this many more steps (one a call at most)
+            self._calm -= 1
+            return
+        due = np.flatnonzero((self.steps >= self._refill_at) & (self.steps < self.cfg.max_episode_steps))
+        m, L = self.cfg.samples_per_step, self.road_len
+        for i in due:
+            old, new = int(self.road_base[i]), int(self.steps[i]) * m - 1
+            keep = L - (new - old)
+            self.roads[i, :keep] = self.roads[i, new - old :]
+            end = min(new + L, self.n_samples)
+            self.roads[i, keep : end - new] = self.streams[i].take(old + L, end)
+            self.roads[i, end - new :] = self.roads[i, end - new - 1]  # past the episode's end: never read
+            self.road_base[i] = new
+            if self.twin is not None:
+                self.twin.road_base[i] = new
+            self._refill_at[i] = self._refill_step(new) if end < self.n_samples else np.iinfo(np.int64).max
+        self._calm = int(np.min(self._refill_at - self.steps)) - 1 if self.road_len < self.n_samples else 2**62
+
+    def road_ahead(self, i: int, k0: int, n: int) -> np.ndarray:
+        """Plant ``i``'s road samples k0 .. k0 + n of its episode (fewer past its end): from its window, and past
+        the window from a copy of its stream (left as it was). ValueError for samples the window has left behind."""
+        base, end = int(self.road_base[i]), min(k0 + n, self.n_samples)
+        if k0 < base:
+            raise ValueError(f"sample {k0} is behind plant {i}'s road window [{base}, {base + self.road_len})")
+        inside = self.roads[i, k0 - base : max(min(end, base + self.road_len) - base, 0)]
+        if end <= base + self.road_len:
+            return inside
+        rest = copy.deepcopy(self.streams[i]).take(max(k0, base + self.road_len), end)
+        return np.concatenate([inside, rest]) if inside.size else rest
+
     # --- state copies (model-predictive control) -------------------------------------
     def clone_from(
-        self, src: SeatCore, src_row: int, rows, *, steps_ahead: int | None = None, generators: bool = True
+        self,
+        src: SeatCore,
+        src_row: int,
+        rows,
+        *,
+        steps_ahead: int | None = None,
+        generators: bool = True,
+        _road: bool = True,
     ) -> None:
         """Put plant ``src_row`` of core ``src``, as it stands, into this core's plants ``rows``: its plant state,
         valve (pressure and lag), Wk filter, passenger, seat parameters, last observation, generator and the road
@@ -666,10 +775,18 @@ class SeatCore:
         self.x[rows] = src.x[i]
         self.filter.state[:, :, rows] = src.filter.state[:, :, i : i + 1]
         self._sensors[rows] = src._sensors[i]
-        k0 = int(src.steps[i]) * src.cfg.samples_per_step
-        ahead = src.roads[i, k0 : k0 + n_road]
-        self.roads[rows, : ahead.shape[0]] = ahead
-        self.roads[rows, ahead.shape[0] : n_road] = ahead[-1]
+        if n_road > self.road_len:
+            raise ValueError(f"clone_from needs a core holding its whole road (road_window=None): {n_road} samples")
+        if _road:  # (a twin's road is its core's, copied there)
+            k0 = int(src.steps[i]) * src.cfg.samples_per_step
+            ahead = src.road_ahead(i, k0, n_road)
+            self.roads[rows, : ahead.shape[0]] = ahead
+            self.roads[rows, ahead.shape[0] : n_road] = ahead[-1]
+        self.road_base[rows] = 0.0
+        self._calm = 0
+        self._refill_at[rows] = np.iinfo(np.int64).max
+        for r in rows:
+            self.streams[r] = None
         self.steps[rows] = 0
         self._trace[rows] = 0.0
         for r in rows:
@@ -677,7 +794,7 @@ class SeatCore:
             if generators:
                 self.rngs[r] = None if src.rngs[i] is None else copy.deepcopy(src.rngs[i])
         if self.twin is not None:
-            self.twin.clone_from(src.twin, i, rows, steps_ahead=steps_ahead, generators=generators)
+            self.twin.clone_from(src.twin, i, rows, steps_ahead=steps_ahead, generators=generators, _road=False)
 
     def _check_rows(self, rows) -> np.ndarray:
         """``rows`` as an integer index array of this core's plants; ValueError if it is not one."""
@@ -743,6 +860,7 @@ class SeatCore:
         except (TypeError, ValueError) as e:
             raise ValueError(f"action must hold {self.n} number(s), one per plant in [-1, 1], got {action!r}") from e
         act = self._all if active is None else np.asarray(active, dtype=bool)
+        self._move_windows()  # for the twin too: it rides on this core's windows
         if self.twin is not None:  # checked before the twin steps, so a refused step leaves both untouched
             self._check_step(a, act)
             twin_out = self.twin._advance(self.twin.action_from_pressure(self.twin.p_opt), active)[1]
@@ -829,7 +947,7 @@ class SeatCore:
 
     def _step_numpy(self, cmd):
         """:func:`nss_gym.sim.step` per plant sample, the valve and Wk filter beside it."""
-        k = self.steps * self.cfg.samples_per_step
+        k = self.steps * self.cfg.samples_per_step - self.road_base.astype(np.int64)  # in the road windows
         sq = np.zeros(self.n)
         peak = np.zeros(self.n)
         contact = np.zeros(self.n)
@@ -849,8 +967,8 @@ class SeatCore:
 
     def _readings(self):
         """What the sensors read now (sim.outputs): z_s [m], z_s' [m/s], z_p'' and floor acceleration [m/s^2]."""
-        zs_idx = self.steps * self.cfg.samples_per_step
-        z0 = self.roads[self._rows, np.minimum(zs_idx, self.n_samples - 1)]
+        zs_idx = self.steps * self.cfg.samples_per_step - self.road_base.astype(np.int64)  # in the road windows
+        z0 = self.roads[self._rows, np.minimum(zs_idx, self.road_len - 1)]
         z0_prev = self.roads[self._rows, np.maximum(zs_idx - 1, 0)]
         xdot, _ = derivatives(self.x, z0, (z0 - z0_prev) * self.cfg.plant.fs_hz, self.pressure, self.plant)
         zs, zs_dot = seat_travel(self.x, self.plant.car)
