@@ -41,7 +41,7 @@ def main(argv=None) -> int:
         opts = {"road_class": c, "speed_kmh": v, "mass_kg": float(m), "road_seed": 100 + s, "bump": bump}
         if factor > 1.0:  # past what reset() accepts: start the plant on the drawn scenario directly
             sc = core.draw_scenario(core.rngs[i], opts)
-            core._start(i, sc, core.make_road(sc))
+            core._start(i, sc, core.road_stream(sc))
             core._started(np.array([i]))
         else:
             core.reset_plants([i], opts)

@@ -251,9 +251,10 @@ def test_the_memory_a_batch_needs_is_checked_before_it_is_allocated(monkeypatch)
     machine cannot hold is refused up front, naming num_envs, instead of meeting the OOM killer."""
     from nss_gym.envs import core
 
-    short, long = core.check_memory(1024, core.ROAD_WINDOW, twin=True), None
-    long = NSSSeatVectorEnv(2, episode_s=600.0).core.roads.nbytes
-    assert long == 2 * core.ROAD_WINDOW * 4 * 8  # a 600 s episode holds a window, not 600,001 samples
+    short = core.check_memory(1024, core.ROAD_WINDOW, twin=True)
+    held = NSSSeatVectorEnv(64, episode_s=600.0).core.roads.nbytes
+    assert held == 64 * core.ROAD_WINDOW * 4 * 8  # 600 s episodes hold windows, not 600,001 samples each
+    assert NSSSeatVectorEnv(2, **SHORT).core.road_len == 6001  # small batches hold whole roads (the budget)
     assert short < 100 * 2**20  # 1024 plants' windows and state: under 100 MB
     monkeypatch.setattr(core, "available_memory_bytes", lambda: 64 * 2**20)
     with pytest.raises(ValueError, match=r"num_envs=4096 needs about \d+ MB, more than the 64 MB"):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import eval as nss_eval
-from nss_gym.envs.core import ROAD_WINDOW, EnvConfig, SeatCore
+from nss_gym.envs.core import EnvConfig, SeatCore
 from nss_gym.kernel import HAVE_NUMBA
 
 BACKENDS = ["numpy"] + (["numba"] if HAVE_NUMBA else [])
@@ -26,7 +26,7 @@ CLONE_CFG = dict(
 )
 
 
-def _core(n, backend, seed0=0, road_window=ROAD_WINDOW, **kw):
+def _core(n, backend, seed0=0, road_window=1024, **kw):
     core = SeatCore(n, EnvConfig(backend=backend, **{**CLONE_CFG, **kw}), road_window=road_window)
     for i in range(n):
         core.rngs[i] = np.random.default_rng(seed0 + i)

@@ -39,8 +39,9 @@ from ..vehicle import build_car
 CLASS_SPEEDS_KMH = {**road.PAPER_SPEEDS_KMH, "E": 50.0, "F": 40.0, "G": 30.0, "H": 20.0}
 #: Fastest speed per class the env drives [km/h] (the ``speed_kmh`` reset option is refused above it): 200 on
 #: A-D, twice the class's speed above on E-H. Chosen, measured with benchmarks/option_limits.py: at these
-#: speeds, with bumps, at 40 and 150 kg, no plant fails (the seat's peak acceleration stays below a quarter of
-#: the observation bound), while class H at 160-200 km/h drives the seat past it (the plant "fails").
+#: speeds, with bumps, at 40 and 150 kg, under any pressure, no plant fails (the seat's peak acceleration stays
+#: below a quarter of the observation bound; none fails at 1.5 times them either), while class H at 200 km/h
+#: drives the seat past the bound in 32 of 96 runs (the plant "fails").
 MAX_SPEED_KMH = {c: (200.0 if c in "ABCD" else 2.0 * CLASS_SPEEDS_KMH[c]) for c in road.CLASSES}
 
 WEIGHTED_FIELD = ("aw_m_s2", "m/s^2", "Wk-weighted seat acceleration (streaming ISO 2631-1 filter)")
@@ -70,10 +71,14 @@ OPTION_KEYS = (
     "road_class", "speed_kmh", "mass_kg", "bump", "road_seed", "bump_at_s", "flat_road", "plant_index",
     "valve_time_constant_s",
 )  # fmt: skip
-#: Road samples each plant keeps (its road window) [samples]: the road is generated as the plant drives
-#: (:class:`nss_gym.road.RoadStream`), a window at a time, so memory per plant is bounded whatever ``episode_s``
-#: (1024 samples x 4 wheels: 32 kB). Chosen: ~1 s of road, refilled every ~50 control steps.
+#: Road samples each plant keeps (its road window) [samples] when the whole roads would not fit
+#: :data:`ROAD_BUDGET_BYTES`: the road is then generated as the plant drives (:class:`nss_gym.road.RoadStream`),
+#: a window at a time, so memory per plant is bounded whatever ``episode_s`` (1024 samples x 4 wheels: 32 kB).
+#: Chosen: ~1 s of road, moved on every ~50 control steps.
 ROAD_WINDOW = 1024
+#: A core holds its plants' whole roads, drawn at reset (the fastest to step), while they take at most this
+#: much memory [bytes]; beyond, road windows (chosen: 64 MB, 64 plants' 20 s roads hold 41 MB; 1024 need 655 MB).
+ROAD_BUDGET_BYTES = 64 * 2**20
 #: Cores of at most this many plants keep each plant's current noise block of road (64 kB a plant), so that
 #: moving a window regenerates nothing; larger ones regenerate the pieces a window needs (chosen: 64 plants
 #: keep 4 MB; 1024 would keep 64 MB).
@@ -405,11 +410,14 @@ class SeatCore:
     """
 
     def __init__(
-        self, n: int, cfg: EnvConfig, *, eager_optimum: bool = False, road_window: int | None = ROAD_WINDOW, _roads=None
-    ):
+        self, n: int, cfg: EnvConfig, *, eager_optimum: bool = False, road_window: int | str | None = "auto",
+        _roads=None,
+    ):  # fmt: skip
         self.n, self.cfg = int(n), cfg
         n_samples = cfg.max_episode_steps * cfg.samples_per_step + 1
-        #: samples of road each plant holds: the episode's, or a window of it refilled as the plant drives
+        if road_window == "auto":  # whole roads while they fit the budget, windows beyond
+            road_window = None if self.n * n_samples * 4 * 8 <= ROAD_BUDGET_BYTES else ROAD_WINDOW
+        #: samples of road each plant holds: the episode's, or a window of it moved on as the plant drives
         self.road_len = n_samples if road_window is None else min(n_samples, max(int(road_window), 64))
         check_memory(self.n, self.road_len, twin=cfg.reward_baseline == "passive")
         p = cfg.plant

@@ -106,7 +106,8 @@ class NSSSeatEnv(gym.Env):
     (that step's reward is -100 and its observation is clipped into the bounds). The reset options refuse
     speeds above each class's cap (``MAX_SPEED_KMH``: 200 km/h on A-D, twice the class's speed on E-H);
     within them no plant failed in ``benchmarks/option_limits.py`` (every class at its cap, 40-150 kg, bumps,
-    the pressure held, vented, highest or switched at random), while class H at 160-200 km/h did.
+    the pressure held, vented, highest or switched at random), while at 5 times the caps class H at 200 km/h
+    failed in 32 of its 96 runs (``--factor 5``).
 
     ## Arguments
     | name | type | default | meaning |
