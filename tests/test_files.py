@@ -268,6 +268,7 @@ def test_ctrl_c_twice_during_an_evaluation_still_saves_everything(tmp_path, monk
         return real(self, model, vecnorm)
 
     monkeypatch.setattr(train.HeldOutComfort, "change_pct", interrupted_twice)
+    before = signal.getsignal(signal.SIGINT)  # (SIG_IGN where the tests run in the background)
     out = tmp_path / "ctrl-c"
     assert train.main(tiny_argv(out, steps=4096)) == 130
     res = yaml.safe_load((out / "run.yml").read_text())["result"]
@@ -275,7 +276,7 @@ def test_ctrl_c_twice_during_an_evaluation_still_saves_everything(tmp_path, monk
     rows = np.atleast_1d(np.genfromtxt(out / "heldout.csv", delimiter=",", names=True))
     assert len(rows) == len(np.load(out / "evaluations.npz")["timesteps"]) == 1
     trained.load_agent(Path(res["saved"]))
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handler is given back
+    assert signal.getsignal(signal.SIGINT) == before  # the handler is given back
 
 
 # -- 5. --resume continues its own run only ---------------------------------------------------------------------
