@@ -26,7 +26,6 @@ import csv
 import io
 import json
 import math
-import os
 import sys
 import time
 from dataclasses import replace
@@ -169,18 +168,15 @@ def default_out(policy: str, quick: bool) -> Path:
 
 def check_writable(out: Path, json_path: Path | None) -> None:
     """Before any simulation: --out must be (or become) a writable folder, --json a writable file path."""
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} is a file, not a folder")
-    for flag, target in (("--out", out), ("--json", json_path.parent if json_path is not None else None)):
-        if target is None:
-            continue
-        probe = target
-        while not probe.exists():
-            probe = probe.parent
-        if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
-            raise ValueError(f"{flag} {out if flag == '--out' else json_path}: {probe} is not a writable folder")
-    if json_path is not None and json_path.is_dir():
-        raise ValueError(f"--json {json_path} is a folder: give the path of a file (say {json_path / 'results.json'})")
+    from nss_gym.io import check_output_folder
+
+    check_output_folder(out, "--out")
+    if json_path is not None:
+        if json_path.is_dir():
+            raise ValueError(
+                f"--json {json_path} is a folder: give the path of a file (say {json_path / 'results.json'})"
+            )
+        check_output_folder(json_path.parent, "--json's folder")
 
 
 def mpc_settings(args) -> dict:

@@ -410,13 +410,10 @@ def check_out(out: Path, *, continuing: bool, overwrite: bool) -> bool:
     """Refuse an ``--out`` that cannot be written, is a file, or (for a new run) already holds something, unless
     ``overwrite`` and it is a train.py run folder. Checked before any simulation. True: clear it before writing."""
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {out} is a file, not a folder")
-    probe = out
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
-        raise UsageError(f"--out {out}: {probe} is not a writable folder")
+    try:
+        io.check_output_folder(out, "--out")
+    except ValueError as e:
+        raise UsageError(str(e)) from None
     if continuing or not out.is_dir() or not any(out.iterdir()):
         return False
     if not overwrite:

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nss_gym.io import atomic_path
+from nss_gym.io import atomic_path, write_bytes
 
 from .base import Policy
 
@@ -535,8 +535,6 @@ def export(model_path: Path, dest: Path, *, allow_pickle: bool = False) -> list[
         "vecnormalize": vecnormalize_state(vn),
         "replay_buffer": None,
     }
-    from nss_gym.io import write_bytes
-
     run_text = find_run_file(model_path).read_bytes()
     written = [write_model_zip(model_path.read_bytes(), dest / "model.zip", meta)]
     written.append(write_bytes(dest / RUN_FILE, run_text))

@@ -32,6 +32,19 @@ def atomic_path(path):
         raise
 
 
+def check_output_folder(folder, flag: str) -> None:
+    """Before any work: ``folder`` (given as ``flag``) is a folder, or can be made as one, where this process may
+    write; ValueError in one line otherwise. It need not exist: its nearest existing ancestor is checked."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise ValueError(f"{flag} {folder} is a file, not a folder")
+    probe = folder
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag} {folder}: {probe} is not a writable folder")
+
+
 def write_bytes(path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (a temporary file in the same folder, then ``os.replace``)."""
     with atomic_path(path) as tmp:

@@ -278,9 +278,8 @@ class RoadStream:
         a = np.exp(-2.0 * np.pi * DRIFT_CUTOFF * self.dx)
         stages, zf = [], []
         for q in range(zi.shape[0]):
-            stages.append(w)
             w, z = lfilter([0.0, self.dx], [1.0, -a], w, axis=-1, zi=zi[q])
-            stages[-1] = w
+            stages.append(w)
             zf.append(z)
         return w, stages, zf
 

@@ -84,7 +84,8 @@ ROAD_BUDGET_BYTES = 64 * 2**20
 #: keep 4 MB; 1024 would keep 64 MB).
 CACHE_BLOCKS_UP_TO = 64
 #: Memory a plant takes besides its road window [bytes] (state, filter, sensors, trace, per-plant values),
-#: for the estimate a core checks before it allocates (measured: ~6 kB; rounded up).
+#: for the estimate a core checks before it allocates (its arrays, counted for 1024 plants: 2.7 kB; a passive
+#: twin doubles it, as check_memory counts; rounded up for the road stream's kept states and Python objects).
 PLANT_OVERHEAD_BYTES = 16_000
 #: Longest valve time constant the env takes [s] (a valve this slow no longer follows a 0.5 Hz seat motion).
 MAX_VALVE_TIME_CONSTANT_S = 2.0
