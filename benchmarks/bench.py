@@ -74,6 +74,9 @@ def vector_env(sizes, n_calls: int) -> dict:
         venv.reset(seed=0)
         a = np.full((n, 1), 0.41, dtype=np.float32)
         calls = max(3, n_calls // max(1, n // 64))
+        core = venv.unwrapped.core
+        if core.road_len < core.n_samples:  # road windows: every timing spans a window's move of every plant
+            calls = max(calls, core.road_len // core.cfg.samples_per_step + 1)
         out[f"NSSSeat N={n}"] = n * timed_steps(lambda venv=venv, a=a: venv.step(a), calls)
         cp = CartPoleVectorEnv(num_envs=n)
         cp.reset(seed=0)
@@ -283,9 +286,14 @@ def main(argv=None) -> int:
         f"ratio {s['ratio']:.3f}   target >= 1.0 (0.5 to call it done)"
     )
     res["vector_env_steps_per_s"] = vector_env((1, 64, 1024), 50 if q else 300)
-    print("2. vector env, env-steps/s (target NSSSeat N=1024 >= 1,000,000):")
-    for k, v in res["vector_env_steps_per_s"].items():
-        print(f"     {k:18s} {v:14,.0f}")
+    v = res["vector_env_steps_per_s"]
+    print(
+        "2. vector env, env-steps/s (targets: NSSSeat N=1024 >= 1,000,000, and >= N=64's; N=1024 moves its road "
+        "windows within the timing, N=64 made its whole roads at reset, outside it):"
+    )
+    for k, x in v.items():
+        print(f"     {k:18s} {x:14,.0f}")
+    print(f"     N=1024 / N=64      {v['NSSSeat N=1024'] / v['NSSSeat N=64']:14.3f}")
     res["ppo_steps_per_s"] = ppo(2048 if q else 8192, 4)
     p = res["ppo_steps_per_s"]
     print(
