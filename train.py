@@ -1,6 +1,6 @@
 """Train a PPO or SAC agent on NSSSeat-v0 (stable-baselines3), over the batched core with no subprocesses.
 
-    python train.py --algo sac --out runs/sac                 # the defaults of agents/hyperparams.yml
+    python train.py --algo sac --out runs/sac                 # the defaults of agents/hyperparams/sac.yml
     python train.py --algo ppo --timesteps 200000 --n-envs 16 --seed 1 --out runs/ppo-short
     python train.py --algo sac --hyperparams learning_rate:1e-4 gamma:0.99 --out runs/sac-lr
     python train.py --resume runs/sac/checkpoints/rl_model_100000_steps.zip   # continue a run
@@ -35,9 +35,11 @@ from pathlib import Path
 
 import numpy as np
 
+from agents import trained, zoo
 from nss_gym import io
 
-HYPERPARAMS = Path(__file__).resolve().parent / "agents" / "hyperparams.yml"
+#: the hyperparameter file of each algorithm, in rl-zoo3's format (agents/zoo.py)
+HYPERPARAMS = {algo: zoo.hyperparams_file(algo) for algo in trained.ALGOS}
 VALIDATION_SEED = 8608
 MASSES_KG = (60.0, 75.0, 90.0)
 #: keys of a hyperparameter section that are train.py's own, not the algorithm's constructor arguments
@@ -70,7 +72,11 @@ def parse_args(argv):
         metavar="KEY:VALUE",
         help="override the yml, values as YAML (the flag may be repeated; a key given twice is refused)",
     )
-    ap.add_argument("--hyperparams-file", type=Path, default=HYPERPARAMS, help="the hyperparameter yml")
+    ap.add_argument(
+        "--hyperparams-file",
+        type=Path,
+        help="a hyperparameter yml in rl-zoo3's format (default: agents/hyperparams/ALGO.yml)",
+    )
     ap.add_argument("--eval-freq", type=int, default=50_000, help="env steps between evaluations on held-out roads")
     ap.add_argument("--checkpoint-freq", type=int, default=100_000, help="env steps between checkpoints")
     ap.add_argument("--eval-episode-s", type=float, default=20.0, help="length of each held-out episode [s], 6-600")
@@ -131,19 +137,11 @@ def parse_overrides(items: list[str]) -> dict:
 
 
 def load_hyperparams(path: Path, algo: str, env_id: str) -> dict:
-    import yaml
-
-    if not path.is_file():
-        raise UsageError(f"no hyperparameter file at {path}")
+    """The env id's section of a hyperparameter file (agents.zoo.read_hyperparams), a usage error if bad."""
     try:
-        doc = yaml.safe_load(path.read_text()) or {}
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
-        first = " ".join(str(e).split())[:200] or type(e).__name__
-        raise UsageError(f"{path} is not a readable YAML file ({first})") from None
-    try:
-        return dict(doc[algo][env_id])
-    except (KeyError, TypeError):
-        raise UsageError(f"{path} has no section {algo}: {env_id}:") from None
+        return zoo.read_hyperparams(path, env_id, algo)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
 
 
 def resolve(hp: dict, algo_cls) -> dict:
@@ -158,6 +156,13 @@ def resolve(hp: dict, algo_cls) -> dict:
     for key in ("env_kwargs", "deploy_env_kwargs"):
         if not isinstance(hp.get(key, {}), dict):
             raise UsageError(f"{key} must be a mapping of NSSSeat-v0 arguments")
+    if isinstance(hp.get("normalize"), str):  # rl-zoo3 also writes it as a Python literal
+        import ast
+
+        try:
+            hp = {**hp, "normalize": ast.literal_eval(hp["normalize"])}
+        except (ValueError, SyntaxError):
+            raise UsageError(f"normalize: {hp['normalize']!r} is not a literal") from None
     if not isinstance(hp.get("normalize", True), bool | dict):
         raise UsageError("normalize must be true, false or a mapping of VecNormalize arguments")
     return hp
@@ -176,7 +181,6 @@ def count(value, name: str, most: int) -> int:
 
 def schedule(value, name: str):
     """rl-zoo3's ``lin_X`` (agents.trained.schedule), with a bad X a usage error."""
-    from agents import trained
 
     try:
         return trained.schedule(value, name)
@@ -184,9 +188,9 @@ def schedule(value, name: str):
         raise UsageError(str(e)) from None
 
 
-def policy_kwargs(pk: dict | None) -> dict:
-    """The yml's policy_kwargs with activation_fn by name (agents.trained.policy_kwargs), a usage error if bad."""
-    from agents import trained
+def policy_kwargs(pk: dict | str | None) -> dict:
+    """The yml's policy_kwargs -- a mapping, or rl-zoo3's "dict(...)" string -- with activation_fn turned into
+    its class (agents.trained.policy_kwargs), a usage error if bad."""
 
     try:
         return trained.policy_kwargs(pk)
@@ -195,9 +199,8 @@ def policy_kwargs(pk: dict | None) -> dict:
 
 
 #: What the held-out judge (the EvalCallback that picks best_model.zip, and heldout.csv) fixes whatever the
-#: training randomises: the nominal plant, the nominal valve, clean sensors, so that every evaluation of a run
-#: is on the same plants and its figures compare across evaluations.
-JUDGED_ON = {"plant": "nominal", "valve_jitter": 0.0, "sensor_noise": False}
+#: training randomises (agents.trained.JUDGED_ON: the nominal plant and valve, clean sensors).
+JUDGED_ON = trained.JUDGED_ON
 
 
 def validation_scenarios(road_classes: str = "ABCD") -> list[dict]:
@@ -394,7 +397,6 @@ def write_run(out: Path, run: dict) -> None:
 def continued_stats(model_path: Path, venv, allow_pickle: bool = False):
     """The VecNormalize statistics saved with ``model_path``, over the training env ``venv`` (a VecNormalize)
     in its place: they go on updating, with the run's reward normalisation and discount (--resume, --init-from)."""
-    from agents import trained
 
     stats = trained.load_vecnormalize(model_path, venv.venv, allow_pickle=allow_pickle)
     stats.training, stats.norm_reward, stats.gamma = True, venv.norm_reward, venv.gamma
@@ -430,7 +432,6 @@ def resume_differences(args, prev: dict, overrides: dict, out: Path) -> list[str
     """What would make a resumed run another run than the checkpoint's: env arguments or normalisation changed
     by --hyperparams, a checkpoint whose own env arguments are not its run.yml's (moved from another run), or an
     --out whose run.yml trained another env."""
-    from agents import trained
 
     diffs = []
     for key in ("env_kwargs", "deploy_env_kwargs", "normalize"):
@@ -481,8 +482,6 @@ def checkpoint_callback(save_freq: int, folder: Path, env_kwargs: dict, replay_b
     the statistics in the zip (agents.trained.save_model)."""
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from agents import trained
-
     class Checkpoint(BaseCallback):
         def _on_step(self) -> bool:
             if self.n_calls % save_freq == 0:
@@ -497,8 +496,6 @@ def init_from(model, venv, path: Path, algo: str, normalize, allow_pickle: bool 
     """Load the weights (policy and optimiser) of the model zip ``path`` into ``model``, and its VecNormalize
     statistics into the training env (they go on updating); returns the training env. The spaces must match."""
     import torch
-
-    from agents import trained
 
     if trained.model_algo(path) != algo:
         raise UsageError(f"--init-from {path} is a {trained.model_algo(path).upper()} model, not {algo.upper()}")
@@ -523,8 +520,6 @@ def train(args, extra_callbacks=()) -> dict:
     import torch
     import yaml
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
-
-    from agents import trained
 
     torch.set_num_threads(args.threads)
     overrides = parse_overrides(args.hyperparams)
@@ -552,7 +547,7 @@ def train(args, extra_callbacks=()) -> dict:
         clear = check_out(out, continuing=same_run, overwrite=args.overwrite)
     else:
         algo = args.algo
-        hp = load_hyperparams(args.hyperparams_file, algo, trained.ENV_ID)
+        hp = load_hyperparams(args.hyperparams_file or HYPERPARAMS[algo], algo, trained.ENV_ID)
         hp = {**hp, **overrides}
         out = Path(args.out or Path("runs") / f"{algo}-seed{args.seed}")
         seed = args.seed

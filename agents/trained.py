@@ -48,6 +48,10 @@ PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 #: ``eval.py --policy NAME`` for the agents shipped in ``agents/pretrained/NAME-without-suffix``.
 PRETRAINED = {f"{a}-pretrained": PRETRAINED_DIR / a / "model.zip" for a in ALGOS}
 ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu")
+#: What a run's judge (train.py's held-out EvalCallback and heldout.csv, rl-zoo3's evaluations through
+#: ``python -m agents.zoo eval-env-kwargs``) fixes whatever the training randomises: the nominal plant, the
+#: nominal valve, clean sensors, so that every evaluation of a run is on the same plants and its figures compare.
+JUDGED_ON = {"plant": "nominal", "valve_jitter": 0.0, "sensor_noise": False}
 #: entries of a model zip SB3 pickles that loading does without (None: SB3 rebuilds them on the next learn())
 NOT_NEEDED = (
     "_last_obs",
@@ -119,13 +123,20 @@ def read_run_file(f: Path) -> dict:
 
 
 def read_run(model_path: Path) -> dict:
+    """The run a model belongs to: train.py's ``run.yml`` beside it (or one folder up), else the rl-zoo3 run
+    folder it is in (:func:`agents.zoo.find_run`); ValueError if neither."""
+    from . import zoo
+
     f = find_run_file(model_path)
-    if f is None:
+    if f is not None:
+        return read_run_file(f)
+    run = zoo.find_run(model_path)
+    if run is None:
         raise ValueError(
-            f"no {RUN_FILE} beside {model_path} or one folder up: it records the env arguments the model was "
-            "trained with (train.py writes it)"
+            f"no {RUN_FILE} beside {model_path} or one folder up, and no rl-zoo3 run folder around it: they record "
+            "the env arguments the model was trained with (train.py and rl-zoo3 write them)"
         )
-    return read_run_file(f)
+    return run
 
 
 def _zip_json(model_path: Path, entry: str):
@@ -179,12 +190,60 @@ def schedule(value, name: str):
     return value
 
 
-def policy_kwargs(pk: dict | None) -> dict:
-    """``policy_kwargs`` of a hyperparameter section, with ``activation_fn`` by name turned into its torch class."""
+#: rl-zoo3's names of the activations (``nn.Tanh`` in its "dict(...)" strings) -> nss-gym's
+ZOO_ACTIVATIONS = {"nn.ReLU": "relu", "nn.Tanh": "tanh", "nn.ELU": "elu", "nn.LeakyReLU": "leaky_relu"}
+
+
+def _zoo_value(node, text: str):
+    """One value of rl-zoo3's ``dict(...)`` string, read without eval: a literal, a nested ``dict(...)`` or an
+    activation ``nn.X`` (returned by nss-gym's name)."""
+    import ast
+
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args:
+        return {kw.arg: _zoo_value(kw.value, text) for kw in node.keywords if kw.arg is not None}
+    if isinstance(node, ast.Attribute):
+        name = ast.unparse(node)
+        if name in ZOO_ACTIVATIONS:
+            return ZOO_ACTIVATIONS[name]
+        raise ValueError(f"policy_kwargs {text!r}: {name} is not one of {sorted(ZOO_ACTIVATIONS)}")
+    try:
+        return ast.literal_eval(node)
+    except ValueError:
+        raise ValueError(
+            f"policy_kwargs {text!r}: {ast.unparse(node)!r} is not a literal, dict(...) or nn.<Activation> "
+            "(nss-gym reads rl-zoo3's string without running it)"
+        ) from None
+
+
+def parse_zoo_kwargs(text: str) -> dict:
+    """rl-zoo3's ``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"`` (or ``{...}``) as a mapping, without
+    eval: literals, nested ``dict(...)`` and ``nn.<Activation>`` only; ValueError for anything else."""
+    import ast
+
+    try:
+        tree = ast.parse(text.strip(), mode="eval").body
+    except SyntaxError:
+        raise ValueError(f"policy_kwargs {text!r} is not a dict(...) expression") from None
+    if isinstance(tree, ast.Dict):
+        keys = [ast.literal_eval(k) if k is not None else None for k in tree.keys]
+        if not all(isinstance(k, str) for k in keys):
+            raise ValueError(f"policy_kwargs {text!r}: keys must be names")
+        return {k: _zoo_value(v, text) for k, v in zip(keys, tree.values, strict=True)}
+    value = _zoo_value(tree, text)
+    if not isinstance(value, dict):
+        raise ValueError(f"policy_kwargs {text!r} is not a dict(...) expression")
+    return value
+
+
+def policy_kwargs(pk: dict | str | None) -> dict:
+    """``policy_kwargs`` of a hyperparameter section -- a mapping (``activation_fn`` by name) or rl-zoo3's
+    ``"dict(...)"`` string (:func:`parse_zoo_kwargs`) -- with ``activation_fn`` turned into its torch class."""
     import torch
 
+    if isinstance(pk, str):
+        pk = parse_zoo_kwargs(pk)
     if pk is not None and not isinstance(pk, dict):
-        raise ValueError(f"policy_kwargs must be a mapping, got {pk!r}")
+        raise ValueError(f"policy_kwargs must be a mapping or rl-zoo3's dict(...) string, got {pk!r}")
     pk = dict(pk or {})
     act = pk.get("activation_fn")
     if act is not None:
@@ -369,16 +428,17 @@ def load_pickled_vecnormalize(path: Path, venv):
     return vecnormalize_from_state(vecnormalize_state(vn), venv, str(path))
 
 
-def load_vecnormalize(model_path: Path, venv, *, allow_pickle: bool = False):
+def load_vecnormalize(model_path: Path, venv, *, allow_pickle: bool = False, pickle_path: Path | None = None):
     """The VecNormalize statistics of a saved model over ``venv``: from the zip's ``nss_gym.json``; for an older
-    model, from the pickle beside it, only with ``allow_pickle``. ValueError if missing or of another size."""
+    model, from the pickle beside it (or at ``pickle_path``: an rl-zoo3 run's ``vecnormalize.pkl``), only with
+    ``allow_pickle``. ValueError if missing or of another size."""
     model_path = Path(model_path)
     meta = model_meta(model_path)
     if meta is not None:
         if meta.get("vecnormalize") is None:
             raise ValueError(f"{model_path} was saved without VecNormalize statistics, but its run normalises")
         return vecnormalize_from_state(meta["vecnormalize"], venv, str(model_path))
-    old = vecnormalize_path(model_path)
+    old = Path(pickle_path) if pickle_path is not None else vecnormalize_path(model_path)
     if not old.is_file():
         raise ValueError(
             f"no VecNormalize statistics in {model_path} (train.py saves them in the zip) nor beside it at {old}"
@@ -475,7 +535,9 @@ def load_agent(model_path: Path, venv=None, *, allow_pickle: bool = False):
     model = load_model(model_path, run)
     check_spaces(model, venv.observation_space, venv.action_space, str(model_path))
     normalize = run.get("normalize", True)
-    vn = load_vecnormalize(model_path, venv, allow_pickle=allow_pickle) if normalize is not False else None
+    vn = None
+    if normalize is not False:
+        vn = load_vecnormalize(model_path, venv, allow_pickle=allow_pickle, pickle_path=run.get("vecnormalize_pkl"))
     return model, vn, run
 
 
@@ -509,14 +571,22 @@ class TrainedPolicy(Policy):
 
 
 def is_model_path(name: str) -> bool:
-    return name in PRETRAINED or name.endswith(".zip")
+    """A shipped agent's name, a model zip, or an rl-zoo3 run folder."""
+    from . import zoo
+
+    return name in PRETRAINED or name.endswith(".zip") or zoo.run_folder(Path(name)) == Path(name)
 
 
 def trained_policy(name: str, *, allow_pickle: bool = False) -> TrainedPolicy:
-    """``sac-pretrained`` / ``ppo-pretrained`` (shipped in agents/pretrained/) or a path to a model zip."""
+    """``sac-pretrained`` / ``ppo-pretrained`` (shipped in agents/pretrained/), a path to a model zip, or an
+    rl-zoo3 run folder (its ``best_model.zip``, else its final model)."""
+    from . import zoo
+
     path = PRETRAINED.get(name, Path(name))
     if name in PRETRAINED and not path.is_file():
         raise ValueError(f"{name}: no shipped agent at {path}")
+    if path.is_dir():
+        path = zoo.model_in(path)
     return TrainedPolicy(path, name=name, allow_pickle=allow_pickle)
 
 
@@ -535,7 +605,14 @@ def export(model_path: Path, dest: Path, *, allow_pickle: bool = False) -> list[
         "vecnormalize": vecnormalize_state(vn),
         "replay_buffer": None,
     }
-    run_text = find_run_file(model_path).read_bytes()
+    run_file = find_run_file(model_path)
+    if run_file is not None:
+        run_text = run_file.read_bytes()
+    else:  # an rl-zoo3 run: its config as a run.yml
+        import yaml
+
+        kept = json.loads(json.dumps({k: v for k, v in run.items() if k not in ("vecnormalize_pkl", "source")}))
+        run_text = yaml.safe_dump(kept, sort_keys=False).encode()
     written = [write_model_zip(model_path.read_bytes(), dest / "model.zip", meta)]
     written.append(write_bytes(dest / RUN_FILE, run_text))
     load_agent(dest / "model.zip")  # the result loads with nothing unpickled

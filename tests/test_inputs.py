@@ -88,7 +88,7 @@ def test_the_checks_hold_through_train_py(override, tmp_path, capsys):
 
 def test_the_checks_hold_through_a_hyperparams_file(tmp_path, capsys):
     f = tmp_path / "hp.yml"
-    f.write_text("ppo:\n  NSSSeat-v0:\n    env_kwargs: {guard_shock_m_s2: -2.0}\n")
+    f.write_text("NSSSeat-v0:\n  env_kwargs: {guard_shock_m_s2: -2.0}\n")  # rl-zoo3's format
     assert train.main(["--algo", "ppo", "--hyperparams-file", str(f), "--out", str(tmp_path / "x")]) == 2
     assert "guard_shock_m_s2 must be within" in capsys.readouterr().err
 

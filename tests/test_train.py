@@ -215,14 +215,18 @@ def test_bad_arguments_exit_with_usage(argv):
     assert e.value.code == 2
 
 
-def test_hyperparams_file_has_rl_zoo_layout():
-    doc = yaml.safe_load(train.HYPERPARAMS.read_text())
+def test_hyperparams_files_have_rl_zoo_layout():
     import stable_baselines3 as sb3
 
     for algo in ("ppo", "sac"):
-        hp = doc[algo]["NSSSeat-v0"]
-        assert {"n_envs", "n_timesteps", "policy"} <= set(hp)
-        train.resolve(hp, getattr(sb3, algo.upper()))  # raises on a key the algorithm does not take
+        doc = yaml.safe_load(train.HYPERPARAMS[algo].read_text())
+        assert set(doc) == {"NSSSeat-v0", "nss-gym"}  # rl-zoo3 reads the env id's section, train.py both
+        hp = doc["NSSSeat-v0"]
+        assert {"n_envs", "n_timesteps", "policy"} <= set(hp) and "deploy_env_kwargs" not in hp
+        assert isinstance(hp["policy_kwargs"], str)  # rl-zoo3's "dict(...)" string
+        merged = train.load_hyperparams(train.HYPERPARAMS[algo], algo, "NSSSeat-v0")
+        assert merged["deploy_env_kwargs"]["guard"] is True
+        train.resolve(merged, getattr(sb3, algo.upper()))  # raises on a key the algorithm does not take
 
 
 def test_the_held_out_judge_fixes_what_training_randomises():
@@ -234,7 +238,6 @@ def test_the_held_out_judge_fixes_what_training_randomises():
     train.restart(core, scenarios)
     assert {sc["plant_index"] for sc in core.scenario} == {None}
     assert {sc["valve_time_constant_s"] for sc in core.scenario} == {core.cfg.valve_time_constant_s}
-    hp = yaml.safe_load(train.HYPERPARAMS.read_text())
     for algo in ("ppo", "sac"):  # the yml trains over the unknowns by default
-        env_kwargs = hp[algo][trained.ENV_ID]["env_kwargs"]
+        env_kwargs = yaml.safe_load(train.HYPERPARAMS[algo].read_text())[trained.ENV_ID]["env_kwargs"]
         assert env_kwargs["plant"] == "ensemble" and env_kwargs["valve_jitter"] == 0.5 and env_kwargs["sensor_noise"]

@@ -1,0 +1,58 @@
+# PPO's hyperparameters for NSSSeat-v0, in rl-zoo3's own format: read unchanged by train.py and by rl-zoo3
+#   python train.py --algo ppo
+#   python -m rl_zoo3.train --algo ppo --env NSSSeat-v0 --gym-packages nss_gym --conf-file agents/hyperparams/ppo.yml
+# The env id's section is what rl-zoo3 reads: the algorithm's constructor arguments, plus n_envs, n_timesteps,
+# policy, normalize, env_kwargs (NSSSeat-v0's arguments, see help(nss_gym.envs.NSSSeatEnv)) and policy_kwargs
+# (rl-zoo3's "dict(...)" string; train.py reads it without eval: literals and nn.<Activation> only).
+# learning_rate / clip_range "lin_X": linear decay from X to 0. Override from the command line with
+# --hyperparams key:value (both tools).
+#
+# Why these env arguments (each measured on the held-out Table 2 cells, see docs/training.md):
+#   action_mode residual      a = 0 is the paper's optimum: the agent starts at the baseline, not at 1 bar
+#   reward_baseline passive   a passive twin on the same road: the reward is what the pressure changed
+#   reward_per_road           every road class weighs alike (class D has 25x the Wk power of class A)
+#   end_stop/travel/peak penalties, bumps in half the episodes: the requirements besides comfort (no more
+#     end-stop contact, no higher bump peaks); peak_penalty charges the episode peak's excess over the passive
+#     twin's once per episode
+#   the unknowns (a controller for a real seat must work on the real seat): every member of the plausible-plant
+#     ensemble (plant: ensemble), the valve's lag within +-50 % of its 50 ms, speeds within +-20 % of each
+#     class's, masses 50-110 kg (beyond the 60-90 kg grid) and noisy sensors.
+NSSSeat-v0:
+  n_envs: 32
+  n_timesteps: 4000000
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: true}
+  env_kwargs:
+    action_mode: residual
+    weighted_obs: true
+    reward_per_road: true
+    reward_baseline: passive
+    end_stop_penalty: 30.0
+    travel_penalty: 30.0
+    travel_soft_limit_mm: 25.0
+    peak_penalty: 30.0
+    bump_probability: 0.5
+    mass_range_kg: [50.0, 110.0]
+    plant: ensemble
+    valve_jitter: 0.5
+    speed_jitter: 0.2
+    sensor_noise: true
+  n_steps: 256
+  batch_size: 2048
+  n_epochs: 5
+  gamma: 0.9
+  gae_lambda: 0.95
+  learning_rate: lin_2e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.5, activation_fn=nn.Tanh)"
+
+# Read by train.py alone (rl-zoo3 reads only the env id's section): what changes when the agent is judged and
+# deployed. train.py's held-out evaluation, eval.py and the shipped agents run with env_kwargs updated by
+# deploy_env_kwargs: the guard on (it keeps end-stop contacts and bump peaks at or below the passive seat's;
+# training with it on learned far slower, -6 % against -19 % at 1.6M steps) and the training-only penalties off.
+# With rl-zoo3, pass the same as --eval-env-kwargs guard:True travel_penalty:0.0 peak_penalty:0.0.
+nss-gym:
+  NSSSeat-v0:
+    deploy_env_kwargs: {guard: true, travel_penalty: 0.0, peak_penalty: 0.0}
