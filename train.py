@@ -41,6 +41,8 @@ from nss_gym import io
 #: the hyperparameter file of each algorithm, in rl-zoo3's format (agents/zoo.py)
 HYPERPARAMS = {algo: zoo.hyperparams_file(algo) for algo in trained.ALGOS}
 VALIDATION_SEED = 8608
+#: env steps between held-out evaluations and between checkpoints, unless given (or kept by the resumed run)
+EVAL_FREQ, CHECKPOINT_FREQ = 50_000, 100_000
 MASSES_KG = (60.0, 75.0, 90.0)
 #: keys of a hyperparameter section that are train.py's own, not the algorithm's constructor arguments
 OWN_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "deploy_env_kwargs")
@@ -77,8 +79,17 @@ def parse_args(argv):
         type=Path,
         help="a hyperparameter yml in rl-zoo3's format (default: agents/hyperparams/ALGO.yml)",
     )
-    ap.add_argument("--eval-freq", type=int, default=50_000, help="env steps between evaluations on held-out roads")
-    ap.add_argument("--checkpoint-freq", type=int, default=100_000, help="env steps between checkpoints")
+    ap.add_argument(
+        "--eval-freq",
+        type=int,
+        help=f"env steps between evaluations on held-out roads (default: {EVAL_FREQ}; with --resume the run's); "
+        "a run also ends with one",
+    )
+    ap.add_argument(
+        "--checkpoint-freq",
+        type=int,
+        help=f"env steps between checkpoints (default: {CHECKPOINT_FREQ}; with --resume the run's)",
+    )
     ap.add_argument("--eval-episode-s", type=float, default=20.0, help="length of each held-out episode [s], 6-600")
     ap.add_argument("--threads", type=int, default=1, help="torch threads, 1-64 (1 is fastest for small MLPs)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -106,7 +117,7 @@ def parse_args(argv):
     if args.seed < 0:
         ap.error(f"--seed must be >= 0, got {args.seed}")
     for name in ("eval_freq", "checkpoint_freq"):
-        if getattr(args, name) < 1:
+        if getattr(args, name) is not None and getattr(args, name) < 1:
             ap.error(f"--{name.replace('_', '-')} must be >= 1 env step, got {getattr(args, name)}")
     if not (math.isfinite(args.eval_episode_s) and 6.0 <= args.eval_episode_s <= 600.0):
         ap.error(f"--eval-episode-s must be within [6, 600] s, got {args.eval_episode_s}")
@@ -384,6 +395,17 @@ def continue_evaluations(evaluator, npz: Path) -> None:
         evaluator.best_mean_reward = float(np.max(np.mean(d["results"], axis=1)))
 
 
+def final_evaluation(evaluator) -> None:
+    """One more held-out evaluation of the model as it ends, through the run's EvalCallback (so evaluations.npz,
+    best_model.zip and heldout.csv get it, as at every --eval-freq steps)."""
+    freq = evaluator.eval_freq
+    evaluator.eval_freq = 1  # its next on_step evaluates
+    try:
+        evaluator.on_step()
+    finally:
+        evaluator.eval_freq = freq
+
+
 def write_run(out: Path, run: dict) -> None:
     import yaml
 
@@ -487,9 +509,54 @@ def checkpoint_callback(save_freq: int, folder: Path, env_kwargs: dict, replay_b
             if self.n_calls % save_freq == 0:
                 path = folder / f"rl_model_{self.num_timesteps}_steps.zip"
                 trained.save_model(self.model, path, env_kwargs=env_kwargs, replay_buffer=replay_buffer)
+                if replay_buffer:
+                    keep_newest_buffer(path)
             return True
 
     return Checkpoint()
+
+
+def keep_newest_buffer(checkpoint: Path) -> list[Path]:
+    """Delete the replay buffers of the checkpoints beside ``checkpoint`` other than its own (SAC's default run
+    would keep ~70 MB a checkpoint); the older checkpoints stay, and resume with an empty buffer."""
+    newest = trained.replay_buffer_path(checkpoint)
+    if not newest.is_file():
+        return []
+    gone = [p for p in checkpoint.parent.glob("*_replay_buffer_*_steps.npz") if p != newest]
+    for p in gone:
+        p.unlink()
+    return gone
+
+
+def progress_callback(total: int):
+    """A progress bar over the whole run: its total is the run's steps, and a resumed run starts where it was."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Progress(BaseCallback):
+        def _on_training_start(self) -> None:
+            from tqdm.rich import tqdm
+
+            self.pbar = tqdm(total=total, initial=self.model.num_timesteps, unit="step")
+
+        def _on_step(self) -> bool:
+            self.pbar.update(self.training_env.num_envs)
+            return True
+
+        def _on_training_end(self) -> None:
+            self.pbar.refresh()
+            self.pbar.close()
+
+    return Progress()
+
+
+def previous_wall_s(out: Path) -> float:
+    """The wall time a resumed run had already spent [s]: its heldout.csv's last row (0 if none)."""
+    f = out / "heldout.csv"
+    try:
+        rows = [line.split(",") for line in f.read_text().splitlines()[1:] if line.strip()]
+        return float(rows[-1][1]) if rows else 0.0
+    except (OSError, IndexError, ValueError):
+        return 0.0
 
 
 def init_from(model, venv, path: Path, algo: str, normalize, allow_pickle: bool = False):
@@ -554,6 +621,11 @@ def train(args, extra_callbacks=()) -> dict:
         clear = check_out(out, continuing=False, overwrite=args.overwrite)
     algo_cls = getattr(sb3, algo.upper())
     hp = resolve(hp, algo_cls)
+    kept = (prev.get("freqs") or {}) if args.resume is not None else {}
+    eval_freq = args.eval_freq or count(kept.get("eval_freq", EVAL_FREQ), "the run's eval_freq", 10**10)
+    checkpoint_freq = args.checkpoint_freq or count(
+        kept.get("checkpoint_freq", CHECKPOINT_FREQ), "the run's checkpoint_freq", 10**10
+    )
     n_envs = args.n_envs or count(hp.get("n_envs", 8), "n_envs", 4096)
     total = args.timesteps or count(hp.get("n_timesteps", 100_000), "n_timesteps", 10**10)
     env_kwargs = dict(hp.get("env_kwargs", {}))
@@ -565,6 +637,15 @@ def train(args, extra_callbacks=()) -> dict:
         if key in algo_kw:
             algo_kw[key] = schedule(algo_kw[key], key)
     gamma = float(algo_kw.get("gamma", 0.99))
+    starts = algo_kw.get("learning_starts", inspect.signature(algo_cls.__init__).parameters.get("learning_starts"))
+    starts = getattr(starts, "default", starts)
+    if isinstance(starts, int | float) and total <= starts:
+        print(
+            f"train.py: warning: {algo.upper()} starts learning after learning_starts={int(starts)} steps and this "
+            f"run ends at {total}: nothing will be learned (give --timesteps above it, or --hyperparams "
+            "learning_starts:N)",
+            file=sys.stderr,
+        )
 
     venv, eval_env = make_envs(n_envs, env_kwargs, normalize, seed, gamma, args.eval_episode_s, deploy)
     judge = HeldOutComfort({**env_kwargs, **deploy}, args.eval_episode_s)
@@ -614,6 +695,7 @@ def train(args, extra_callbacks=()) -> dict:
         "hyperparams": {**hp, "n_envs": n_envs, "n_timesteps": total},
         "init_from": str(args.init_from) if args.init_from is not None else None,
         "validation": {"seed": VALIDATION_SEED, "episode_s": args.eval_episode_s, "passive_return": reference},
+        "freqs": {"eval_freq": eval_freq, "checkpoint_freq": checkpoint_freq},
         "versions": {"stable_baselines3": str(sb3.__version__), "torch": str(torch.__version__)},
     }
     write_run(out, run)
@@ -645,7 +727,7 @@ def train(args, extra_callbacks=()) -> dict:
     evaluator = EvalCallback(
         eval_env,
         n_eval_episodes=eval_env.num_envs,
-        eval_freq=max(1, args.eval_freq // per),
+        eval_freq=max(1, eval_freq // per),
         best_model_save_path=None,  # SaveBest writes it, atomically, with its statistics inside
         log_path=str(out),
         deterministic=True,
@@ -659,13 +741,17 @@ def train(args, extra_callbacks=()) -> dict:
     interrupt = Interrupt()
     callbacks = [
         checkpoint_callback(
-            max(1, args.checkpoint_freq // per), out / "checkpoints", env_kwargs, hasattr(model, "replay_buffer")
+            max(1, checkpoint_freq // per), out / "checkpoints", env_kwargs, hasattr(model, "replay_buffer")
         ),
         evaluator,
         *extra_callbacks,
         stop_callback(interrupt),
     ]
-    t0 = T0[0] = time.perf_counter()
+    if not args.no_progress:
+        callbacks.append(progress_callback(total))
+    start_steps = int(model.num_timesteps)
+    t0 = time.perf_counter()
+    T0[0] = t0 - (previous_wall_s(out) if args.resume is not None else 0.0)  # heldout.csv's wall time goes on
     interrupted = False
     previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -673,13 +759,15 @@ def train(args, extra_callbacks=()) -> dict:
             model.learn(
                 total_timesteps=total - model.num_timesteps if args.resume is not None else total,
                 callback=CallbackList(callbacks),
-                progress_bar=not args.no_progress,
+                progress_bar=False,
                 reset_num_timesteps=args.resume is None,
                 tb_log_name=algo,
             )
         except KeyboardInterrupt:
             interrupted = True
         interrupted = interrupted or interrupt.count > 0
+        if not interrupted and evaluator.evaluations_timesteps[-1:] != [model.num_timesteps]:
+            final_evaluation(evaluator)  # a run shorter than --eval-freq, or one that ends between evaluations
         wall = time.perf_counter() - t0
         if interrupted:
             saved = out / "checkpoints" / f"interrupted_{model.num_timesteps}_steps.zip"
@@ -690,10 +778,12 @@ def train(args, extra_callbacks=()) -> dict:
             saved = out / "final_model.zip"
             trained.save_model(model, saved, env_kwargs=env_kwargs)
         curve = learning_curve(out, reference)
+        segment = int(model.num_timesteps) - start_steps
         summary = {
             "steps": int(model.num_timesteps),
+            "steps_this_segment": segment,
             "wall_s": round(wall, 1),
-            "steps_per_s": round(model.num_timesteps / wall, 1) if wall > 0 else None,
+            "steps_per_s": round(segment / wall, 1) if wall > 0 else None,  # this segment's (a resumed run's own)
             "interrupted": interrupted,
             "saved": str(saved),
             "passive_return": reference,

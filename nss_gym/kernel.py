@@ -33,6 +33,7 @@ import importlib.util
 import math
 import os
 import pickle
+import sys
 import warnings
 from types import SimpleNamespace
 
@@ -592,9 +593,36 @@ def _dispatchers():
         yield from vars(_COMPILED).values()
 
 
+#: what :func:`announce_compile` prints, once per entry point and process, before a call that compiles
+COMPILE_NOTICE = "nss_gym: compiling the simulator for this machine (once: about 20 s on 2 cores; cached after)"
+_SEEN: set = set()
+
+
+def announce_compile(fn) -> bool:
+    """Before the first call of entry point ``fn`` in this process: if it has no compiled code and no usable disk
+    cache, say on stderr, in one line, that this call compiles (so that a run sitting at 0 % for ~20 s is not
+    taken for a hang). Returns whether it said so."""
+    if fn in _SEEN:
+        return False
+    _SEEN.add(fn)
+    try:
+        cache = getattr(fn, "_cache", None)
+        ready = bool(fn.signatures) or (
+            CACHE_PROBLEM is None and cache is not None and bool(cache._cache_file._load_index())
+        )
+    except Exception:  # numba's internals moved, or an unreadable index (call() recompiles it): say it compiles
+        ready = False
+    if not ready:
+        print(COMPILE_NOTICE, file=sys.stderr, flush=True)
+    return not ready
+
+
 def call(fn, *args):
     """``fn(*args)`` for a compiled entry point; if numba's disk cache turns out corrupt (a half-written or
-    foreign index: an unpickling error when numba loads it), the caches are emptied and ``fn`` recompiled."""
+    foreign index: an unpickling error when numba loads it), the caches are emptied and ``fn`` recompiled.
+    The first call that compiles says so (:func:`announce_compile`)."""
+    if fn not in _SEEN:
+        announce_compile(fn)
     try:
         return fn(*args)
     except (pickle.UnpicklingError, EOFError) as e:

@@ -29,13 +29,35 @@ def test_a_read_only_install_compiles_without_a_cache_and_warns_once():
         caching.CacheImpl._locator_classes = []  # nowhere numba can write
         from nss_gym.envs import NSSSeatEnv
         from nss_gym import kernel
-        env = NSSSeatEnv()  # backend auto: the compiled kernel
+        env = NSSSeatEnv(episode_s=6.0)  # backend auto: the compiled kernel
         assert env._core.use_kernel and "no locator available" in kernel.CACHE_PROBLEM
+        import numpy as np
+        env.reset(seed=0)
+        env.step(np.zeros(1, np.float32))  # compiles, with no cache to write to
         assert {type(d._cache).__name__ for d in kernel._dispatchers()} == {"NullCache"}
         print("made")
     """)
     assert r.returncode == 0 and r.stdout.strip() == "made", r.stderr
     assert r.stderr.count("numba cannot write its cache here") == 1
+    assert r.stderr.count(kernel.COMPILE_NOTICE) == 1  # every process compiles here: it says so, once
+
+
+@needs_numba
+def test_a_first_call_that_compiles_says_so_and_a_cached_one_does_not():
+    code = """
+        import numpy as np
+        from nss_gym.envs import NSSSeatEnv
+        env = NSSSeatEnv(episode_s=6.0)
+        env.reset(seed=0)
+        for _ in range(3):
+            env.step(np.zeros(1, np.float32))
+        print("stepped")
+    """
+    first, second = run(code), run(code)  # the first may compile (a cold cache); it leaves the cache warm
+    for r in (first, second):
+        assert r.returncode == 0 and r.stdout.strip() == "stepped", r.stderr
+    assert first.stderr.count(kernel.COMPILE_NOTICE) <= 1
+    assert kernel.COMPILE_NOTICE not in second.stderr
 
 
 def test_backend_numpy_does_not_import_numba():

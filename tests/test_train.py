@@ -14,8 +14,8 @@ TINY = ["--n-envs", "4", "--eval-freq", "1000", "--checkpoint-freq", "1000", "--
 SHORT_ENV = ["env_kwargs:{action_mode: residual, weighted_obs: true, episode_s: 6.0}"]
 
 
-def tiny(algo, out, steps=2048, extra=()):
-    hp = ["n_steps:256", "batch_size:256"] if algo == "ppo" else ["learning_starts:300", "batch_size:64"]
+def tiny(algo, out, steps=2048, extra=(), hp=None):
+    hp = hp or (["n_steps:256", "batch_size:256"] if algo == "ppo" else ["learning_starts:300", "batch_size:64"])
     argv = ["--algo", algo, "--timesteps", str(steps), "--out", str(out), *TINY, "--hyperparams", *hp, *SHORT_ENV]
     return train.parse_args([*argv, *extra])
 
@@ -42,7 +42,8 @@ def test_run_folder_holds_models_with_their_statistics(ppo_run):
     assert (out / "learning_curve.png").read_bytes()[:4] == b"\x89PNG"
     assert list((out / "tb").rglob("events.out.tfevents.*"))
     heldout = np.genfromtxt(out / "heldout.csv", delimiter=",", names=True)
-    assert heldout.size == 2 and "mean_change_pct" in heldout.dtype.names and "D90" in heldout.dtype.names
+    assert "mean_change_pct" in heldout.dtype.names and "D90" in heldout.dtype.names
+    assert list(heldout["timesteps"]) == [1000, 2000, 2048]  # every --eval-freq steps, and at the end
     assert np.all(np.abs(heldout["mean_change_pct"]) < 100)  # Wk rms within +-100 % of the passive optimum's
     ev = np.load(out / "evaluations.npz")
     assert ev["results"].shape[1] == 12  # the 12 held-out Table 2 cells, one episode each
@@ -82,6 +83,53 @@ def test_resume_continues_the_run(ppo_run, tmp_path):
     if res["best_at_steps"] in before:  # the old best still stands: its file was not overwritten
         assert (run / "best_model.zip").read_bytes() == best_before
     assert yaml.safe_load((run / "run.yml").read_text())["result"]["steps"] == res["steps"]
+
+
+def test_resume_keeps_the_runs_frequencies_and_counts_its_own_segment(ppo_run, tmp_path):
+    """Resumed without --eval-freq/--checkpoint-freq, a run keeps its own (run.yml); steps/s is this segment's;
+    heldout.csv's wall time goes on from where the run was."""
+    out, _ = ppo_run
+    run = tmp_path / "resumed"
+    shutil.copytree(out, run)
+    ckpt = run / "checkpoints" / "rl_model_1000_steps.zip"
+    assert yaml.safe_load((run / "run.yml").read_text())["freqs"] == {"eval_freq": 1000, "checkpoint_freq": 1000}
+    walls = np.genfromtxt(run / "heldout.csv", delimiter=",", names=True)["wall_s"]
+    res = train.train(train.parse_args(["--resume", str(ckpt), "--timesteps", "3072", "--eval-episode-s", "6",
+                                        "--no-progress"]))  # fmt: skip
+    steps = res["steps"]  # PPO ends on a whole rollout (1024 steps here): at or past 3072
+    assert steps >= 3072 and res["steps_this_segment"] == steps - 1000
+    assert res["steps_per_s"] == pytest.approx(res["steps_this_segment"] / res["wall_s"], rel=0.01)
+    h = np.genfromtxt(run / "heldout.csv", delimiter=",", names=True)
+    every = list(range(2000, steps + 1, 1000))  # the run's 1000-step interval, then the end
+    assert list(h["timesteps"][len(walls) :]) == every + ([steps] if steps % 1000 else [])
+    assert np.all(np.diff(h["wall_s"]) >= 0) and h["wall_s"][len(walls)] >= walls[-1]
+    assert max(int(c.stem.split("_")[2]) for c in (run / "checkpoints").glob("rl_model_*.zip")) == every[-1]
+
+
+def test_a_run_shorter_than_the_evaluation_interval_still_ends_judged(tmp_path):
+    out = tmp_path / "short"
+    res = train.train(tiny("ppo", out, steps=512, extra=["--eval-freq", "50000"]))
+    assert res["steps"] < 50000 and res["best_at_steps"] == res["steps"]  # one rollout, then judged
+    assert (out / "best_model.zip").is_file() and (out / "learning_curve.png").is_file()
+    h = np.atleast_1d(np.genfromtxt(out / "heldout.csv", delimiter=",", names=True))
+    assert list(h["timesteps"]) == [res["steps"]]
+
+
+def test_help_shows_the_evaluation_and_checkpoint_defaults(capsys):
+    with pytest.raises(SystemExit):
+        train.parse_args(["--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"default: {train.EVAL_FREQ}" in text and f"default: {train.CHECKPOINT_FREQ}" in text
+
+
+def test_sac_warns_before_learning_starts_and_keeps_only_the_newest_buffer(tmp_path, capsys):
+    out = tmp_path / "sac"
+    args = tiny("sac", out, steps=800, extra=["--checkpoint-freq", "200"], hp=["learning_starts:1000", "batch_size:64"])
+    train.train(args)
+    assert "nothing will be learned" in capsys.readouterr().err
+    ckpts = sorted((out / "checkpoints").glob("rl_model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[2]))
+    assert len(ckpts) == 4
+    assert [p.name for p in (out / "checkpoints").glob("*.npz")] == [trained.replay_buffer_path(ckpts[-1]).name]
 
 
 def test_init_from_starts_a_new_run_from_another_models_weights_and_statistics(ppo_run, tmp_path):
