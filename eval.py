@@ -251,40 +251,64 @@ def provenance(seed_base: int) -> tuple[str, str]:
     return t2, t3
 
 
+#: the policy whose Table 2/3 figures are the paper's (its NSS seat at the fixed optimum pressure): the only one
+#: for which a difference from the paper's numbers means anything
+PAPER_POLICY = "passive-optimum"
+#: why zero-stiffness rides worse than the passive seat (measured, docs/eval.md), printed with its figures
+ZERO_STIFFNESS_NOTE = (
+    "note: zero-stiffness rides worse than passive-optimum: holding the stiffness near zero at every travel "
+    "keeps the PLAs about 1.2-1.6 bar above the optimum, the seat drifts 3-4x as far and meets its end stops on "
+    "class D (docs/eval.md)"
+)
+
+
+def plural(n: int, word: str) -> str:
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
+
 def print_tables(policy: str, road: list[dict], bump: list[dict], seeds: int, seed_base: int) -> None:
+    """Tables 2 and 3 beside the paper's; the difference from the paper's figures only for the paper's seat."""
     pm = " +- sd over seeds" if seeds > 1 else ""
+    paper = policy == PAPER_POLICY
     t2, t3 = provenance(seed_base)
     print(f"\nTable 2: Wk rms seat acceleration [m/s^2], conventional seat vs NSS seat under '{policy}'{pm}")
     print(f"  ({t2})")
     print(
-        f"{'road':>4} {'km/h':>5} {'kg':>4} {'conv':>7} {'paper':>6} {'policy':>7} {'change %':>14} "
-        f"{'paper %':>8} {'diff pts':>8} {'hits':>5}"
+        f"{'road':>4} {'km/h':>5} {'kg':>4} {'conv':>7} {'paper':>6} {'policy':>7} {'change %':>16} "
+        f"{'paper %':>8}" + (f" {'diff pts':>8}" if paper else "") + f" {'hits':>5}"
     )
     for r in road:
-        sd = f"+-{r['change_pct_sd']:.1f}" if seeds > 1 else ""
+        sd = f" +-{r['change_pct_sd']:5.1f}" if seeds > 1 else ""
+        diff = f" {r['change_pct'] - r['paper_change_pct']:+8.2f}" if paper else ""
         print(
             f"{r['road_class']:>4} {r['speed_kmh']:5.0f} {r['mass_kg']:4.0f} {r['conventional_rms']:7.3f} "
-            f"{r['paper_conventional_rms']:6.3f} {r['policy_rms']:7.3f} {r['change_pct']:+8.2f}{sd:>6} "
-            f"{r['paper_change_pct']:+8.2f} {r['change_pct'] - r['paper_change_pct']:+8.2f} {r['end_stop_hits']:5d}"
+            f"{r['paper_conventional_rms']:6.3f} {r['policy_rms']:7.3f} {r['change_pct']:+8.2f}{sd:>8} "
+            f"{r['paper_change_pct']:+8.2f}{diff} {r['end_stop_hits']:5d}"
         )
     print(f"\nTable 3: peak seat acceleration over the bump [m/s^2], conventional seat vs NSS seat under '{policy}'")
     print(f"  ({t3})")
     print(
-        f"{'km/h':>5} {'kg':>4} {'conv':>7} {'paper':>6} {'policy':>7} {'change %':>9} {'paper %':>8} {'diff pts':>8}"
+        f"{'km/h':>5} {'kg':>4} {'conv':>7} {'paper':>6} {'policy':>7} {'change %':>9} {'paper %':>8}"
+        + (f" {'diff pts':>8}" if paper else "")
     )
     for r in bump:
+        diff = f" {r['change_pct'] - r['paper_change_pct']:+8.2f}" if paper else ""
         print(
             f"{r['speed_kmh']:5.0f} {r['mass_kg']:4.0f} {r['conventional_peak']:7.3f} "
             f"{r['paper_conventional_peak']:6.3f} "
-            f"{r['policy_peak']:7.3f} {r['change_pct']:+9.2f} {r['paper_change_pct']:+8.2f} "
-            f"{r['change_pct'] - r['paper_change_pct']:+8.2f}"
+            f"{r['policy_peak']:7.3f} {r['change_pct']:+9.2f} {r['paper_change_pct']:+8.2f}{diff}"
         )
-    d2 = np.array([abs(r["change_pct"] - r["paper_change_pct"]) for r in road])
-    d3 = np.array([abs(r["change_pct"] - r["paper_change_pct"]) for r in bump])
-    print(
-        f"\n|diff| Table 2: mean {d2.mean():.2f}, max {d2.max():.2f} points; "
-        f"Table 3: mean {d3.mean():.2f}, max {d3.max():.2f} points"
-    )
+    if paper:
+        d2 = np.array([abs(r["change_pct"] - r["paper_change_pct"]) for r in road])
+        d3 = np.array([abs(r["change_pct"] - r["paper_change_pct"]) for r in bump])
+        print(
+            f"\n|diff| Table 2: mean {d2.mean():.2f}, max {d2.max():.2f} points; "
+            f"Table 3: mean {d3.mean():.2f}, max {d3.max():.2f} points"
+        )
+    else:
+        print(f"\n('paper %' is the paper's NSS seat at the fixed optimum, for reference: '{policy}' is another seat)")
+    if policy == "zero-stiffness":
+        print(ZERO_STIFFNESS_NOTE)
 
 
 def merge(a: dict, b: dict) -> dict:
@@ -454,7 +478,7 @@ def print_bound(b: dict, policy: str, source) -> None:
 
 
 def print_comparison(policy: str, vs: dict, seeds: int) -> None:
-    print(f"\nWk rms [m/s^2] of '{policy}' beside the baselines on the same roads (mean of {seeds} seeds)")
+    print(f"\nWk rms [m/s^2] of '{policy}' beside the baselines on the same roads (mean of {plural(seeds, 'seed')})")
     print(
         f"{'road':>4} {'kg':>4} {'conv':>7} {'passive':>8} {'zero-k':>7} {'agent':>7} "
         f"{'vs passive %':>12} {'hits':>5} {'passive hits':>12}"
@@ -476,6 +500,7 @@ def print_comparison(policy: str, vs: dict, seeds: int) -> None:
         f"end-stop contacts {vs['end_stop_hits']} (passive {vs['passive_optimum_end_stop_hits']}); "
         f"worst bump peak {vs['max_bump_change_vs_passive_optimum_pct']:+.2f} %"
     )
+    print(ZERO_STIFFNESS_NOTE)
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
@@ -730,7 +755,6 @@ def run(args) -> int:
 
     per_grid = grid_samples(cfg, params, args.engine, len(compare))
     n_held = 2 * len(HELD_OUT) * round(cfg.duration_s * params.fs_hz) if held_out else 0
-    print("(the first run compiles the simulator: ~20 s on 2 cores, cached after)", file=sys.stderr)
     with tqdm(total=per_grid * (1 + len(members)) + n_held, unit="sample", unit_scale=True, desc="simulating",
               file=sys.stderr) as bar:  # fmt: skip
         g = run_grid(policy, params, cfg, masses, args.engine, compare, bar)

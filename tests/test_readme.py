@@ -22,3 +22,42 @@ def test_readme_example_runs(tag):
         assert ns["obs"].shape == (64, 6)
     else:
         assert ns["action"].shape == (8, 1)
+
+
+def test_readme_records_a_video(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the block writes videos/ where it runs
+    exec(compile(block("video"), "README[video]", "exec"), {})
+    assert (tmp_path / "videos" / "rl-video-episode-0.mp4").stat().st_size > 0
+
+
+ROOT = README.parent
+PAGES = [README, *sorted((ROOT / "docs").glob("*.md"))]
+
+
+def links(text: str) -> list[str]:
+    """Relative link and image targets of a markdown page (no URLs, no in-page anchors)."""
+    targets = re.findall(r"\]\(([^)\s]+)\)", text)
+    return [t.split("#")[0] for t in targets if not re.match(r"[a-z]+://|#|mailto:", t)]
+
+
+def commands(text: str) -> list[str]:
+    """What ``python FILE.py`` and ``python -m MODULE`` name, wherever a page writes them."""
+    return re.findall(r"python3? (-m [\w.]+|[\w./-]+\.py)", text)
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
+def test_every_link_and_command_of_a_page_exists_in_the_repository(page):
+    import importlib.util
+
+    text = page.read_text()
+    for target in links(text):
+        path = (page.parent / target).resolve()
+        assert path.is_relative_to(ROOT), f"{page.name} links outside the repository: {target}"
+        assert path.exists(), f"{page.name} links to a missing {target}"
+    for cmd in commands(text):
+        if cmd.startswith("-m "):
+            module = cmd[3:]
+            assert importlib.util.find_spec(module) is not None, f"{page.name}: no module {module}"
+        else:
+            assert (ROOT / cmd).is_file(), f"{page.name}: no script {cmd}"
+    assert "shared/" not in text, f"{page.name} refers to the team's shared folder"
