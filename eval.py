@@ -256,9 +256,9 @@ def provenance(seed_base: int) -> tuple[str, str]:
 PAPER_POLICY = "passive-optimum"
 #: why zero-stiffness rides worse than the passive seat (measured, docs/eval.md), printed with its figures
 ZERO_STIFFNESS_NOTE = (
-    "note: zero-stiffness rides worse than passive-optimum: holding the stiffness near zero at every travel "
-    "keeps the PLAs about 1.2-1.6 bar above the optimum, the seat drifts 3-4x as far and meets its end stops on "
-    "class D (docs/eval.md)"
+    "note: zero-stiffness rides worse than passive-optimum on classes B-D: holding the stiffness near zero at "
+    "every travel takes the PLAs 1.4-1.8 bar above the optimum, the seat drifts 2.5-5x as far and on class D rides "
+    "on its end stops (python benchmarks/zero_stiffness.py; docs/eval.md)"
 )
 
 
