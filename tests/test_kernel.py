@@ -181,24 +181,25 @@ def test_kernel_equals_numpy_reference_with_per_plant_valves():
 
 @pytest.mark.parametrize("backend", ["numpy", "numba"])
 def test_road_windows_step_as_whole_roads(backend):
-    """Plants whose road is generated as they drive, a window at a time (ROAD_WINDOW samples, five moves over a
-    6 s episode), step bit for bit as plants holding the whole road, a passive twin riding on the same windows."""
+    """Plants whose road is generated as they drive, a window at a time (256 samples: a move every 11 steps over the 100
+    steps, 2000 samples, run here), step bit for bit as plants holding the whole road, a passive twin riding on the
+    same windows."""
     kw = {"backend": backend, "episode_s": 6.0, "reward_baseline": "passive", "bump_probability": 0.5}
     cores = []
-    for window in (None, 1024):
+    for window in (None, 256):
         core = SeatCore(3, EnvConfig(**kw, road_classes="AD"), road_window=window)
         for i in range(3):
             core.rngs[i] = np.random.default_rng(40 + i)
         core.reset_plants(np.arange(3))
         cores.append(core)
     whole, windowed = cores
-    assert whole.roads.shape[1] == whole.n_samples and windowed.roads.shape[1] == 1024
+    assert whole.roads.shape[1] == whole.n_samples and windowed.roads.shape[1] == 256
     rng = np.random.default_rng(3)
-    for _ in range(whole.cfg.max_episode_steps):
+    for _ in range(100):
         a = rng.uniform(-1, 1, (3, 1))
         out_w, out_s = whole.step(a), windowed.step(a)
         for x, y in zip(out_w[:4], out_s[:4], strict=True):
             np.testing.assert_array_equal(x, y)
         for key in out_w[4]:
             np.testing.assert_array_equal(out_w[4][key], out_s[4][key], err_msg=key)
-    assert windowed.road_base.min() > 4000 and np.array_equal(windowed.twin.road_base, windowed.road_base)
+    assert windowed.road_base.min() > 1500 and np.array_equal(windowed.twin.road_base, windowed.road_base)

@@ -71,8 +71,8 @@ def test_halving_the_step_changes_wk_rms_by_less_than_0p1pct():
     assert np.all(rel < 1e-3), rel
 
 
-def test_agrees_with_solve_ivp_on_a_20s_class_d_run():
-    r = d_class_road(20.0, seed=2)
+def test_agrees_with_solve_ivp_on_a_10s_class_d_run():  # benchmarks/bench.py section 5 runs 20 s
+    r = d_class_road(10.0, seed=2)
     plant = sim.make_plant([75.0, 75.0], [True, False])
     rk4 = sim.simulate(r, P0_75, plant)
     ref = sim.simulate_reference(r, P0_75, plant, rtol=1e-9, atol=1e-12)
