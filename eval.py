@@ -127,7 +127,10 @@ def parse_args(argv):
     args = ap.parse_args(argv)
     if args.policy not in POLICIES and not is_model_path(args.policy):
         valid = ", ".join(sorted(POLICIES) + sorted(PRETRAINED))
-        ap.error(f"unknown --policy {args.policy!r}; valid choices: {valid}, a model .zip or an rl-zoo3 run folder")
+        ap.error(
+            f"unknown --policy {args.policy!r}; valid choices: {valid}, a model .zip, or a train.py or rl-zoo3 "
+            "run folder"
+        )
     if is_model_path(args.policy) and args.engine != "env":
         ap.error("a trained agent runs through the env core only (--engine env)")
     if args.no_guard and not is_model_path(args.policy):

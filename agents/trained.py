@@ -570,22 +570,32 @@ class TrainedPolicy(Policy):
         return self.core.command_pa(np.clip(action, -1.0, 1.0))
 
 
+#: the model of a train.py run folder that ``eval.py --policy FOLDER`` evaluates: the judged best, else the final
+RUN_MODELS = ("best_model.zip", "final_model.zip")
+
+
 def is_model_path(name: str) -> bool:
-    """A shipped agent's name, a model zip, or an rl-zoo3 run folder."""
+    """A shipped agent's name, a model zip, a train.py run folder or an rl-zoo3 run folder."""
     from . import zoo
 
-    return name in PRETRAINED or name.endswith(".zip") or zoo.run_folder(Path(name)) == Path(name)
+    p = Path(name)
+    return name in PRETRAINED or name.endswith(".zip") or (p / RUN_FILE).is_file() or zoo.run_folder(p) == p
 
 
 def trained_policy(name: str, *, allow_pickle: bool = False) -> TrainedPolicy:
-    """``sac-pretrained`` / ``ppo-pretrained`` (shipped in agents/pretrained/), a path to a model zip, or an
-    rl-zoo3 run folder (its ``best_model.zip``, else its final model)."""
+    """``sac-pretrained`` / ``ppo-pretrained`` (shipped in agents/pretrained/), a path to a model zip, a train.py
+    run folder or an rl-zoo3 run folder (its ``best_model.zip``, else its final model)."""
     from . import zoo
 
     path = PRETRAINED.get(name, Path(name))
     if name in PRETRAINED and not path.is_file():
         raise ValueError(f"{name}: no shipped agent at {path}")
-    if path.is_dir():
+    if path.is_dir() and (path / RUN_FILE).is_file():  # a train.py run folder
+        found = [path / m for m in RUN_MODELS if (path / m).is_file()]
+        if not found:
+            raise ValueError(f"{path} is a train.py run without a model: none of {RUN_MODELS}")
+        path = found[0]
+    elif path.is_dir():
         path = zoo.model_in(path)
     return TrainedPolicy(path, name=name, allow_pickle=allow_pickle)
 

@@ -68,6 +68,19 @@ def test_trained_policy_loads_and_acts_within_the_pressure_range(ppo_run):
     assert p.shape == (3,) and np.all((p >= core.pa) & (p <= core.pmax))
 
 
+def test_eval_takes_a_run_folder_for_its_best_model(ppo_run, tmp_path):
+    import eval as evaluate
+
+    out, _ = ppo_run
+    assert trained.is_model_path(str(out)) and trained.trained_policy(str(out)).path == out / "best_model.zip"
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    (empty / "run.yml").write_text((out / "run.yml").read_text())
+    with pytest.raises(ValueError, match="without a model"):
+        trained.trained_policy(str(empty))
+    assert evaluate.parse_args(["--policy", str(out), "--quick"]).policy == str(out)
+
+
 def test_resume_continues_the_run(ppo_run, tmp_path):
     out, _ = ppo_run
     run = tmp_path / "resumed"
