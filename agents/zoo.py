@@ -20,8 +20,9 @@ as train.py's own held-out evaluation runs.
 **Its runs.** rl-zoo3 writes ``LOG/ALGO/NSSSeat-v0_N/`` with ``NSSSeat-v0.zip`` (the final model),
 ``best_model.zip``, and ``NSSSeat-v0/`` holding ``config.yml`` (the hyperparameters) and ``vecnormalize.pkl``.
 :func:`find_run` reads such a folder as a train.py run: the hyperparameters from ``config.yml`` (YAML with
-rl-zoo3's ordered-mapping tag, read by a safe loader that knows that one tag), ``deploy_env_kwargs`` from this
-package's yml. ``vecnormalize.pkl`` is a pickle, so it is read only with ``--allow-pickle``.
+rl-zoo3's ordered-mapping tag, read by a safe loader that knows that one tag), ``deploy_env_kwargs`` from the
+``--conf-file`` it was trained with (else this package's yml). ``vecnormalize.pkl`` is a pickle, so it is read
+only with ``--allow-pickle``.
 """
 
 from __future__ import annotations
@@ -165,6 +166,21 @@ def model_in(folder: Path) -> Path:
     raise ValueError(f"{folder} is an rl-zoo3 run without a model: none of {ZOO_MODELS}")
 
 
+def deploy_source(folder: Path, algo: str) -> Path:
+    """The hyperparameter file whose ``deploy_env_kwargs`` an rl-zoo3 run is evaluated with: the ``--conf-file``
+    it was trained with (its ``args.yml``), if that is still there and in this format, else the shipped one."""
+    args_file = Path(folder) / ENV_ID / "args.yml"
+    if args_file.is_file():
+        conf = read_zoo_config(args_file).get("conf_file")
+        if isinstance(conf, str) and conf.endswith((".yml", ".yaml")) and Path(conf).is_file():
+            try:
+                read_hyperparams(Path(conf))
+                return Path(conf)
+            except ValueError:
+                pass  # another env's file, or rl-zoo3's own: the shipped one says how this env is deployed
+    return hyperparams_file(algo)
+
+
 def find_run(model_path: Path) -> dict | None:
     """An rl-zoo3 run as the run dict of agents.trained (``algo``, ``env_id``, ``hyperparams``, ``env_kwargs``,
     ``deploy_env_kwargs``, ``normalize``, and ``vecnormalize_pkl``: where its statistics are); None if
@@ -176,7 +192,7 @@ def find_run(model_path: Path) -> dict | None:
     algo = folder.parent.name  # rl-zoo3's LOG/ALGO/ENV_N
     if algo not in ALGOS:
         raise ValueError(f"{folder} is an rl-zoo3 run of {algo!r}, not one of {ALGOS}")
-    own = read_hyperparams(hyperparams_file(algo))
+    own = read_hyperparams(deploy_source(folder, algo))
     normalize = config.get("normalize", False)
     if isinstance(normalize, str):  # rl-zoo3 also writes it as a Python literal
         import ast

@@ -117,6 +117,7 @@ def test_a_run_of_rl_zoo3_train_loads_in_eval_py_and_enjoy(zoo_run, tmp_path, ca
     policy = trained.trained_policy(str(zoo_run), allow_pickle=True)
     assert policy.path.name == "best_model.zip" and policy.env_kwargs["guard"] is True
     assert policy.env_kwargs["weighted_obs"] is True  # from rl-zoo3's config.yml
+    assert zoo.deploy_source(zoo_run, "ppo") == ROOT / "agents/hyperparams/ppo.yml"  # the --conf-file it trained with
     from nss_gym.envs.core import EnvConfig, SeatCore
 
     core = SeatCore(3, EnvConfig(**policy.env_kwargs))
