@@ -167,16 +167,10 @@ def resolve(hp: dict, algo_cls) -> dict:
     for key in ("env_kwargs", "deploy_env_kwargs"):
         if not isinstance(hp.get(key, {}), dict):
             raise UsageError(f"{key} must be a mapping of NSSSeat-v0 arguments")
-    if isinstance(hp.get("normalize"), str):  # rl-zoo3 also writes it as a Python literal
-        import ast
-
-        try:
-            hp = {**hp, "normalize": ast.literal_eval(hp["normalize"])}
-        except (ValueError, SyntaxError):
-            raise UsageError(f"normalize: {hp['normalize']!r} is not a literal") from None
-    if not isinstance(hp.get("normalize", True), bool | dict):
-        raise UsageError("normalize must be true, false or a mapping of VecNormalize arguments")
-    return hp
+    try:
+        return {**hp, "normalize": zoo.normalize_setting(hp.get("normalize", True), "the hyperparameters")}
+    except ValueError as e:
+        raise UsageError(str(e)) from None
 
 
 def count(value, name: str, most: int) -> int:
@@ -637,8 +631,8 @@ def train(args, extra_callbacks=()) -> dict:
         if key in algo_kw:
             algo_kw[key] = schedule(algo_kw[key], key)
     gamma = float(algo_kw.get("gamma", 0.99))
-    starts = algo_kw.get("learning_starts", inspect.signature(algo_cls.__init__).parameters.get("learning_starts"))
-    starts = getattr(starts, "default", starts)
+    learning_starts = inspect.signature(algo_cls.__init__).parameters.get("learning_starts")  # SAC's, not PPO's
+    starts = algo_kw.get("learning_starts", learning_starts.default if learning_starts is not None else None)
     if isinstance(starts, int | float) and total <= starts:
         print(
             f"train.py: warning: {algo.upper()} starts learning after learning_starts={int(starts)} steps and this "

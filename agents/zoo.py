@@ -117,6 +117,21 @@ def store_dict_args(kwargs: dict) -> list[str]:
     return [f"{key}:{_literal(value, key)}" for key, value in kwargs.items()]
 
 
+def normalize_setting(value, where: str):
+    """A ``normalize`` setting as a bool or a mapping: rl-zoo3 also writes it as a Python literal string
+    (``"{'norm_obs': True, 'norm_reward': False}"``), read here without eval; ValueError if it is none."""
+    if isinstance(value, str):
+        import ast
+
+        try:
+            value = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            raise ValueError(f"{where}: normalize {value!r} is not a literal") from None
+    if not isinstance(value, bool | dict):
+        raise ValueError(f"{where}: normalize must be true, false or a mapping of VecNormalize arguments")
+    return value
+
+
 def _zoo_loader():
     """A YAML SafeLoader that also reads rl-zoo3's ``!!python/object/apply:collections.OrderedDict`` (a list of
     key-value pairs) as a plain mapping; every other Python tag stays refused."""
@@ -193,14 +208,7 @@ def find_run(model_path: Path) -> dict | None:
     if algo not in ALGOS:
         raise ValueError(f"{folder} is an rl-zoo3 run of {algo!r}, not one of {ALGOS}")
     own = read_hyperparams(deploy_source(folder, algo))
-    normalize = config.get("normalize", False)
-    if isinstance(normalize, str):  # rl-zoo3 also writes it as a Python literal
-        import ast
-
-        try:
-            normalize = ast.literal_eval(normalize)
-        except (ValueError, SyntaxError):
-            raise ValueError(f"{folder}: normalize {normalize!r} is not a literal") from None
+    normalize = normalize_setting(config.get("normalize", False), str(folder))
     env_kwargs = config.get("env_kwargs") or {}
     if not isinstance(env_kwargs, dict):
         raise ValueError(f"{folder / ENV_ID / ZOO_CONFIG}: env_kwargs must be a mapping")

@@ -24,6 +24,7 @@ class SeatRenderer:
         self.canvas = FigureCanvasAgg(self.fig)
         self.ax_seat = self.fig.add_axes((0.03, 0.08, 0.45, 0.84))
         self.ax_aw = self.fig.add_axes((0.58, 0.15, 0.39, 0.72))
+        self.background = None  # the figure without its moving artists, drawn once by _build
 
     def _build(self, core) -> None:
         """The figure's artists, made once, and the still background drawn once: each frame moves the artists and
@@ -70,7 +71,7 @@ class SeatRenderer:
     def draw(self, core, i: int) -> np.ndarray:
         from ..sim import seat_travel
 
-        if not hasattr(self, "seat"):
+        if self.background is None:  # the first frame: the artists and the still background
             self._build(core)
         zs = float(seat_travel(core.x[i : i + 1], core.plant.car)[0][0]) * 1e3
         p_bar = core.pressure[i] / BAR
