@@ -593,15 +593,16 @@ def _dispatchers():
         yield from vars(_COMPILED).values()
 
 
-#: what :func:`announce_compile` prints, once per entry point and process, before a call that compiles
+#: what :func:`announce_compile` prints, at most once per process, before a call that compiles
 COMPILE_NOTICE = "nss_gym: compiling the simulator for this machine (once: about 20 s on 2 cores; cached after)"
 _SEEN: set = set()
+_ANNOUNCED = [False]  # the notice was printed in this process (a second entry point compiling says nothing more)
 
 
 def announce_compile(fn) -> bool:
     """Before the first call of entry point ``fn`` in this process: if it has no compiled code and no usable disk
-    cache, say on stderr, in one line, that this call compiles (so that a run sitting at 0 % for ~20 s is not
-    taken for a hang). Returns whether it said so."""
+    cache, say on stderr, in one line and once per process, that the simulator compiles (so that a run sitting at
+    0 % for ~20 s is not taken for a hang). Returns whether this call compiles."""
     if fn in _SEEN:
         return False
     _SEEN.add(fn)
@@ -612,7 +613,8 @@ def announce_compile(fn) -> bool:
         )
     except Exception:  # numba's internals moved, or an unreadable index (call() recompiles it): say it compiles
         ready = False
-    if not ready:
+    if not ready and not _ANNOUNCED[0]:
+        _ANNOUNCED[0] = True
         print(COMPILE_NOTICE, file=sys.stderr, flush=True)
     return not ready
 

@@ -43,20 +43,25 @@ def test_a_read_only_install_compiles_without_a_cache_and_warns_once():
 
 
 @needs_numba
-def test_a_first_call_that_compiles_says_so_and_a_cached_one_does_not():
+def test_a_first_call_that_compiles_says_so_and_a_cached_one_does_not(tmp_path):
+    """With an empty cache, a process that compiles two entry points (the env step, the study's simulate) says so
+    once; a process on the cache it left says nothing."""
     code = """
         import numpy as np
+        from nss_gym import sim
         from nss_gym.envs import NSSSeatEnv
         env = NSSSeatEnv(episode_s=6.0)
         env.reset(seed=0)
         for _ in range(3):
             env.step(np.zeros(1, np.float32))
+        sim.simulate(np.zeros((101, 4)), 5.0e5, sim.make_plant([75.0], [True]))
         print("stepped")
     """
-    first, second = run(code), run(code)  # the first may compile (a cold cache); it leaves the cache warm
+    cache = {"NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    first, second = run(code, **cache), run(code, **cache)
     for r in (first, second):
         assert r.returncode == 0 and r.stdout.strip() == "stepped", r.stderr
-    assert first.stderr.count(kernel.COMPILE_NOTICE) <= 1
+    assert first.stderr.count(kernel.COMPILE_NOTICE) == 1
     assert kernel.COMPILE_NOTICE not in second.stderr
 
 
