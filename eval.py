@@ -48,6 +48,8 @@ MPC_DEFAULTS = {"horizon_s": 0.5, "samples": 16, "iterations": 4}
 #: the shipped clairvoyant bounds (results.json of ``python eval.py --policy preview-mpc --seeds 1 ...``): a trained
 #: agent's gain is set against the one whose roads are the run's
 BOUND_DIR = Path(__file__).resolve().parent / "agents" / "bound"
+#: ``--ray`` without an address: a local Ray started inside this process
+LOCAL_RAY = "local"
 
 
 def parse_args(argv):
@@ -110,6 +112,14 @@ def parse_args(argv):
         help="a trained agent: a preview-mpc results.json on the same roads; the agent's gain is printed per cell "
         "as a fraction of the bound's (default: the shipped bound in agents/bound/ whose roads are this run's)",
     )
+    ap.add_argument(
+        "--ray",
+        nargs="?",
+        const=LOCAL_RAY,
+        metavar="ADDRESS",
+        help="run the simulations as Ray tasks (the [cluster] extra): on a local Ray started here (no ADDRESS), or "
+        "a cluster's (auto, HOST:PORT, ray://HOST:PORT); the numbers are the serial run's, bit for bit",
+    )
     ap.add_argument("--quick", action="store_true", help="smoke run: 12 s roads, one seed, 75 kg only")
     ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     ap.add_argument(
@@ -150,6 +160,13 @@ def parse_args(argv):
         ap.error(f"--duration must be within [10, 3600] s, got {args.duration}")
     if args.seed_base < 0:
         ap.error(f"--seed-base must be an integer >= 0, got {args.seed_base}")
+    if args.ray is not None:
+        from nss_gym import cluster
+
+        try:
+            cluster.parse_address(None if args.ray == LOCAL_RAY else args.ray)
+        except cluster.ClusterError as e:
+            ap.error(str(e).replace("--address", "--ray"))
     if args.out is None:
         args.out = default_out(args.policy, args.quick)
     try:
@@ -514,36 +531,59 @@ def write_csv(path: Path, rows: list[dict]) -> None:
     write_text(path, buf.getvalue())
 
 
-def run_grid(policy, params: PlantParams, cfg: study.StudyConfig, masses, engine: str, compare, bar) -> dict:
-    """Tables 2-3 for ``policy`` on one plant: its rows, the baselines' beside it, and the raw runs."""
+def grid_calls(policy, params: PlantParams, cfg: study.StudyConfig, masses, engine: str, compare) -> dict:
+    """The simulations of Tables 2-3 for ``policy`` on one plant, with the baselines beside it: name -> (function,
+    args, kwargs), each call independent of the others (its own core, its own roads), so that they may run in any
+    order or place (``--ray``) and give the same numbers. Each function takes ``progress=``."""
     # the conventional seat ignores the PLA pressure: a constant controller keeps it on the compiled loop
     conv_factory = controller_factory(get_policy("passive-optimum", params.isolator))
-    conv = ("conventional",)
-    r0 = study.run_road_study(conv_factory, cfg, params, masses=masses, seats=conv, progress=bar.update)
-    b0 = study.run_bump_study(conv_factory, cfg, params, masses=masses, seats=conv, progress=bar.update)
-    r_pol = None
+    conv, kw = {"seats": ("conventional",)}, {"masses": masses}
+    calls = {
+        "conventional road": (study.run_road_study, (conv_factory, cfg, params), {**kw, **conv}),
+        "conventional bump": (study.run_bump_study, (conv_factory, cfg, params), {**kw, **conv}),
+    }
     if engine == "env":
-        r_pol = rollout.run_road_study(policy, cfg, params, masses=masses, progress=bar.update)
-        r = merge(r0, r_pol)
-        b = merge(b0, rollout.run_bump_study(policy, cfg, params, masses=masses, progress=bar.update))
+        calls["policy road"] = (rollout.run_road_study, (policy, cfg, params), kw)
+        calls["policy bump"] = (rollout.run_bump_study, (policy, cfg, params), kw)
     else:
-        nss, factory = ("nss",), controller_factory(policy)
-        r = merge(r0, study.run_road_study(factory, cfg, params, masses=masses, seats=nss, progress=bar.update))
-        b = merge(b0, study.run_bump_study(factory, cfg, params, masses=masses, seats=nss, progress=bar.update))
-    others = {}
+        nss, factory = {"seats": ("nss",)}, controller_factory(policy)
+        calls["policy road"] = (study.run_road_study, (factory, cfg, params), {**kw, **nss})
+        calls["policy bump"] = (study.run_bump_study, (factory, cfg, params), {**kw, **nss})
     for name in compare:
         base = get_policy(name, params.isolator)
-        rb_pol = rollout.run_road_study(base, cfg, params, masses=masses, progress=bar.update)
-        rb, bb = merge(r0, rb_pol), merge(b0, rollout.run_bump_study(base, cfg, params, masses=masses))
-        bar.update(round(max(rollout.BUMP_EPISODE_S, cfg.bump_duration_s) * params.fs_hz))
+        calls[f"{name} road"] = (rollout.run_road_study, (base, cfg, params), kw)
+        calls[f"{name} bump"] = (rollout.run_bump_study, (base, cfg, params), kw)
+    return calls
+
+
+def assemble_grid(res: dict, cfg: study.StudyConfig, masses, engine: str, compare) -> dict:
+    """One plant's tables from the results of its :func:`grid_calls` (name -> result): the policy's rows, the
+    baselines' beside it, and the raw runs."""
+    r0, b0 = res["conventional road"], res["conventional bump"]
+    r, b = merge(r0, res["policy road"]), merge(b0, res["policy bump"])
+    others = {}
+    for name in compare:
+        rb_pol = res[f"{name} road"]
+        rb, bb = merge(r0, rb_pol), merge(b0, res[f"{name} bump"])
         others[name] = {"road": road_rows(rb, cfg, masses), "bump": bump_rows(bb, masses), "r": rb_pol}
     road, bump = road_rows(r, cfg, masses), bump_rows(b, masses)
     vs = against_baselines(road, bump, others) if compare else None
+    r_pol = res["policy road"] if engine == "env" else None
     return {"road": road, "bump": bump, "others": others, "vs": vs, "r": r, "b": b, "r_pol": r_pol}
 
 
+def run_calls(calls: list[tuple], bar, ray=None) -> list:
+    """Run ``(function, args, kwargs)`` calls: here, one after another, or with ``ray`` each as a Ray task (the
+    same calls, so the same numbers, bit for bit). ``bar`` counts plant samples here, finished calls on Ray."""
+    if ray is None:
+        return [fn(*a, **kw, progress=bar.update) for fn, a, kw in calls]
+    from nss_gym import cluster
+
+    return cluster.run_tasks(cluster.call, [(fn, a, kw) for fn, a, kw in calls], ray, lambda i, _: bar.update(1))
+
+
 def grid_samples(cfg: study.StudyConfig, params: PlantParams, engine: str, n_compare: int) -> int:
-    """Plant samples one :func:`run_grid` simulates (for the progress bar)."""
+    """Plant samples one plant's :func:`grid_calls` simulate (for the progress bar)."""
     n_road = round(cfg.duration_s * params.fs_hz) + 1
     n_bump = round(cfg.bump_duration_s * params.fs_hz) + 1
     n_bump_env = round(max(rollout.BUMP_EPISODE_S, cfg.bump_duration_s) * params.fs_hz)
@@ -571,16 +611,22 @@ def cell_changes(a: dict, b: dict) -> list[float]:
     return out
 
 
-def run_held_out(policy, params: PlantParams, cfg: study.StudyConfig, masses, bar) -> list[dict]:
-    """The agent and passive-optimum on the :data:`HELD_OUT` conditions (the nominal plant, the study's roads):
-    per condition the mean and worst cell of the agent's change against passive-optimum, and both seats'
-    end-stop contacts."""
+def held_out_calls(policy, params: PlantParams, cfg: study.StudyConfig, masses) -> list[tuple]:
+    """The :data:`HELD_OUT` conditions' simulations (the nominal plant, the study's roads): per condition the agent's
+    and passive-optimum's, as ``(function, args, kwargs)`` calls (see :func:`grid_calls`)."""
     passive = get_policy("passive-optimum", params.isolator)
-    rows = []
-    for name, kw in HELD_OUT:
+    calls = []
+    for _, kw in HELD_OUT:
         kw = {"masses": masses, **kw}
-        a = rollout.run_road_study(policy, cfg, params, progress=bar.update, **kw)
-        p = rollout.run_road_study(passive, cfg, params, progress=bar.update, **kw)
+        calls += [(rollout.run_road_study, (pol, cfg, params), kw) for pol in (policy, passive)]
+    return calls
+
+
+def assemble_held_out(results: list) -> list[dict]:
+    """Per held-out condition, from :func:`held_out_calls`' results: the mean and worst cell of the agent's change
+    against passive-optimum, and both seats' end-stop contacts."""
+    rows = []
+    for (name, _), a, p in zip(HELD_OUT, results[::2], results[1::2], strict=True):
         ch = cell_changes(a, p)
         rows.append(
             {
@@ -754,15 +800,36 @@ def run(args) -> int:
             p_k, c_k = ensemble.member(k)
             members.append((m["seed_base"], p_k, replace(cfg, road_scale=c_k.road_scale, bump_form=c_k.bump_form)))
 
+    ray = None
+    if args.ray is not None:
+        from nss_gym import cluster
+
+        try:
+            ray = cluster.init(None if args.ray == LOCAL_RAY else args.ray, "eval.py --ray")
+        except cluster.ClusterError as e:
+            print(f"eval.py: error: {str(e).replace('--address', '--ray')}", file=sys.stderr)
+            return 2
     from tqdm import tqdm
 
-    per_grid = grid_samples(cfg, params, args.engine, len(compare))
-    n_held = 2 * len(HELD_OUT) * round(cfg.duration_s * params.fs_hz) if held_out else 0
-    with tqdm(total=per_grid * (1 + len(members)) + n_held, unit="sample", unit_scale=True, desc="simulating",
-              file=sys.stderr) as bar:  # fmt: skip
-        g = run_grid(policy, params, cfg, masses, args.engine, compare, bar)
-        grids = [run_grid(policy, p_k, c_k, masses, args.engine, compare, bar) for _, p_k, c_k in members]
-        held = run_held_out(policy, params, cfg, masses, bar) if held_out else None
+    plants = [(params, cfg)] + [(p_k, c_k) for _, p_k, c_k in members]
+    call_sets = [grid_calls(policy, p, c, masses, args.engine, compare) for p, c in plants]
+    calls = [c for s in call_sets for c in s.values()]
+    if held_out:
+        calls += held_out_calls(policy, params, cfg, masses)
+    if ray is None:
+        per_grid = grid_samples(cfg, params, args.engine, len(compare))
+        n_held = 2 * len(HELD_OUT) * round(cfg.duration_s * params.fs_hz) if held_out else 0
+        total, unit = per_grid * len(plants) + n_held, "sample"
+    else:
+        total, unit = len(calls), " task"
+    with tqdm(total=total, unit=unit, unit_scale=ray is None, desc="simulating", file=sys.stderr) as bar:
+        results = iter(run_calls(calls, bar, ray))
+    grids = [
+        assemble_grid({name: next(results) for name in s}, c, masses, args.engine, compare)
+        for s, (_, c) in zip(call_sets, plants, strict=True)
+    ]
+    g, grids = grids[0], grids[1:]
+    held = assemble_held_out(list(results)) if held_out else None
     road, bump, others, vs = g["road"], g["bump"], g["others"], g["vs"]
     print_tables(args.policy, road, bump, cfg.seeds, cfg.base_seed)
     if vs is not None:

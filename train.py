@@ -30,6 +30,7 @@ import os
 import shutil
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -315,7 +316,7 @@ def comfort_callback(judge: HeldOutComfort, out: Path):
 
     class LogComfort(BaseCallback):
         def _on_step(self) -> bool:
-            ch = judge.change_pct(self.model, self.model.get_vec_normalize_env())
+            ch = self.last = judge.change_pct(self.model, self.model.get_vec_normalize_env())
             self.logger.record("eval/wk_change_vs_passive_pct", float(ch.mean()))
             f = out / "heldout.csv"
             text = f.read_text() if f.is_file() else "timesteps,wall_s,mean_change_pct," + ",".join(self.cells()) + "\n"
@@ -576,7 +577,11 @@ def init_from(model, venv, path: Path, algo: str, normalize, allow_pickle: bool 
     return venv
 
 
-def train(args, extra_callbacks=()) -> dict:
+def train(args, extra_callbacks=(), on_evaluation=None) -> dict:
+    """The run ``args`` asks for (see :func:`parse_args`); its result summary. ``extra_callbacks`` go into SB3's
+    callback list; ``on_evaluation(model, change_pct)`` is called after every held-out evaluation, with the
+    held-out Wk change per cell against passive-optimum [%], once that evaluation's files are written
+    (``sweep.py`` reports it to Ray Tune and checkpoints the run there)."""
     import stable_baselines3 as sb3
     import torch
     import yaml
@@ -715,7 +720,10 @@ def train(args, extra_callbacks=()) -> dict:
             done = Path(f"{partial}.npz")
             if done.is_file():
                 os.replace(done, evaluations)
-            return self.comfort.on_step()
+            ok = self.comfort.on_step()
+            if on_evaluation is not None:
+                on_evaluation(self.model, self.comfort.last)
+            return ok
 
     per = max(1, n_envs)
     evaluator = EvalCallback(
@@ -747,7 +755,9 @@ def train(args, extra_callbacks=()) -> dict:
     t0 = time.perf_counter()
     T0[0] = t0 - (previous_wall_s(out) if args.resume is not None else 0.0)  # heldout.csv's wall time goes on
     interrupted = False
-    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    previous = {}
+    if threading.current_thread() is threading.main_thread():  # a Ray Tune trial runs in a thread of its own
+        previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         try:
             model.learn(

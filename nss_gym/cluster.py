@@ -1,0 +1,107 @@
+"""Ray, for the work that outgrows one machine: ``eval.py --ray`` and ``sweep.py`` (the ``[cluster]`` extra).
+
+Ray is optional: nothing here imports it until a command asks for it, and then :func:`require_ray` says, in one
+line, how to install it. ``address`` is Ray's own: ``None`` starts a local Ray inside this process (the default,
+no set-up), ``"auto"`` joins the cluster this machine belongs to (``ray start --head`` / ``ray start
+--address=HEAD:6379``), ``"host:port"`` a cluster's head (its GCS port) and ``"ray://host:port"`` Ray Client's
+server on a head. A named head that does not answer is refused before Ray is started (:func:`check_address`):
+Ray itself would wait for it for a minute.
+"""
+
+from __future__ import annotations
+
+import socket
+from collections.abc import Callable, Iterable
+
+#: how to get Ray, for the one-line error of a command that needs it
+INSTALL_HINT = 'pip install -e ".[cluster]"'
+#: how long a named head may take to accept a TCP connection before it is called unreachable [s]
+CONNECT_TIMEOUT_S = 3.0
+
+
+class ClusterError(ValueError):
+    """A cluster that cannot be used (Ray missing, a head that does not answer): one line, before any work."""
+
+
+def require_ray(command: str):
+    """The ``ray`` module, or ClusterError naming ``command`` and the install that brings it."""
+    try:
+        import ray
+        import ray.tune  # the [cluster] extra is Ray with Tune
+    except ImportError:
+        raise ClusterError(f"{command} needs Ray (with Tune), which is not installed: {INSTALL_HINT}") from None
+    return ray
+
+
+def parse_address(address: str | None) -> tuple[str, int] | None:
+    """The (host, port) a named head listens on, None for the local Ray (``None``) or ``auto``; ClusterError
+    if ``address`` is not ``auto``, ``host:port`` or ``ray://host:port``."""
+    if address is None or address == "auto":
+        return None
+    rest = address.removeprefix("ray://")
+    host, sep, port = rest.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise ClusterError(
+            f"--address {address!r} is not a Ray address: give auto, HOST:PORT (a head's GCS, 6379 by default) or "
+            "ray://HOST:PORT (Ray Client, 10001 by default)"
+        )
+    return host.strip("[]"), int(port)
+
+
+def check_address(address: str | None, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+    """Before Ray is started: a named head accepts a TCP connection within ``timeout_s`` [s] (ClusterError in one
+    line if not). ``auto`` and the local Ray are Ray's to find (it says at once if ``auto`` finds no cluster)."""
+    target = parse_address(address)
+    if target is None:
+        return
+    host, port = target
+    try:
+        with socket.create_connection((host, port), timeout=timeout_s):
+            pass
+    except OSError as e:
+        raise ClusterError(
+            f"--address {address}: nothing answers at {host}:{port} ({e.strerror or type(e).__name__}); is the "
+            "head started (`ray start --head`) and the port open?"
+        ) from None
+
+
+def init(address: str | None, command: str, **kwargs):
+    """Connect to (or start) Ray for ``command``: the module, initialised. Checks come first (Ray installed, the
+    address reachable); an address Ray then refuses is a ClusterError too."""
+    ray = require_ray(command)
+    check_address(address)
+    if ray.is_initialized():
+        return ray
+    try:
+        ray.init(address=address, logging_level="ERROR", log_to_driver=False, **kwargs)
+    except (ConnectionError, RuntimeError, ValueError) as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ClusterError(f"--address {address}: Ray could not connect ({first})") from None
+    return ray
+
+
+def call(fn: Callable, args: tuple, kwargs: dict):
+    """``fn(*args, **kwargs)``: a task that runs any function of the package (:func:`run_tasks`)."""
+    return fn(*args, **kwargs)
+
+
+def run_tasks(fn: Callable, calls: Iterable[tuple], ray, on_done: Callable[[int, object], None] | None = None) -> list:
+    """``[fn(*args) for args in calls]``, each call a Ray task (one CPU each), in the order of ``calls`` whatever
+    order they finish in; ``on_done(index, result)`` as each one finishes (a progress bar). The calls' arguments
+    are shipped by value (pickled by Ray between this process and its workers, never read from a file)."""
+    remote = ray.remote(num_cpus=1)(fn)
+    refs = [remote.remote(*args) for args in calls]
+    index = {ref: i for i, ref in enumerate(refs)}
+    results: list = [None] * len(refs)
+    pending = list(refs)
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        for ref in done:
+            i = index[ref]
+            results[i] = ray.get(ref)
+            if on_done is not None:
+                on_done(i, results[i])
+    return results
+
+
+__all__ = ["INSTALL_HINT", "ClusterError", "call", "check_address", "init", "parse_address", "require_ray", "run_tasks"]

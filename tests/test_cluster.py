@@ -1,0 +1,263 @@
+"""Ray as a client (the [cluster] extra): eval.py --ray against the serial run, sweep.py on a real local Ray
+(a sweep that completes, is killed and resumes), and the bad input both refuse before any work."""
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import sweep
+import train
+from nss_gym import cluster
+
+ROOT = Path(__file__).resolve().parents[1]
+pytest.importorskip("ray.tune")
+
+
+def run(script: str, *args: str, cwd: Path, timeout: float = 600.0) -> subprocess.CompletedProcess:
+    """``python SCRIPT ARGS`` in a fresh process, as a user runs it."""
+    return subprocess.run(
+        [sys.executable, str(ROOT / script), *args], cwd=cwd, capture_output=True, text=True, timeout=timeout
+    )
+
+
+def free_port() -> int:
+    """A port on this machine that nothing listens on (bound, then let go)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def one_line(stderr: str) -> str:
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, stderr
+    return lines[0]
+
+
+# --- addresses --------------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("address", ["localhost", "host:port", "ray://:10001", "h:0", "h:70000", ""])
+def test_a_malformed_address_is_refused(address):
+    with pytest.raises(cluster.ClusterError, match="not a Ray address"):
+        cluster.parse_address(address)
+
+
+@pytest.mark.parametrize("address", [None, "auto", "10.0.0.1:6379", "ray://head:10001", "[::1]:6379"])
+def test_addresses_ray_takes(address):
+    target = cluster.parse_address(address)
+    assert (target is None) == (address in (None, "auto"))
+
+
+def test_an_unreachable_head_is_refused_at_once():
+    port = free_port()
+    t0 = time.perf_counter()
+    with pytest.raises(cluster.ClusterError, match=f"nothing answers at 127.0.0.1:{port}"):
+        cluster.check_address(f"127.0.0.1:{port}")
+    assert time.perf_counter() - t0 < cluster.CONNECT_TIMEOUT_S + 1.0
+
+
+# --- the sweep's pieces -----------------------------------------------------------------------------------------
+
+
+def test_iqm_is_the_mean_of_the_middle_half():
+    assert sweep.iqm([1.0, 2.0, 3.0, 4.0]) == pytest.approx(2.5)
+    assert sweep.iqm([0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 100.0]) == pytest.approx(1.0)  # the tails do not count
+    assert sweep.iqm([-3.0, -5.0]) == pytest.approx(-4.0)  # two seeds: nothing is trimmed
+
+
+def test_the_bootstrap_interval_holds_the_iqm_and_closes_on_agreeing_seeds():
+    x = np.array([-12.0, -9.5, -11.0, -4.0, -10.2])
+    lo, hi = sweep.bootstrap_iqm(x)
+    assert lo <= sweep.iqm(x) <= hi and lo < hi
+    assert x.min() <= lo and hi <= x.max()
+    assert sweep.bootstrap_iqm([-7.0, -7.0, -7.0]) == (-7.0, -7.0)
+
+
+def test_summarise_groups_seeds_and_ranks_configurations():
+    trials = [
+        {"config": {"gamma": 0.9, sweep.TRIAL_INDEX: 0}, "change_pct": -5.0},
+        {"config": {"gamma": 0.9, sweep.TRIAL_INDEX: 1}, "change_pct": -7.0},
+        {"config": {"gamma": 0.95, sweep.TRIAL_INDEX: 1}, "change_pct": None},
+        {"config": {"gamma": 0.95, sweep.TRIAL_INDEX: 0}, "change_pct": -9.0},
+    ]
+    rows = sweep.summarise(trials, seed0=10)
+    assert [r["config"] for r in rows] == [{"gamma": 0.95}, {"gamma": 0.9}]  # -9 beats -6
+    assert rows[0]["seeds"] == [10, 11] and rows[0]["finished"] == 1 and rows[0]["change_pct"] == [-9.0, None]
+    assert rows[1]["iqm_pct"] == pytest.approx(-6.0) and rows[1]["mean_pct"] == pytest.approx(-6.0)
+
+
+@pytest.mark.parametrize(
+    ("value", "match"),
+    [
+        ({"uniform": [1.0]}, r"takes \[LOW, HIGH\]"),
+        ({"uniform": [0.9, 0.1]}, "LOW < HIGH"),
+        ({"loguniform": [0.0, 1.0]}, "0 < LOW"),
+        ({"randint": [1.5, 4]}, "whole numbers"),
+        ({"choice": []}, "non-empty list"),
+        ({"uniform": ["a", 1.0]}, "finite number"),
+    ],
+)
+def test_a_malformed_distribution_is_refused(value, match):
+    with pytest.raises(sweep.UsageError, match=match):
+        sweep.parse_distribution("gamma", value, "--space f.yml")
+
+
+def test_a_mapping_that_is_no_distribution_is_a_fixed_value():
+    assert sweep.parse_distribution("normalize", {"norm_obs": True}, "x") == ("fixed", {"norm_obs": True})
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_the_shipped_spaces_name_hyperparameters_of_their_algorithm(algo):
+    path = ROOT / "agents" / "hyperparams" / f"{algo}_search.yml"
+    space = sweep.read_space(path, algo)
+    base = train.load_hyperparams(train.HYPERPARAMS[algo], algo, "NSSSeat-v0")
+    sweep.check_space(space, base, algo, path)  # raises if a name is not one
+    assert sweep.tune_space(space)
+
+
+def test_the_best_configuration_is_a_file_train_py_takes(tmp_path):
+    path = sweep.best_hyperparams(train.HYPERPARAMS["ppo"], {"gamma": 0.93, "n_epochs": 10}, tmp_path / "best.yml")
+    hp = train.load_hyperparams(path, "ppo", "NSSSeat-v0")
+    shipped = train.load_hyperparams(train.HYPERPARAMS["ppo"], "ppo", "NSSSeat-v0")
+    assert hp == {**shipped, "gamma": 0.93, "n_epochs": 10}  # deploy_env_kwargs kept, in its own section
+    assert "deploy_env_kwargs" not in yaml.safe_load(path.read_text())["NSSSeat-v0"]
+
+
+# --- bad input: one line, before any trial ----------------------------------------------------------------------
+
+
+def space_file(tmp_path: Path, body: dict) -> Path:
+    path = tmp_path / "space.yml"
+    path.write_text(yaml.safe_dump({"NSSSeat-v0": body}))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--samples", "0"], "--samples must be within"),
+        (["--seeds", "0"], "--seeds must be within"),
+        (["--address", "nohost"], "not a Ray address"),
+    ],
+)
+def test_sweep_refuses_bad_flags(tmp_path, args, match):
+    res = run("sweep.py", "--algo", "ppo", "--storage", str(tmp_path), *args, cwd=tmp_path, timeout=60)
+    assert res.returncode == 2 and match in res.stderr.splitlines()[-1], res.stderr
+    assert not any(tmp_path.iterdir())  # nothing written
+
+
+def test_sweep_refuses_an_unknown_hyperparameter_and_an_unreachable_head(tmp_path):
+    bad = space_file(tmp_path, {"learning_rat": {"loguniform": [1e-5, 1e-3]}})
+    res = run("sweep.py", "--algo", "ppo", "--space", str(bad), "--storage", str(tmp_path / "s"), cwd=tmp_path)
+    assert res.returncode == 2 and "unknown hyperparameters for PPO: ['learning_rat']" in one_line(res.stderr)
+    good = space_file(tmp_path, {"gamma": {"uniform": [0.8, 0.99]}})
+    port = free_port()
+    res = run("sweep.py", "--algo", "ppo", "--space", str(good), "--address", f"127.0.0.1:{port}",
+              "--storage", str(tmp_path / "s"), cwd=tmp_path)  # fmt: skip
+    assert res.returncode == 2 and f"nothing answers at 127.0.0.1:{port}" in one_line(res.stderr)
+    assert not (tmp_path / "s").exists()
+
+
+def test_eval_refuses_an_unreachable_head(tmp_path):
+    port = free_port()
+    res = run("eval.py", "--policy", "passive-optimum", "--quick", "--ray", f"127.0.0.1:{port}",
+              "--out", str(tmp_path / "o"), cwd=tmp_path, timeout=120)  # fmt: skip
+    assert res.returncode == 2 and f"--ray 127.0.0.1:{port}: nothing answers" in one_line(res.stderr)
+    assert not (tmp_path / "o").exists()
+
+
+def test_without_ray_both_commands_say_how_to_install_it(tmp_path):
+    """A Ray that does not import (the base install): one line naming the extra, nothing written."""
+    fake = tmp_path / "noray" / "ray"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text("raise ImportError('No module named ray')\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(fake.parent), str(ROOT)])}
+    for script, args in (("sweep.py", ["--algo", "ppo"]), ("eval.py", ["--policy", "passive-optimum", "--ray"])):
+        res = subprocess.run([sys.executable, str(ROOT / script), *args, "--storage" if script == "sweep.py" else
+                              "--out", str(tmp_path / "o")], cwd=tmp_path, env=env, capture_output=True, text=True,
+                             timeout=120)  # fmt: skip
+        assert res.returncode == 2 and cluster.INSTALL_HINT in one_line(res.stderr), (script, res.stderr)
+    assert not (tmp_path / "o").exists()
+
+
+# --- on a real local Ray ----------------------------------------------------------------------------------------
+
+
+def test_eval_on_ray_gives_the_serial_json(tmp_path):
+    serial = run("eval.py", "--policy", "passive-optimum", "--quick", "--no-figures", "--out", str(tmp_path / "a"),
+                 cwd=tmp_path)  # fmt: skip
+    assert serial.returncode == 0, serial.stderr[-2000:]
+    on_ray = run("eval.py", "--policy", "passive-optimum", "--quick", "--no-figures", "--ray",
+                 "--out", str(tmp_path / "b"), cwd=tmp_path)  # fmt: skip
+    assert on_ray.returncode == 0, on_ray.stderr[-2000:]
+    assert (tmp_path / "a" / "results.json").read_bytes() == (tmp_path / "b" / "results.json").read_bytes()
+
+
+SWEEP_SPACE = {
+    "n_steps": 64,
+    "batch_size": 128,
+    "n_epochs": 2,
+    "learning_rate": {"loguniform": [1e-4, 1e-3]},
+}
+
+
+def sweep_args(tmp_path: Path) -> list[str]:
+    space = space_file(tmp_path, SWEEP_SPACE)
+    return ["--algo", "ppo", "--samples", "2", "--seeds", "2", "--space", str(space), "--timesteps", "1536",
+            "--n-envs", "4", "--eval-freq", "512", "--eval-episode-s", "6", "--max-concurrent", "2",
+            "--storage", str(tmp_path / "sweeps"), "--name", "t"]  # fmt: skip
+
+
+def checkpoints(folder: Path) -> list[Path]:
+    return sorted(folder.glob("experiment/*/checkpoint_*"))
+
+
+def test_a_sweep_is_killed_resumes_and_writes_its_table(tmp_path):
+    """2 samples x 2 seeds of a short PPO on a local Ray: the driver is killed once a trial has checkpointed; the
+    same command resumes the sweep (that trial from its checkpoint), which then writes its table and best file."""
+    folder = tmp_path / "sweeps" / "t"
+    cmd = [sys.executable, str(ROOT / "sweep.py"), *sweep_args(tmp_path)]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 300
+        while not checkpoints(folder) and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert checkpoints(folder), f"no checkpoint before the kill: {proc.poll()}"
+        assert proc.poll() is None, "the sweep ended before it could be killed"
+        time.sleep(2.0)  # let Tune save its experiment state with the trial's checkpoint in it
+        os.killpg(proc.pid, signal.SIGKILL)  # the driver and the local Ray it started, as a crash would
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate(timeout=60)
+    assert not (folder / "table.csv").exists()
+    before = {p.name for p in (folder / "runs").iterdir()}
+
+    res = run("sweep.py", *sweep_args(tmp_path), cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "resuming the sweep" in res.stderr
+    runs = {p.name for p in (folder / "runs").iterdir()}
+    assert before <= runs and len(runs) == 4  # the same trials went on, and no more than 2 x 2 ran
+    assert list((folder / "runs").glob("*/checkpoints/sweep_*_steps.zip")), "no trial went on from its checkpoint"
+    for r in (folder / "runs").iterdir():  # every trial ran to its end: the final evaluation is in its csv
+        last = (r / "heldout.csv").read_text().splitlines()[-1]
+        assert int(last.split(",")[0]) == 1536, r
+
+    rows = json.loads((folder / "table.json").read_text())
+    assert len(rows) == 2 and all(r["finished"] == 2 and len(r["seeds"]) == 2 for r in rows)
+    assert rows[0]["iqm_pct"] <= rows[1]["iqm_pct"]
+    assert rows[0]["ci95_pct"][0] <= rows[0]["iqm_pct"] <= rows[0]["ci95_pct"][1]
+    table = (folder / "table.csv").read_text().splitlines()
+    assert len(table) == 3 and "iqm_pct" in table[0]
+    best = train.load_hyperparams(folder / "best_hyperparams.yml", "ppo", "NSSSeat-v0")
+    assert best["learning_rate"] == pytest.approx(rows[0]["config"]["learning_rate"]) and best["n_steps"] == 64
