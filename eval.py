@@ -531,10 +531,14 @@ def write_csv(path: Path, rows: list[dict]) -> None:
     write_text(path, buf.getvalue())
 
 
-def grid_calls(policy, params: PlantParams, cfg: study.StudyConfig, masses, engine: str, compare) -> dict:
+def grid_calls(
+    policy, params: PlantParams, cfg: study.StudyConfig, masses, engine: str, compare, split: bool = False
+) -> dict:
     """The simulations of Tables 2-3 for ``policy`` on one plant, with the baselines beside it: name -> (function,
     args, kwargs), each call independent of the others (its own core, its own roads), so that they may run in any
-    order or place (``--ray``) and give the same numbers. Each function takes ``progress=``."""
+    order or place (``--ray``) and give the same numbers. Each function takes ``progress=``. ``split``: a row-wise
+    policy's road study (``policy.row_wise``) as one call per road class, ``NAME/CLASS``, that
+    :func:`assemble_grid` joins into the whole study, bit for bit (more tasks for a cluster to spread)."""
     # the conventional seat ignores the PLA pressure: a constant controller keeps it on the compiled loop
     conv_factory = controller_factory(get_policy("passive-optimum", params.isolator))
     conv, kw = {"seats": ("conventional",)}, {"masses": masses}
@@ -542,8 +546,16 @@ def grid_calls(policy, params: PlantParams, cfg: study.StudyConfig, masses, engi
         "conventional road": (study.run_road_study, (conv_factory, cfg, params), {**kw, **conv}),
         "conventional bump": (study.run_bump_study, (conv_factory, cfg, params), {**kw, **conv}),
     }
+
+    def road(name: str, pol) -> None:
+        if split and getattr(pol, "row_wise", False):
+            for c in "ABCD":
+                calls[f"{name}/{c}"] = (rollout.run_road_study, (pol, cfg, params), {**kw, "part": c})
+        else:
+            calls[name] = (rollout.run_road_study, (pol, cfg, params), kw)
+
     if engine == "env":
-        calls["policy road"] = (rollout.run_road_study, (policy, cfg, params), kw)
+        road("policy road", policy)
         calls["policy bump"] = (rollout.run_bump_study, (policy, cfg, params), kw)
     else:
         nss, factory = {"seats": ("nss",)}, controller_factory(policy)
@@ -551,7 +563,7 @@ def grid_calls(policy, params: PlantParams, cfg: study.StudyConfig, masses, engi
         calls["policy bump"] = (study.run_bump_study, (factory, cfg, params), {**kw, **nss})
     for name in compare:
         base = get_policy(name, params.isolator)
-        calls[f"{name} road"] = (rollout.run_road_study, (base, cfg, params), kw)
+        road(f"{name} road", base)
         calls[f"{name} bump"] = (rollout.run_bump_study, (base, cfg, params), kw)
     return calls
 
@@ -559,6 +571,8 @@ def grid_calls(policy, params: PlantParams, cfg: study.StudyConfig, masses, engi
 def assemble_grid(res: dict, cfg: study.StudyConfig, masses, engine: str, compare) -> dict:
     """One plant's tables from the results of its :func:`grid_calls` (name -> result): the policy's rows, the
     baselines' beside it, and the raw runs."""
+    for name in {n.split("/")[0] for n in res if "/" in n}:  # a split study's parts, joined
+        res[name] = rollout.join_parts([res.pop(f"{name}/{c}") for c in "ABCD"])
     r0, b0 = res["conventional road"], res["conventional bump"]
     r, b = merge(r0, res["policy road"]), merge(b0, res["policy bump"])
     others = {}
@@ -812,7 +826,7 @@ def run(args) -> int:
     from tqdm import tqdm
 
     plants = [(params, cfg)] + [(p_k, c_k) for _, p_k, c_k in members]
-    call_sets = [grid_calls(policy, p, c, masses, args.engine, compare) for p, c in plants]
+    call_sets = [grid_calls(policy, p, c, masses, args.engine, compare, split=ray is not None) for p, c in plants]
     calls = [c for s in call_sets for c in s.values()]
     if held_out:
         calls += held_out_calls(policy, params, cfg, masses)

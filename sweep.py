@@ -367,9 +367,9 @@ def settings_of(args, space_path: Path, base_path: Path, space: dict) -> dict:
     }
 
 
-def prepare(args) -> tuple[dict, dict, Path, bool]:
+def prepare(args) -> tuple[dict, dict, Path, str]:
     """Every check before Ray starts: the files, the space's names, the folder. Returns (settings, the space, the
-    sweep's folder, whether it resumes)."""
+    sweep's folder, what to do with it: "new", "resume" or "overwrite" -- deleted only once Ray is up)."""
     import yaml
 
     space_path = (args.space or zoo.HYPERPARAMS_DIR / f"{args.algo}_search.yml").resolve()
@@ -389,12 +389,12 @@ def prepare(args) -> tuple[dict, dict, Path, bool]:
     except ValueError as e:
         raise UsageError(str(e)) from None
     record = folder / SWEEP_FILE
-    resume = False
+    action = "new"
     if folder.is_dir() and any(folder.iterdir()):
         if not record.is_file():
             raise UsageError(f"{folder} is not empty and holds no {SWEEP_FILE}: give another --name or --storage")
         if args.overwrite:
-            shutil.rmtree(folder)
+            action = "overwrite"
         else:
             before = yaml.safe_load(record.read_text())
             diffs = [k for k in settings if json.dumps(before.get(k)) != json.dumps(settings[k])]
@@ -403,19 +403,22 @@ def prepare(args) -> tuple[dict, dict, Path, bool]:
                     f"{folder} holds another sweep (it differs in {', '.join(diffs)}): give --overwrite to delete it "
                     "and start again, or another --name"
                 )
-            resume = True
-    return settings, space, folder, resume
+            action = "resume"
+    return settings, space, folder, action
 
 
 def main(argv=None) -> int:
     args = parse_args(argv)
     try:
         cluster.require_ray("sweep.py")
-        settings, space, folder, resume = prepare(args)
+        settings, space, folder, action = prepare(args)
         ray = cluster.init(args.address, "sweep.py")
     except (UsageError, cluster.ClusterError) as e:
         print(f"sweep.py: error: {' '.join(str(e).split())}", file=sys.stderr)
         return 2
+    if action == "overwrite":  # every check has passed and Ray is up: the old sweep goes only now
+        shutil.rmtree(folder)
+        print(f"--overwrite: deleted the sweep that was in {folder}", file=sys.stderr)
     import yaml
     from ray import tune
     from ray.tune.search import Repeater
@@ -427,7 +430,7 @@ def main(argv=None) -> int:
             ray.cloudpickle.register_pickle_by_value(module)
     trainable = tune.with_resources(tune.with_parameters(run_trial, settings=settings), {"cpu": args.cpus_per_trial})
     exp = folder / "experiment"
-    if resume and tune.Tuner.can_restore(str(exp)):
+    if action == "resume" and tune.Tuner.can_restore(str(exp)):
         print(f"resuming the sweep in {folder}", file=sys.stderr)
         tuner = tune.Tuner.restore(str(exp), trainable, resume_unfinished=True, resume_errored=True)
     else:

@@ -22,11 +22,14 @@ class Policy:
     """Maps observations (N x n_obs) to PLA pressure commands (N,) [Pa abs].
 
     ``dynamic = False`` tells a simulator the command never changes during a run, so it need not call
-    :meth:`act` every control step.
+    :meth:`act` every control step. ``row_wise = True`` says each plant's command is computed from its own row
+    alone, bit for bit whatever else is in the batch, so a study may be split into parts (``eval.py --ray``);
+    a neural network's is not (torch's matrix products depend on the batch size).
     """
 
     name = "policy"
     dynamic = True
+    row_wise = False
     control_hz = 50.0
 
     def reset(self) -> None:
@@ -47,6 +50,7 @@ class ConstantPressurePolicy(Policy):
     """A fixed pressure per plant, chosen from what the plant shows at rest."""
 
     dynamic = False
+    row_wise = True
 
     def __init__(self, params: IsolatorParams | None = None):
         self.params = params or IsolatorParams()
@@ -82,6 +86,7 @@ class ZeroStiffness(Policy):
     """
 
     name = "zero-stiffness"
+    row_wise = True
 
     def __init__(
         self,

@@ -41,11 +41,13 @@ class PreviewMPC(Policy):
     Arguments: ``horizon_s`` planning horizon [s]; ``samples`` candidate plans per plant and round;
     ``iterations`` rounds per control step; ``preview_s`` look-ahead [s] (None: the whole horizon, the bound);
     ``knot_s`` spacing of the plan's knots [s]; ``sigma_bar`` spread of the first round's perturbations [bar];
-    ``seed`` the sampler's generators (plant i of the core draws from ``default_rng((seed, i))``);
+    ``seed`` the sampler's generators (plant i of the core draws from ``default_rng((seed, row_ids[i]))``, see
+    :meth:`bind`);
     ``temperature`` MPPI's lambda as a fraction of the round's cost spread (None: centre on the best plan).
     """
 
     name = "preview-mpc"
+    row_wise = True  # each plant plans in rows of its own, from a generator of its own (bind's row_ids)
 
     def __init__(
         self,
@@ -95,13 +97,18 @@ class PreviewMPC(Policy):
             "temperature": self.temperature,
         }
 
-    def bind(self, core) -> None:
-        """Drive ``core`` (a :class:`nss_gym.envs.core.SeatCore`): plan in a batch of its own kind."""
+    def bind(self, core, row_ids=None) -> None:
+        """Drive ``core`` (a :class:`nss_gym.envs.core.SeatCore`): plan in a batch of its own kind. ``row_ids``
+        number its plants for the sampler's generators (default 0 .. N - 1): a study split into parts gives
+        each part its plants' numbers in the whole, and each plant plans as it would have in the whole."""
         from nss_gym.envs.core import SeatCore
 
         if core.cfg.action_mode != "absolute":
             raise ValueError("preview-mpc commands absolute pressures: the core needs action_mode='absolute'")
         self.core = core
+        self.row_ids = np.arange(core.n) if row_ids is None else np.asarray(row_ids, dtype=int)
+        if self.row_ids.shape != (core.n,):
+            raise ValueError(f"row_ids must number the core's {core.n} plants, got shape {self.row_ids.shape}")
         dt = 1.0 / core.cfg.control_hz
         self.h = max(1, round(self.horizon_s / dt))
         self.knot_steps = max(1, round(self.knot_s / dt))
@@ -126,8 +133,8 @@ class PreviewMPC(Policy):
 
     def reset(self) -> None:
         # one generator per plant: a plant's plans do not depend on which other plants share the batch
-        n = 0 if self.core is None else self.core.n
-        self.rngs = [np.random.default_rng((self.seed, i)) for i in range(n)]
+        ids = [] if self.core is None else self.row_ids
+        self.rngs = [np.random.default_rng((self.seed, int(i))) for i in ids]
         self.plan = None
 
     def _clone(self) -> None:

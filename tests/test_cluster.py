@@ -167,6 +167,20 @@ def test_sweep_refuses_an_unknown_hyperparameter_and_an_unreachable_head(tmp_pat
     assert not (tmp_path / "s").exists()
 
 
+def test_sweep_refuses_a_folder_of_another_sweep_or_of_something_else(tmp_path):
+    good = space_file(tmp_path, {"gamma": {"uniform": [0.8, 0.99]}})
+    folder = tmp_path / "s" / "ppo"
+    folder.mkdir(parents=True)
+    (folder / "notes.txt").write_text("mine")
+    args = ["--algo", "ppo", "--space", str(good), "--storage", str(tmp_path / "s")]
+    res = run("sweep.py", *args, cwd=tmp_path)
+    assert res.returncode == 2 and f"holds no {sweep.SWEEP_FILE}" in one_line(res.stderr)
+    (folder / sweep.SWEEP_FILE).write_text(yaml.safe_dump({"algo": "ppo", "samples": 99}))
+    res = run("sweep.py", *args, cwd=tmp_path)
+    assert res.returncode == 2 and "holds another sweep (it differs in samples" in one_line(res.stderr)
+    assert (folder / "notes.txt").read_text() == "mine"
+
+
 def test_eval_refuses_an_unreachable_head(tmp_path):
     port = free_port()
     res = run("eval.py", "--policy", "passive-optimum", "--quick", "--ray", f"127.0.0.1:{port}",

@@ -2,6 +2,7 @@
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -96,8 +97,6 @@ def test_clone_refuses_bad_input(call, message):
 
 # --- the preview MPC ---------------------------------------------------------------------------------------
 def _short_study(classes="C"):
-    from dataclasses import replace
-
     from nss_gym import study
 
     return replace(study.StudyConfig(seeds=1, duration_s=6.0, base_seed=2020), discard_s=1.0), classes
@@ -119,6 +118,34 @@ def test_preview_mpc_is_no_worse_than_passive_optimum_on_a_short_road():
     pressure = ours["out"]["pla_pressure_bar"]
     assert pressure.min() >= 1.0 - 1e-9 and pressure.max() <= 8.0 + 1e-9  # the env's pressure limits [bar abs]
     assert np.ptp(pressure[:, 50:], axis=1).min() > 0.1  # it does control: not the constant optimum
+
+
+@pytest.mark.parametrize("name", ["preview-mpc", "passive-optimum", "zero-stiffness"])
+def test_a_row_wise_study_split_by_class_is_the_whole_study_bit_for_bit(name):
+    """eval.py --ray runs a row-wise policy's road study as one task per class: joined, the parts are the whole
+    (the MPC's plants keep their generators by their row numbers in the whole study)."""
+    from agents import PreviewMPC, get_policy
+    from nss_gym.envs import rollout
+    from nss_gym.sim import PlantParams
+
+    cfg, classes = _short_study("ABCD")
+    cfg = replace(cfg, seeds=2)
+    params = PlantParams()
+
+    def policy():
+        return PreviewMPC(horizon_s=0.1, samples=4, iterations=1) if name == "preview-mpc" else get_policy(name)
+
+    masses = (60.0, 90.0)
+    whole = rollout.run_road_study(policy(), cfg, params, masses=masses, classes=classes)
+    parts = [rollout.run_road_study(policy(), cfg, params, masses=masses, classes=classes, part=c) for c in "ABCD"]
+    joined = rollout.join_parts(parts)
+    assert joined.keys() == whole.keys() and joined["out"].keys() == whole["out"].keys()
+    for key, v in whole.items():
+        for k, w in v.items() if key == "out" else [(key, v)]:
+            assert np.array_equal(joined["out"][k] if key == "out" else joined[k], w), (key, k)
+    assert [c for c in joined["class"]] == [c for c in classes for _ in range(4)]
+    with pytest.raises(ValueError, match="part must be one of"):
+        rollout.run_road_study(policy(), cfg, params, masses=masses, classes="AB", part="C")
 
 
 def test_preview_limits_what_the_planner_knows_of_the_road():

@@ -16,13 +16,17 @@ from .core import EnvConfig, SeatCore
 BUMP_EPISODE_S = 6.0  #: the env's shortest episode; the bump is met at 0.5 s
 
 
-def _drive(core: SeatCore, policy, options: list[dict], progress=None) -> dict:
-    """Reset plant i with ``options[i]``, run one episode under ``policy``; return per-sample traces."""
+def _drive(core: SeatCore, policy, options: list[dict], progress=None, first_row: int = 0) -> dict:
+    """Reset plant i with ``options[i]``, run one episode under ``policy``; return per-sample traces. The plants
+    are rows ``first_row`` .. of the whole study (a part of a split one gets its rows' numbers)."""
     n = core.n
-    if hasattr(policy, "bind"):  # a trained agent maps its actions with the core's own mapping
+    rows = first_row + np.arange(n)
+    if getattr(policy, "row_wise", False) and hasattr(policy, "bind"):  # the MPC: its generators by row number
+        policy.bind(core, rows)
+    elif hasattr(policy, "bind"):  # a trained agent maps its actions with the core's own mapping
         policy.bind(core)
     for i in range(n):
-        core.rngs[i] = np.random.default_rng(i)  # only draws what the options leave open (nothing here)
+        core.rngs[i] = np.random.default_rng(int(rows[i]))  # only draws what the options leave open (nothing here)
         core.reset_plants([i], options[i])
     policy.reset()
     core.record = True
@@ -81,13 +85,22 @@ def run_road_study(
     classes: str = "ABCD",
     speeds_kmh: dict | None = None,
     valve_time_constant_s: float | None = None,
+    part: str | None = None,
 ):
     """Table 2's cells for the policy's seat, through the env core. Returns the keys of :func:`study.run_road_study`.
 
     ``classes``, ``speeds_kmh`` (per class; default the study's) and ``valve_time_constant_s`` [s] run other
-    cells than the paper's: the held-out conditions of ``eval.py``."""
+    cells than the paper's: the held-out conditions of ``eval.py``. ``part`` (a road class of ``classes``) runs
+    only that class's cells, as rows of the whole study: the parts of a row-wise policy
+    (``policy.row_wise``), joined by :func:`join_parts`, are the whole study bit for bit."""
     speeds = {**cfg.speeds_kmh, **(speeds_kmh or {})}
     cells = study.road_grid(classes, masses, cfg.seeds)
+    first_row = 0
+    if part is not None:
+        if part not in classes:
+            raise ValueError(f"part must be one of the study's classes {classes!r}, got {part!r}")
+        first_row = [c for c, _, _ in cells].index(part)
+        cells = [cell for cell in cells if cell[0] == part]
     options = [
         {
             "road_class": c,
@@ -99,7 +112,7 @@ def run_road_study(
         for c, m, s in cells
     ]
     core = SeatCore(len(cells), env_config(params, cfg.duration_s, policy, dict(cfg.road_scale), valve_time_constant_s))
-    out = _drive(core, policy, options, progress)
+    out = _drive(core, policy, options, progress, first_row)
     fs = params.fs_hz
     k0_step = round(cfg.discard_s * core.cfg.control_hz)
     stop = out["end_stop"][:, k0_step:]
@@ -119,6 +132,18 @@ def run_road_study(
             "pla_pressure_bar": out["pla_pressure_bar"],
         },
     }
+
+
+def join_parts(parts: list[dict]) -> dict:
+    """The parts of a split :func:`run_road_study` (in the order of its classes) as the whole study's result:
+    every per-plant array joined along the plants, the time axis taken from the first."""
+    out = {}
+    for key, v in parts[0].items():
+        if key == "out":
+            out["out"] = {k: tr if k == "t_s" else np.concatenate([p["out"][k] for p in parts]) for k, tr in v.items()}
+        else:
+            out[key] = np.concatenate([p[key] for p in parts])
+    return out
 
 
 def run_bump_study(policy, cfg: study.StudyConfig, params: PlantParams, *, masses=study.MASSES_KG, progress=None):
@@ -144,4 +169,4 @@ def run_bump_study(policy, cfg: study.StudyConfig, params: PlantParams, *, masse
     }
 
 
-__all__ = ["run_bump_study", "run_road_study"]
+__all__ = ["join_parts", "run_bump_study", "run_road_study"]
