@@ -1,7 +1,7 @@
 """Seeds x hyperparameters for train.py's training, on Ray Tune (the [cluster] extra: pip install -e ".[cluster]").
 
     python sweep.py --algo ppo --samples 8 --seeds 3                     # a local Ray started here
-    python sweep.py --algo ppo --samples 32 --seeds 5 --address auto --storage /shared/sweeps   # a cluster
+    python sweep.py --algo ppo --samples 32 --seeds 5 --address auto --storage /nfs/sweeps   # a cluster
 
 Each trial is train.py's own training (``train.train``: the same run folder, held-out judge and files), with one
 configuration drawn from the search space (``--space``, default ``agents/hyperparams/ALGO_search.yml``: the
@@ -191,18 +191,23 @@ def tune_space(space: dict) -> dict:
 # --- the table --------------------------------------------------------------------------------------------------
 
 
+def _iqm_rows(x: np.ndarray) -> np.ndarray:
+    """:func:`iqm` of each row of ``x``: sorted, ``int(n / 4)`` values cut from each end (scipy's trim_mean)."""
+    n = x.shape[-1]
+    cut = int(0.25 * n)
+    return np.sort(x, axis=-1)[..., cut : n - cut].mean(axis=-1)
+
+
 def iqm(x) -> float:
     """The interquartile mean: the mean of the middle 50 % (rliable's ``IQM``; scipy's ``trim_mean(x, 0.25)``)."""
-    from scipy.stats import trim_mean
-
-    return float(trim_mean(np.asarray(x, dtype=float), 0.25))
+    return float(_iqm_rows(np.asarray(x, dtype=float)))
 
 
 def bootstrap_iqm(x, reps: int = BOOTSTRAP_REPS, seed: int = 0) -> tuple[float, float]:
     """95 % percentile-bootstrap interval of :func:`iqm` over the seeds ``x`` (resampled with replacement)."""
     x = np.asarray(x, dtype=float)
     rng = np.random.default_rng(seed)
-    stats = np.array([iqm(x[rng.integers(0, x.size, x.size)]) for _ in range(reps)])
+    stats = _iqm_rows(x[rng.integers(0, x.size, (reps, x.size))])
     lo, hi = np.percentile(stats, [2.5, 97.5])
     return float(lo), float(hi)
 
@@ -284,7 +289,7 @@ def trial_argv(settings: dict, config: dict) -> list[str]:
     """train.py's command line for a fresh trial of ``config`` (its seed from the repeat index)."""
     seed = settings["seed"] + int(config.get(TRIAL_INDEX, 0))
     argv = ["--algo", settings["algo"], "--seed", str(seed), "--hyperparams-file", settings["hyperparams_file"]]
-    overrides = [f"{k}:{json.dumps(v)}" for k, v in config.items() if k != TRIAL_INDEX]
+    overrides = [f"{k}:{json.dumps(v, default=lambda x: x.item())}" for k, v in config.items() if k != TRIAL_INDEX]
     argv += ["--hyperparams", *overrides] if overrides else []
     return argv + common_argv(settings)
 
@@ -445,6 +450,7 @@ def main(argv=None) -> int:
                 search_alg=searcher,
                 num_samples=args.samples * args.seeds,
                 max_concurrent_trials=args.max_concurrent,
+                reuse_actors=True,  # a trial's worker goes on to the next: torch, SB3 and the compiled core loaded
             ),
             run_config=tune.RunConfig(
                 name=exp.name,
@@ -458,7 +464,8 @@ def main(argv=None) -> int:
     trials = []
     for r in grid:
         change = r.metrics.get(METRIC) if r.error is None and r.metrics else None
-        trials.append({"config": dict(r.config), "change_pct": None if change is None else float(change)})
+        config = {k: v.item() if isinstance(v, np.generic) else v for k, v in r.config.items()}  # numpy's to Python's
+        trials.append({"config": config, "change_pct": None if change is None else float(change)})
     rows = summarise(trials, args.seed)
     print_table(rows, f"held-out Wk change vs passive-optimum [%], last evaluation, over seeds: {folder}")
     written = [write_table(rows, folder / "table.csv")]

@@ -72,6 +72,10 @@ def test_iqm_is_the_mean_of_the_middle_half():
     assert sweep.iqm([1.0, 2.0, 3.0, 4.0]) == pytest.approx(2.5)
     assert sweep.iqm([0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 100.0]) == pytest.approx(1.0)  # the tails do not count
     assert sweep.iqm([-3.0, -5.0]) == pytest.approx(-4.0)  # two seeds: nothing is trimmed
+    from scipy.stats import trim_mean
+
+    x = np.random.default_rng(3).normal(size=11)
+    assert sweep.iqm(x) == pytest.approx(trim_mean(x, 0.25), rel=1e-12)  # rliable's IQM is scipy's trim_mean
 
 
 def test_the_bootstrap_interval_holds_the_iqm_and_closes_on_agreeing_seeds():
@@ -124,6 +128,19 @@ def test_the_shipped_spaces_name_hyperparameters_of_their_algorithm(algo):
     assert sweep.tune_space(space)
 
 
+def test_a_trial_is_train_py_with_its_configuration_and_seed():
+    """What a trial passes train.py reads back as the configuration (numpy's numbers too), with seed = first + index."""
+    settings = {"algo": "sac", "seed": 7, "hyperparams_file": "/x/sac.yml", "eval_episode_s": 6.0,
+                "timesteps": 4096, "n_envs": None, "eval_freq": 512}  # fmt: skip
+    config = {"learning_rate": np.float64(3.1e-4), "batch_size": np.int64(256), "policy_kwargs": "dict(net_arch=[8])",
+              sweep.TRIAL_INDEX: 2}  # fmt: skip
+    args = train.parse_args([*sweep.trial_argv(settings, config), "--out", "/tmp/r"])
+    assert args.algo == "sac" and args.seed == 9 and args.timesteps == 4096 and args.eval_freq == 512
+    assert args.n_envs is None and str(args.hyperparams_file) == "/x/sac.yml"
+    assert train.parse_overrides(args.hyperparams) == {
+        "learning_rate": 3.1e-4, "batch_size": 256, "policy_kwargs": "dict(net_arch=[8])"}  # fmt: skip
+
+
 def test_the_best_configuration_is_a_file_train_py_takes(tmp_path):
     path = sweep.best_hyperparams(train.HYPERPARAMS["ppo"], {"gamma": 0.93, "n_epochs": 10}, tmp_path / "best.yml")
     hp = train.load_hyperparams(path, "ppo", "NSSSeat-v0")
@@ -141,65 +158,78 @@ def space_file(tmp_path: Path, body: dict) -> Path:
     return path
 
 
+def sweep_main(capsys, *args: str) -> tuple[int, str]:
+    """sweep.py's main in this process (what its command line runs): its exit code and what it printed to stderr."""
+    try:
+        rc = sweep.main(list(args))
+    except SystemExit as e:  # argparse's usage errors
+        rc = e.code
+    return rc, capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     ("args", "match"),
     [
         (["--samples", "0"], "--samples must be within"),
         (["--seeds", "0"], "--seeds must be within"),
         (["--address", "nohost"], "not a Ray address"),
+        (["--cpus-per-trial", "0"], "--cpus-per-trial must be within"),
+        (["--name", "a/b"], "--name must be a folder name"),
     ],
 )
-def test_sweep_refuses_bad_flags(tmp_path, args, match):
-    res = run("sweep.py", "--algo", "ppo", "--storage", str(tmp_path), *args, cwd=tmp_path, timeout=60)
-    assert res.returncode == 2 and match in res.stderr.splitlines()[-1], res.stderr
+def test_sweep_refuses_bad_flags(tmp_path, capsys, args, match):
+    rc, err = sweep_main(capsys, "--algo", "ppo", "--storage", str(tmp_path), *args)
+    assert rc == 2 and match in err.splitlines()[-1], err
     assert not any(tmp_path.iterdir())  # nothing written
 
 
-def test_sweep_refuses_an_unknown_hyperparameter_and_an_unreachable_head(tmp_path):
+def test_sweep_refuses_an_unknown_hyperparameter_and_an_unreachable_head(tmp_path, capsys):
+    import ray
+
     bad = space_file(tmp_path, {"learning_rat": {"loguniform": [1e-5, 1e-3]}})
-    res = run("sweep.py", "--algo", "ppo", "--space", str(bad), "--storage", str(tmp_path / "s"), cwd=tmp_path)
-    assert res.returncode == 2 and "unknown hyperparameters for PPO: ['learning_rat']" in one_line(res.stderr)
+    rc, err = sweep_main(capsys, "--algo", "ppo", "--space", str(bad), "--storage", str(tmp_path / "s"))
+    assert rc == 2 and "unknown hyperparameters for PPO: ['learning_rat']" in one_line(err)
     good = space_file(tmp_path, {"gamma": {"uniform": [0.8, 0.99]}})
     port = free_port()
-    res = run("sweep.py", "--algo", "ppo", "--space", str(good), "--address", f"127.0.0.1:{port}",
-              "--storage", str(tmp_path / "s"), cwd=tmp_path)  # fmt: skip
-    assert res.returncode == 2 and f"nothing answers at 127.0.0.1:{port}" in one_line(res.stderr)
-    assert not (tmp_path / "s").exists()
+    rc, err = sweep_main(capsys, "--algo", "ppo", "--space", str(good), "--address", f"127.0.0.1:{port}",
+                         "--storage", str(tmp_path / "s"))  # fmt: skip
+    assert rc == 2 and f"nothing answers at 127.0.0.1:{port}" in one_line(err)
+    assert not (tmp_path / "s").exists() and not ray.is_initialized()
 
 
-def test_sweep_refuses_a_folder_of_another_sweep_or_of_something_else(tmp_path):
+def test_sweep_refuses_a_folder_of_another_sweep_or_of_something_else(tmp_path, capsys):
     good = space_file(tmp_path, {"gamma": {"uniform": [0.8, 0.99]}})
     folder = tmp_path / "s" / "ppo"
     folder.mkdir(parents=True)
     (folder / "notes.txt").write_text("mine")
     args = ["--algo", "ppo", "--space", str(good), "--storage", str(tmp_path / "s")]
-    res = run("sweep.py", *args, cwd=tmp_path)
-    assert res.returncode == 2 and f"holds no {sweep.SWEEP_FILE}" in one_line(res.stderr)
+    rc, err = sweep_main(capsys, *args)
+    assert rc == 2 and f"holds no {sweep.SWEEP_FILE}" in one_line(err)
     (folder / sweep.SWEEP_FILE).write_text(yaml.safe_dump({"algo": "ppo", "samples": 99}))
-    res = run("sweep.py", *args, cwd=tmp_path)
-    assert res.returncode == 2 and "holds another sweep (it differs in samples" in one_line(res.stderr)
+    rc, err = sweep_main(capsys, *args)
+    assert rc == 2 and "holds another sweep (it differs in samples" in one_line(err)
     assert (folder / "notes.txt").read_text() == "mine"
 
 
-def test_eval_refuses_an_unreachable_head(tmp_path):
+def test_eval_refuses_an_unreachable_head(tmp_path, capsys):
+    import eval as nss_eval
+
     port = free_port()
-    res = run("eval.py", "--policy", "passive-optimum", "--quick", "--ray", f"127.0.0.1:{port}",
-              "--out", str(tmp_path / "o"), cwd=tmp_path, timeout=120)  # fmt: skip
-    assert res.returncode == 2 and f"--ray 127.0.0.1:{port}: nothing answers" in one_line(res.stderr)
+    argv = ["--policy", "passive-optimum", "--quick", "--ray", f"127.0.0.1:{port}", "--out", str(tmp_path / "o")]
+    assert nss_eval.main(argv) == 2
+    assert f"--ray 127.0.0.1:{port}: nothing answers" in one_line(capsys.readouterr().err)
     assert not (tmp_path / "o").exists()
 
 
-def test_without_ray_both_commands_say_how_to_install_it(tmp_path):
+def test_without_ray_both_commands_say_how_to_install_it(tmp_path, capsys, monkeypatch):
     """A Ray that does not import (the base install): one line naming the extra, nothing written."""
-    fake = tmp_path / "noray" / "ray"
-    fake.mkdir(parents=True)
-    (fake / "__init__.py").write_text("raise ImportError('No module named ray')\n")
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(fake.parent), str(ROOT)])}
-    for script, args in (("sweep.py", ["--algo", "ppo"]), ("eval.py", ["--policy", "passive-optimum", "--ray"])):
-        res = subprocess.run([sys.executable, str(ROOT / script), *args, "--storage" if script == "sweep.py" else
-                              "--out", str(tmp_path / "o")], cwd=tmp_path, env=env, capture_output=True, text=True,
-                             timeout=120)  # fmt: skip
-        assert res.returncode == 2 and cluster.INSTALL_HINT in one_line(res.stderr), (script, res.stderr)
+    import eval as nss_eval
+
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` now raises ImportError
+    rc, err = sweep_main(capsys, "--algo", "ppo", "--storage", str(tmp_path / "o"))
+    assert rc == 2 and cluster.INSTALL_HINT in one_line(err), err
+    assert nss_eval.main(["--policy", "passive-optimum", "--quick", "--ray", "--out", str(tmp_path / "o")]) == 2
+    assert cluster.INSTALL_HINT in one_line(capsys.readouterr().err)
     assert not (tmp_path / "o").exists()
 
 
@@ -226,7 +256,7 @@ SWEEP_SPACE = {
 
 def sweep_args(tmp_path: Path) -> list[str]:
     space = space_file(tmp_path, SWEEP_SPACE)
-    return ["--algo", "ppo", "--samples", "2", "--seeds", "2", "--space", str(space), "--timesteps", "1536",
+    return ["--algo", "ppo", "--samples", "2", "--seeds", "2", "--space", str(space), "--timesteps", "1024",
             "--n-envs", "4", "--eval-freq", "512", "--eval-episode-s", "6", "--max-concurrent", "2",
             "--storage", str(tmp_path / "sweeps"), "--name", "t"]  # fmt: skip
 
@@ -265,7 +295,7 @@ def test_a_sweep_is_killed_resumes_and_writes_its_table(tmp_path):
     assert list((folder / "runs").glob("*/checkpoints/sweep_*_steps.zip")), "no trial went on from its checkpoint"
     for r in (folder / "runs").iterdir():  # every trial ran to its end: the final evaluation is in its csv
         last = (r / "heldout.csv").read_text().splitlines()[-1]
-        assert int(last.split(",")[0]) == 1536, r
+        assert int(last.split(",")[0]) == 1024, r
 
     rows = json.loads((folder / "table.json").read_text())
     assert len(rows) == 2 and all(r["finished"] == 2 and len(r["seeds"]) == 2 for r in rows)
