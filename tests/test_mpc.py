@@ -37,15 +37,15 @@ def _core(n, backend, seed0=0, road_window=1024, **kw):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_a_cloned_row_steps_bit_identically_to_its_source(backend):
-    src = _core(3, backend)
+    src = _core(3, backend, road_window=256)  # 20 samples a step: the window moves 3 times in the 47 steps
     rng = np.random.default_rng(7)
-    for _ in range(37):
+    for _ in range(17):
         src.step(rng.uniform(-1, 1, 3))
     # other scenarios, roads, members and valves in every row; the whole road ahead, while src moves on in windows
     dst = _core(4, backend, seed0=100, road_window=None)
     dst.clone_from(src, 1, [0, 2])
     np.testing.assert_array_equal(dst.observe()[[0, 2]], src.observe()[[1, 1]])
-    for k in range(60):
+    for k in range(30):
         a = rng.uniform(-1, 1, 3)
         obs, rew, term, _, info = src.step(a)
         d_obs, d_rew, d_term, _, d_info = dst.step(np.array([a[1], 0.3, a[1], -0.2]))
