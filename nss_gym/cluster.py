@@ -10,8 +10,11 @@ Ray itself would wait for it for a minute.
 
 from __future__ import annotations
 
+import os
 import socket
+import tempfile
 from collections.abc import Callable, Iterable
+from pathlib import Path
 
 #: how to get Ray, for the one-line error of a command that needs it
 INSTALL_HINT = 'pip install -e ".[cluster]"'
@@ -48,21 +51,49 @@ def parse_address(address: str | None) -> tuple[str, int] | None:
     return host.strip("[]"), int(port)
 
 
+def current_cluster_file() -> Path:
+    """Where ``ray start`` writes the address of the cluster this machine joined, which ``auto`` reads."""
+    return Path(os.environ.get("RAY_TMPDIR", tempfile.gettempdir())) / "ray" / "ray_current_cluster"
+
+
 def check_address(address: str | None, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
     """Before Ray is started: a named head accepts a TCP connection within ``timeout_s`` [s] (ClusterError in one
-    line if not). ``auto`` and the local Ray are Ray's to find (it says at once if ``auto`` finds no cluster)."""
+    line if not); so does the head ``auto`` would join (the last ``ray start`` here: a cluster stopped without
+    ``ray stop`` leaves its address behind, and Ray would wait for it). With no cluster to join at all Ray
+    itself says so at once."""
     target = parse_address(address)
+    if address == "auto" and not os.environ.get("RAY_ADDRESS") and current_cluster_file().is_file():
+        last = current_cluster_file().read_text().strip()
+        try:
+            target = parse_address(last)
+        except ClusterError:
+            target = None
+        if target is not None:
+            try:
+                probe(*target, timeout_s)
+            except OSError as e:
+                raise ClusterError(
+                    f"--address auto: the cluster this machine last joined ({last}, in {current_cluster_file()}) "
+                    f"does not answer ({e.strerror or type(e).__name__}); start one with `ray start --head`, or "
+                    "clear the old one with `ray stop`"
+                ) from None
+        return
     if target is None:
         return
     host, port = target
     try:
-        with socket.create_connection((host, port), timeout=timeout_s):
-            pass
+        probe(host, port, timeout_s)
     except OSError as e:
         raise ClusterError(
             f"--address {address}: nothing answers at {host}:{port} ({e.strerror or type(e).__name__}); is the "
             "head started (`ray start --head`) and the port open?"
         ) from None
+
+
+def probe(host: str, port: int, timeout_s: float) -> None:
+    """A TCP connection to ``host:port`` within ``timeout_s`` [s], closed at once; OSError if none."""
+    with socket.create_connection((host, port), timeout=timeout_s):
+        pass
 
 
 def init(address: str | None, command: str, **kwargs):
@@ -73,7 +104,8 @@ def init(address: str | None, command: str, **kwargs):
     if ray.is_initialized():
         return ray
     try:
-        ray.init(address=address, logging_level="ERROR", log_to_driver=False, **kwargs)
+        # "local": a new Ray in this process, never a cluster an old `ray start` left its address for
+        ray.init(address=address or "local", logging_level="ERROR", log_to_driver=False, **kwargs)
     except (ConnectionError, RuntimeError, ValueError) as e:
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise ClusterError(f"--address {address}: Ray could not connect ({first})") from None

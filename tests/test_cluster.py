@@ -65,6 +65,18 @@ def test_an_unreachable_head_is_refused_at_once():
     assert time.perf_counter() - t0 < cluster.CONNECT_TIMEOUT_S + 1.0
 
 
+def test_auto_is_refused_when_the_cluster_it_would_join_is_gone(tmp_path, monkeypatch):
+    """A `ray start` cluster killed without `ray stop` leaves its address behind; Ray would wait for it."""
+    monkeypatch.setenv("RAY_TMPDIR", str(tmp_path))
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    cluster.check_address("auto")  # nothing left behind: Ray's own answer (no cluster) comes at once
+    port = free_port()
+    (tmp_path / "ray").mkdir()
+    (tmp_path / "ray" / "ray_current_cluster").write_text(f"127.0.0.1:{port}\n")
+    with pytest.raises(cluster.ClusterError, match=f"last joined \\(127.0.0.1:{port}, .*does not answer"):
+        cluster.check_address("auto")
+
+
 # --- the sweep's pieces -----------------------------------------------------------------------------------------
 
 
