@@ -826,10 +826,17 @@ def run(args) -> int:
     from tqdm import tqdm
 
     plants = [(params, cfg)] + [(p_k, c_k) for _, p_k, c_k in members]
-    call_sets = [grid_calls(policy, p, c, masses, args.engine, compare, split=ray is not None) for p, c in plants]
-    calls = [c for s in call_sets for c in s.values()]
-    if held_out:
-        calls += held_out_calls(policy, params, cfg, masses)
+
+    def all_calls(split: bool) -> tuple[list[dict], list[tuple]]:
+        sets = [grid_calls(policy, p, c, masses, args.engine, compare, split=split) for p, c in plants]
+        held_calls = held_out_calls(policy, params, cfg, masses) if held_out else []
+        return sets, [c for s in sets for c in s.values()] + held_calls
+
+    call_sets, calls = all_calls(split=False)
+    # more CPUs than tasks: a row-wise policy's road studies go by road class (the same numbers; on fewer CPUs the
+    # smaller batches would only cost more per plant)
+    if ray is not None and ray.cluster_resources().get("CPU", 0) > len(calls):
+        call_sets, calls = all_calls(split=True)
     if ray is None:
         per_grid = grid_samples(cfg, params, args.engine, len(compare))
         n_held = 2 * len(HELD_OUT) * round(cfg.duration_s * params.fs_hz) if held_out else 0

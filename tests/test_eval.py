@@ -242,3 +242,33 @@ def test_ensemble_summary_gives_each_cell_the_agents_mean_and_worst_member():
     assert [m["mean_change_vs_passive_optimum_pct"] for m in s["members"]] == [-20.0, -11.0]
     assert s["mean_change_vs_passive_optimum_pct"] == -15.5
     assert s["worst_member_change_vs_passive_optimum_pct"] == -11.0
+
+
+def test_a_grid_split_by_road_class_gives_the_whole_grids_tables():
+    """eval.py --ray on more CPUs than tasks splits the row-wise policies' road studies by class: assembled, the
+    tables (and raw runs) are those of the unsplit calls, bit for bit."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from agents import get_policy
+    from nss_gym import study
+    from nss_gym.sim import PlantParams
+
+    class Bar:
+        def update(self, n):
+            pass
+
+    params = PlantParams()
+    cfg = replace(study.StudyConfig(seeds=1, duration_s=10.0), discard_s=2.0)
+    policy, compare = get_policy("zero-stiffness", params.isolator), ("passive-optimum",)
+    tables = []
+    for split in (False, True):
+        calls = nss_eval.grid_calls(policy, params, cfg, (75.0,), "env", compare, split=split)
+        assert sum("/" in name for name in calls) == (8 if split else 0)  # the policy's and the baseline's roads
+        res = dict(zip(calls, nss_eval.run_calls(list(calls.values()), Bar()), strict=True))
+        tables.append(nss_eval.assemble_grid(res, cfg, (75.0,), "env", compare))
+    whole, parts = tables
+    assert parts["road"] == whole["road"] and parts["bump"] == whole["bump"] and parts["vs"] == whole["vs"]
+    for key in ("rms", "aw", "end_stop_hits"):
+        assert np.array_equal(parts["r_pol"][key], whole["r_pol"][key])
