@@ -1,6 +1,6 @@
 """Seeds x hyperparameters for train.py's training, on Ray Tune (the [cluster] extra: pip install -e ".[cluster]").
 
-    python sweep.py --algo ppo --samples 8 --seeds 3                     # a local Ray started here
+    python sweep.py --algo ppo --samples 8 --seeds 3 --timesteps 200000  # a local Ray started here
     python sweep.py --algo ppo --samples 32 --seeds 5 --address auto --storage /nfs/sweeps   # a cluster
 
 Each trial is train.py's own training (``train.train``: the same run folder, held-out judge and files), with one
