@@ -1,5 +1,6 @@
-"""Ray as a client (the [cluster] extra): eval.py --ray against the serial run, sweep.py on a real local Ray
-(a sweep that completes, is killed and resumes), and the bad input both refuse before any work."""
+"""Ray as a client (the [cluster] extra): addresses, sweep.py's pieces, sweep.py on a real local Ray (a sweep that
+completes, is killed and resumes), and the bad input sweep.py and eval.py --ray refuse before any work. eval.py
+--ray against the serial run: tests/test_eval.py (it reuses that file's serial run)."""
 
 import json
 import os
@@ -246,16 +247,6 @@ def test_without_ray_both_commands_say_how_to_install_it(tmp_path, capsys, monke
 
 
 # --- on a real local Ray ----------------------------------------------------------------------------------------
-
-
-def test_eval_on_ray_gives_the_serial_json(tmp_path):
-    serial = run("eval.py", "--policy", "passive-optimum", "--quick", "--no-figures", "--out", str(tmp_path / "a"),
-                 cwd=tmp_path)  # fmt: skip
-    assert serial.returncode == 0, serial.stderr[-2000:]
-    on_ray = run("eval.py", "--policy", "passive-optimum", "--quick", "--no-figures", "--ray",
-                 "--out", str(tmp_path / "b"), cwd=tmp_path)  # fmt: skip
-    assert on_ray.returncode == 0, on_ray.stderr[-2000:]
-    assert (tmp_path / "a" / "results.json").read_bytes() == (tmp_path / "b" / "results.json").read_bytes()
 
 
 SWEEP_SPACE = {

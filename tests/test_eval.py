@@ -17,6 +17,21 @@ def quick_run(tmp_path_factory):
     return out
 
 
+def test_eval_on_ray_gives_the_serial_json(quick_run, tmp_path):
+    """--ray on a local Ray started in the process: the same results.json, byte for byte, as the serial run."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    pytest.importorskip("ray.tune")
+    root = Path(__file__).resolve().parents[1]
+    cmd = [sys.executable, str(root / "eval.py"), "--policy", "passive-optimum", "--quick", "--no-figures", "--ray",
+           "--out", str(tmp_path / "ray")]  # fmt: skip
+    res = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert (tmp_path / "ray" / "results.json").read_bytes() == (quick_run / "results.json").read_bytes()
+
+
 def test_json_schema(quick_run):
     data = json.loads((quick_run / "x.json").read_text())
     assert data == json.loads((quick_run / "results.json").read_text())
