@@ -571,8 +571,8 @@ def grid_calls(
 def assemble_grid(res: dict, cfg: study.StudyConfig, masses, engine: str, compare) -> dict:
     """One plant's tables from the results of its :func:`grid_calls` (name -> result): the policy's rows, the
     baselines' beside it, and the raw runs."""
-    for name in {n.split("/")[0] for n in res if "/" in n}:  # a split study's parts, joined
-        res[name] = rollout.join_parts([res.pop(f"{name}/{c}") for c in "ABCD"])
+    for name in {n.split("/")[0] for n in res if "/" in n}:  # a split study's parts, joined in class order
+        res[name] = rollout.join_parts([res.pop(n) for n in sorted(res) if n.startswith(f"{name}/")])
     r0, b0 = res["conventional road"], res["conventional bump"]
     r, b = merge(r0, res["policy road"]), merge(b0, res["policy bump"])
     others = {}
@@ -593,7 +593,7 @@ def run_calls(calls: list[tuple], bar, ray=None) -> list:
         return [fn(*a, **kw, progress=bar.update) for fn, a, kw in calls]
     from nss_gym import cluster
 
-    return cluster.run_tasks(cluster.call, [(fn, a, kw) for fn, a, kw in calls], ray, lambda i, _: bar.update(1))
+    return cluster.run_tasks(calls, ray, lambda: bar.update(1))
 
 
 def grid_samples(cfg: study.StudyConfig, params: PlantParams, engine: str, n_compare: int) -> int:

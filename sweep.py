@@ -49,13 +49,15 @@ SWEEP_FILE = "sweep.yml"
 #: a trial's files that its Tune checkpoint carries (with the model), so that a restored trial goes on from there
 RUN_FILES = ("run.yml", "heldout.csv", "evaluations.npz", "best_model.zip")
 CHECKPOINT_MODEL = "model.zip"
+#: what the checkpoint's evaluation reported: a trial restored from its final checkpoint reports it again, and ends
+CHECKPOINT_METRICS = "metrics.json"
 #: bootstrap resamples of the seeds for the 95 % interval of the interquartile mean (rliable uses 2,000 and more)
 BOOTSTRAP_REPS = 2000
 DISTRIBUTIONS = ("uniform", "loguniform", "randint", "choice")
 
 
-class UsageError(ValueError):
-    """A sweep that cannot run as asked: one line, before any trial starts."""
+#: a sweep that cannot run as asked: train.py's, one line, before any trial starts
+UsageError = train.UsageError
 
 
 def parse_args(argv):
@@ -96,11 +98,9 @@ def parse_args(argv):
         "--overwrite", action="store_true", help="--storage/--name holds a sweep: delete it and start again"
     )
     args = ap.parse_args(argv)
-    for name, lo, hi in (("samples", 1, 10_000), ("seeds", 1, 100), ("max_concurrent", 1, 10_000)):
-        v = getattr(args, name)
-        if v is not None and not lo <= v <= hi:
-            ap.error(f"--{name.replace('_', '-')} must be within [{lo}, {hi}], got {v}")
-    for name, lo, hi in (("timesteps", 1, 10**10), ("n_envs", 1, 4096), ("eval_freq", 1, 10**10)):
+    ranges = (("samples", 1, 10_000), ("seeds", 1, 100), ("max_concurrent", 1, 10_000), ("timesteps", 1, 10**10),
+              ("n_envs", 1, 4096), ("eval_freq", 1, 10**10))  # fmt: skip
+    for name, lo, hi in ranges:
         v = getattr(args, name)
         if v is not None and not lo <= v <= hi:
             ap.error(f"--{name.replace('_', '-')} must be within [{lo}, {hi}], got {v}")
@@ -171,7 +171,7 @@ def check_space(space: dict, base: dict, algo: str, space_path: Path) -> None:
     sample = {k: v if kind == "fixed" else v[0] for k, (kind, v) in space.items()}  # a value each, to name-check
     try:
         train.resolve({**base, **sample}, getattr(sb3, algo.upper()))
-    except train.UsageError as e:
+    except UsageError as e:
         raise UsageError(f"--space {space_path}: {e}") from None
 
 
@@ -331,6 +331,11 @@ def run_trial(config: dict, settings: dict) -> None:
     if checkpoint is not None:
         with checkpoint.as_directory() as d:
             model = restore_run(Path(d), out)
+            metrics = json.loads((Path(d) / CHECKPOINT_METRICS).read_text())
+        total = settings["timesteps"] or trained.read_run_file(out / "run.yml")["total_timesteps"]
+        if metrics["timesteps"] >= total:  # its last evaluation was checkpointed before the driver died: it is done
+            tune.report(metrics)
+            return
         argv = ["--resume", str(model), *common_argv(settings)]
     else:
         if out.exists():  # a trial that failed before its first report: its folder holds nothing to keep
@@ -346,6 +351,7 @@ def run_trial(config: dict, settings: dict) -> None:
                 if (out / name).is_file():
                     shutil.copy2(out / name, Path(d) / name)
             metrics = {METRIC: float(np.mean(change_pct)), "timesteps": int(model.num_timesteps)}
+            (Path(d) / CHECKPOINT_METRICS).write_text(json.dumps(metrics))
             tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(d))
 
     train.train(train.parse_args(argv), on_evaluation=report)
@@ -382,10 +388,10 @@ def prepare(args) -> tuple[dict, dict, Path, str]:
     space = read_space(space_path, args.algo)
     try:
         base = train.load_hyperparams(base_path, args.algo, trained.ENV_ID)
-    except train.UsageError as e:
+    except UsageError as e:
         raise UsageError(f"--hyperparams-file: {e}") from None
     check_space(space, base, args.algo, space_path)
-    if not tune_space(space):
+    if all(kind == "fixed" for kind, _ in space.values()):
         raise UsageError(f"--space {space_path}: every value is fixed: give at least one distribution to search")
     settings = settings_of(args, space_path, base_path, space)
     folder = Path(settings["storage"])

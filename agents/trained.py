@@ -557,8 +557,9 @@ class TrainedPolicy(Policy):
         self.env_kwargs = {**self.run.get("env_kwargs", {}), **(self.run.get("deploy_env_kwargs") or {})}
         self.core = None  # set by bind(): the env core whose action mapping turns actions into pressures
 
-    def bind(self, core) -> None:
-        """Use ``core``'s action mapping (its per-plant optimum in residual mode) for the pressures."""
+    def bind(self, core, row_ids=None) -> None:
+        """Use ``core``'s action mapping (its per-plant optimum in residual mode) for the pressures. ``row_ids``
+        (the plants' rows in a whole study, as :meth:`agents.PreviewMPC.bind` takes them) change nothing here."""
         self.core = core
 
     def act(self, obs: np.ndarray) -> np.ndarray:

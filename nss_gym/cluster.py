@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import socket
 import tempfile
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from pathlib import Path
 
 #: how to get Ray, for the one-line error of a command that needs it
@@ -61,32 +61,23 @@ def check_address(address: str | None, timeout_s: float = CONNECT_TIMEOUT_S) -> 
     line if not); so does the head ``auto`` would join (the last ``ray start`` here: a cluster stopped without
     ``ray stop`` leaves its address behind, and Ray would wait for it). With no cluster to join at all Ray
     itself says so at once."""
-    target = parse_address(address)
+    target, what = parse_address(address), None
     if address == "auto" and not os.environ.get("RAY_ADDRESS") and current_cluster_file().is_file():
         last = current_cluster_file().read_text().strip()
         try:
             target = parse_address(last)
         except ClusterError:
-            target = None
-        if target is not None:
-            try:
-                probe(*target, timeout_s)
-            except OSError as e:
-                raise ClusterError(
-                    f"--address auto: the cluster this machine last joined ({last}, in {current_cluster_file()}) "
-                    f"does not answer ({e.strerror or type(e).__name__}); start one with `ray start --head`, or "
-                    "clear the old one with `ray stop`"
-                ) from None
-        return
+            return  # not an address: Ray's to read
+        what = f"the cluster this machine last joined ({last}, in {current_cluster_file()}) does not answer"
     if target is None:
         return
-    host, port = target
     try:
-        probe(host, port, timeout_s)
+        probe(*target, timeout_s)
     except OSError as e:
+        what = what or f"nothing answers at {target[0]}:{target[1]}"
         raise ClusterError(
-            f"--address {address}: nothing answers at {host}:{port} ({e.strerror or type(e).__name__}); is the "
-            "head started (`ray start --head`) and the port open?"
+            f"--address {address}: {what} ({e.strerror or type(e).__name__}); is the head started (`ray start "
+            "--head`; `ray stop` clears an old one) and the port open?"
         ) from None
 
 
@@ -117,22 +108,21 @@ def call(fn: Callable, args: tuple, kwargs: dict):
     return fn(*args, **kwargs)
 
 
-def run_tasks(fn: Callable, calls: Iterable[tuple], ray, on_done: Callable[[int, object], None] | None = None) -> list:
-    """``[fn(*args) for args in calls]``, each call a Ray task (one CPU each), in the order of ``calls`` whatever
-    order they finish in; ``on_done(index, result)`` as each one finishes (a progress bar). The calls' arguments
-    are shipped by value (pickled by Ray between this process and its workers, never read from a file)."""
-    remote = ray.remote(num_cpus=1)(fn)
-    refs = [remote.remote(*args) for args in calls]
+def run_tasks(calls: list[tuple], ray, on_done: Callable[[], None] | None = None) -> list:
+    """``[fn(*args, **kwargs) for fn, args, kwargs in calls]``, each call a Ray task (one CPU each), the results in
+    the order of ``calls`` whatever order they finish in; ``on_done()`` as each one finishes (a progress bar). The
+    calls are shipped by value (pickled by Ray between this process and its workers, never read from a file)."""
+    remote = ray.remote(num_cpus=1)(call)
+    refs = [remote.remote(*c) for c in calls]
     index = {ref: i for i, ref in enumerate(refs)}
     results: list = [None] * len(refs)
     pending = list(refs)
     while pending:
         done, pending = ray.wait(pending, num_returns=1)
         for ref in done:
-            i = index[ref]
-            results[i] = ray.get(ref)
+            results[index[ref]] = ray.get(ref)
             if on_done is not None:
-                on_done(i, results[i])
+                on_done()
     return results
 
 

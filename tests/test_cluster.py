@@ -249,6 +249,42 @@ def test_without_ray_both_commands_say_how_to_install_it(tmp_path, capsys, monke
 # --- on a real local Ray ----------------------------------------------------------------------------------------
 
 
+def test_a_trial_restored_from_its_final_checkpoint_reports_it_and_ends(tmp_path, monkeypatch):
+    """The driver can die after a trial's last evaluation was checkpointed but before Tune saw the trial end:
+    restored, the trial reports that evaluation again and trains no further (train.py --resume would refuse a run
+    that already has its steps). Tune's session calls are stood in for here; the sweep test above is real."""
+    import shutil
+
+    from ray import tune
+
+    reports, kept = [], tmp_path / "kept"
+    restored = [None]
+
+    class Context:
+        def get_trial_id(self):
+            return "t0"
+
+    def report(metrics, checkpoint=None):
+        reports.append(dict(metrics))
+        if checkpoint is not None:  # Tune copies it to storage before report returns; so does this
+            shutil.rmtree(kept, ignore_errors=True)
+            shutil.copytree(checkpoint.path, kept)
+
+    monkeypatch.setattr(tune, "get_context", lambda: Context())
+    monkeypatch.setattr(tune, "get_checkpoint", lambda: restored[0])
+    monkeypatch.setattr(tune, "report", report)
+    settings = {"algo": "ppo", "seed": 0, "hyperparams_file": str(train.HYPERPARAMS["ppo"]), "eval_episode_s": 6.0,
+                "timesteps": 512, "n_envs": 2, "eval_freq": 256, "storage": str(tmp_path)}  # fmt: skip
+    config = {"n_steps": 128, "batch_size": 128, "n_epochs": 1, sweep.TRIAL_INDEX: 0}
+    sweep.run_trial(config, settings)
+    assert [r["timesteps"] for r in reports] == [256, 512]
+    csv = (tmp_path / "runs" / "t0" / "heldout.csv").read_text()
+    restored[0] = tune.Checkpoint.from_directory(str(kept))
+    sweep.run_trial(config, settings)
+    assert reports[2:] == [reports[1]]  # the final evaluation once more, and nothing trained
+    assert (tmp_path / "runs" / "t0" / "heldout.csv").read_text() == csv
+
+
 SWEEP_SPACE = {
     "n_steps": 64,
     "batch_size": 128,

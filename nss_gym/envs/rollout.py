@@ -21,10 +21,8 @@ def _drive(core: SeatCore, policy, options: list[dict], progress=None, first_row
     are rows ``first_row`` .. of the whole study (a part of a split one gets its rows' numbers)."""
     n = core.n
     rows = first_row + np.arange(n)
-    if getattr(policy, "row_wise", False) and hasattr(policy, "bind"):  # the MPC: its generators by row number
+    if hasattr(policy, "bind"):  # a trained agent maps its actions with the core's; the MPC numbers its generators
         policy.bind(core, rows)
-    elif hasattr(policy, "bind"):  # a trained agent maps its actions with the core's own mapping
-        policy.bind(core)
     for i in range(n):
         core.rngs[i] = np.random.default_rng(int(rows[i]))  # only draws what the options leave open (nothing here)
         core.reset_plants([i], options[i])
