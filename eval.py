@@ -44,7 +44,7 @@ from nss_gym.sim import PlantParams
 #: eval.py's road seed base: not one the calibration or the ensemble was fitted on.
 EVAL_SEED_BASE = 2020
 #: preview-mpc's settings when eval.py's flags leave them out (the bound's: converged, see docs/eval.md)
-MPC_DEFAULTS = {"horizon_s": 0.5, "samples": 16, "iterations": 4}
+MPC_DEFAULTS = {"horizon_s": 0.5, "samples": 8, "iterations": 4}
 #: the shipped clairvoyant bounds (results.json of ``python eval.py --policy preview-mpc --seeds 1 ...``): a trained
 #: agent's gain is set against the one whose roads are the run's
 BOUND_DIR = Path(__file__).resolve().parent / "agents" / "bound"
@@ -95,7 +95,7 @@ def parse_args(argv):
         "--horizon-s", type=float, help=f"planning horizon [s], 0.04-5 (default {MPC_DEFAULTS['horizon_s']:g})"
     )
     mpc.add_argument(
-        "--samples", type=int, help=f"candidate plans per plant and round, 4-1024 (default {MPC_DEFAULTS['samples']})"
+        "--samples", type=int, help=f"candidate plans per plant and round, 6-1024 (default {MPC_DEFAULTS['samples']})"
     )
     mpc.add_argument(
         "--iterations", type=int, help=f"optimiser rounds per control step, 1-10 (default {MPC_DEFAULTS['iterations']})"

@@ -6,13 +6,22 @@ sequences out over the horizon on the road ahead, and applies the first command 
 the one the agents train on (one model definition): the same valve, the same pressure limits, and as cost the
 env's own reward, Wk-weighted acceleration and end-stop contact.
 
-The optimiser is sampling-based, MPPI refined over rounds. A plan is piecewise linear between knots ``knot_s``
-apart, so a few samples cover the smooth pressure sequences a 50 ms valve can follow. Round 1 perturbs the
-previous step's plan shifted by one step; each round's candidates also hold the round's centre unperturbed and
-the passive optimum (round 1) or the best plan so far (later rounds). The next centre is the candidates' mean
-weighted by exp(-cost / lambda), lambda = ``temperature`` x (mean - least cost) (``temperature=None``: the best
-plan instead), and the spread halves from round to round. The best plan evaluated is applied, so over the
-horizon it is never worse than the passive optimum's or the previous plan's. (Settings: ``docs/bound.md``.)
+A plan is piecewise linear between knots ``knot_s`` apart, so a few numbers describe the smooth pressure
+sequences a 50 ms valve can follow. Round 1 starts from the previous step's plan shifted by one step. Two
+optimisers share the rest:
+
+- ``optimizer="gauss-newton"`` (the default): the cost is a sum of squares, the Wk-weighted seat acceleration of
+  every plant sample over the horizon (plus the end-stop term). Each round rolls out the centre and one finite
+  difference per knot (``fd_bar``) to get the residuals' Jacobian, then rolls out ``samples`` candidates:
+  Levenberg-Marquardt steps at a ladder of damping values (the Gauss-Newton step among them), and the rest
+  random perturbations of the centre. The best candidate is the next centre.
+- ``optimizer="mppi"``: each round rolls out ``samples`` random perturbations of the centre (the spread
+  ``sigma_bar`` halving from round to round) and moves the centre to their mean weighted by exp(-cost /
+  lambda), lambda = ``temperature`` x (mean - least cost) (``temperature=None``: the best plan).
+
+Every round's candidates hold the centre, and round 1's the passive optimum. The best plan evaluated is
+applied, so over the horizon it is never worse than the passive optimum's or the previous plan's. Every
+candidate is scored by the true cost; the Gauss-Newton model only proposes. (Settings: ``docs/bound.md``.)
 
 ``preview_s=None`` knows the whole horizon's road: the clairvoyant bound. A finite ``preview_s`` is a
 look-ahead sensor P seconds ahead of the front wheels: beyond what it has seen the planner's road holds the
@@ -33,6 +42,11 @@ from .base import Policy
 #: The planner's cost weights (chosen): the env's reward with train.py's default end-stop penalty, so that the
 #: bound, like the agents, buys no comfort with end-stop contact.
 END_STOP_PENALTY = 30.0
+#: The Levenberg-Marquardt candidates' damping, as fractions of the mean diagonal of J^T J (chosen: 0 is the
+#: Gauss-Newton step; each factor of 10 shortens the step towards the gradient's, for where the residuals are not
+#: linear in the pressure: the valve's limits, the end stops, the PLA geometry)
+DAMPING = (0.0, 1e-3, 1e-2, 1e-1, 1.0)
+OPTIMIZERS = ("gauss-newton", "mppi")
 
 
 class PreviewMPC(Policy):
@@ -40,10 +54,10 @@ class PreviewMPC(Policy):
 
     Arguments: ``horizon_s`` planning horizon [s]; ``samples`` candidate plans per plant and round;
     ``iterations`` rounds per control step; ``preview_s`` look-ahead [s] (None: the whole horizon, the bound);
-    ``knot_s`` spacing of the plan's knots [s]; ``sigma_bar`` spread of the first round's perturbations [bar];
-    ``seed`` the sampler's generators (plant i of the core draws from ``default_rng((seed, row_ids[i]))``, see
-    :meth:`bind`);
-    ``temperature`` MPPI's lambda as a fraction of the round's cost spread (None: centre on the best plan).
+    ``knot_s`` spacing of the plan's knots [s]; ``sigma_bar`` spread of the first round's random perturbations
+    [bar]; ``seed`` the sampler's generators (plant i of the core draws from ``default_rng((seed, row_ids[i]))``,
+    see :meth:`bind`); ``optimizer`` "gauss-newton" or "mppi"; ``fd_bar`` the Gauss-Newton finite difference
+    [bar]; ``temperature`` MPPI's lambda as a fraction of the round's cost spread (None: centre on the best plan).
     """
 
     name = "preview-mpc"
@@ -54,39 +68,50 @@ class PreviewMPC(Policy):
         params: IsolatorParams | None = None,
         *,
         horizon_s: float = 0.5,
-        samples: int = 16,
+        samples: int = 8,
         iterations: int = 4,
         preview_s: float | None = None,
         knot_s: float = 0.1,
-        sigma_bar: float = 2.0,
+        sigma_bar: float | None = None,
         seed: int = 0,
+        optimizer: str = "gauss-newton",
+        fd_bar: float = 0.05,
         temperature: float | None = 0.1,
     ):
         self.params = params or IsolatorParams()
         if not (isinstance(horizon_s, int | float) and 0.04 <= horizon_s <= 5.0):
             raise ValueError(f"horizon_s must be within [0.04, 5] s, got {horizon_s!r}")
-        if not (isinstance(samples, int) and not isinstance(samples, bool) and 4 <= samples <= 1024):
-            raise ValueError(f"samples must be an integer within [4, 1024], got {samples!r}")
+        if optimizer not in OPTIMIZERS:
+            raise ValueError(f"optimizer must be one of {', '.join(OPTIMIZERS)}, got {optimizer!r}")
+        least = len(DAMPING) + 1 if optimizer == "gauss-newton" else 4  # the damping ladder and one random plan
+        if not (isinstance(samples, int) and not isinstance(samples, bool) and least <= samples <= 1024):
+            raise ValueError(f"samples must be an integer within [{least}, 1024] for {optimizer}, got {samples!r}")
         if not (isinstance(iterations, int) and not isinstance(iterations, bool) and 1 <= iterations <= 10):
             raise ValueError(f"iterations must be an integer within [1, 10], got {iterations!r}")
         if preview_s is not None and not (isinstance(preview_s, int | float) and 0.0 <= preview_s <= 5.0):
             raise ValueError(f"preview_s must be within [0, 5] s (or None: the whole horizon), got {preview_s!r}")
         if not (isinstance(knot_s, int | float) and 0.02 <= knot_s <= horizon_s):
             raise ValueError(f"knot_s must be within [0.02, horizon_s] s, got {knot_s!r}")
+        if sigma_bar is None:  # chosen: MPPI explores the valve's range; beside Gauss-Newton, its neighbourhood
+            sigma_bar = 0.5 if optimizer == "gauss-newton" else 2.0
         if not (isinstance(sigma_bar, int | float) and 0.0 < sigma_bar <= 5.0):
             raise ValueError(f"sigma_bar must be within (0, 5] bar, got {sigma_bar!r}")
+        if not (isinstance(fd_bar, int | float) and 1e-4 <= fd_bar <= 1.0):
+            raise ValueError(f"fd_bar must be within [1e-4, 1] bar, got {fd_bar!r}")
+        if temperature is not None and not (isinstance(temperature, int | float) and 0.0 < temperature <= 10.0):
+            raise ValueError(f"temperature must be within (0, 10] (or None: the best plan), got {temperature!r}")
         self.horizon_s, self.samples, self.iterations = float(horizon_s), samples, iterations
         self.preview_s = None if preview_s is None else float(preview_s)
         self.knot_s, self.sigma_pa, self.seed = float(knot_s), float(sigma_bar) * BAR, int(seed)
-        if temperature is not None and not (isinstance(temperature, int | float) and 0.0 < temperature <= 10.0):
-            raise ValueError(f"temperature must be within (0, 10] (or None: the best plan), got {temperature!r}")
+        self.optimizer, self.fd_pa = optimizer, float(fd_bar) * BAR
         self.temperature = None if temperature is None else float(temperature)
-        self.core = self.planner = None
+        self.core = self.planner = self.jacobian_planner = None
 
     @property
     def settings(self) -> dict:
         """The planner's settings in the constructor's units (eval.py records them in its JSON)."""
-        return {
+        out = {
+            "optimizer": self.optimizer,
             "horizon_s": self.horizon_s,
             "samples": self.samples,
             "iterations": self.iterations,
@@ -94,8 +119,12 @@ class PreviewMPC(Policy):
             "knot_s": self.knot_s,
             "sigma_bar": self.sigma_pa / BAR,
             "seed": self.seed,
-            "temperature": self.temperature,
         }
+        if self.optimizer == "gauss-newton":
+            out.update(fd_bar=self.fd_pa / BAR, damping=list(DAMPING))
+        else:
+            out["temperature"] = self.temperature
+        return out
 
     def bind(self, core, row_ids=None) -> None:
         """Drive ``core`` (a :class:`nss_gym.envs.core.SeatCore`): plan in a batch of its own kind. ``row_ids``
@@ -128,7 +157,12 @@ class PreviewMPC(Policy):
             guard=False,
             episode_s=max(6.0, 2.0 * self.horizon_s),
         )
-        self.planner = SeatCore(core.n * self.samples, cfg, road_window=None)  # whole roads: the stretch ahead
+        # whole roads (the stretch ahead); threaded from a few dozen rows, as each is stepped h times a round
+        threaded = core.n * self.samples >= 16
+        self.planner = SeatCore(core.n * self.samples, cfg, road_window=None, threaded=threaded)
+        if self.optimizer == "gauss-newton":  # the centre and one finite difference per knot
+            n_jac = core.n * (n_knots + 1)
+            self.jacobian_planner = SeatCore(n_jac, cfg, road_window=None, threaded=n_jac >= 16)
         self.reset()
 
     def reset(self) -> None:
@@ -137,15 +171,18 @@ class PreviewMPC(Policy):
         self.rngs = [np.random.default_rng((self.seed, int(i))) for i in ids]
         self.plan = None
 
-    def _clone(self) -> None:
-        """Every plant of the core into its ``samples`` rows of the planner, with the road the planner knows."""
-        core, planner, k = self.core, self.planner, self.samples
+    def _clone(self, planner=None) -> None:
+        """Every plant of the core into its rows of ``planner`` (default: the candidates' planner), with the road
+        the planner knows."""
+        core = self.core
+        planner = self.planner if planner is None else planner
+        k = planner.n // core.n
         for i in range(core.n):
             planner.clone_from(core, i, np.arange(i * k, (i + 1) * k), steps_ahead=self.h, generators=False)
         if self.preview_s is None:
             return
-        fs, m = core.cfg.plant.fs_hz, core.cfg.samples_per_step
-        n_road = self.h * m + 1
+        fs = core.cfg.plant.fs_hz
+        n_road = self.h * core.cfg.samples_per_step + 1
         wheelbase = core.cfg.plant.car.wheelbase_m
         for i in range(core.n):
             rows = slice(i * k, (i + 1) * k)
@@ -155,32 +192,94 @@ class PreviewMPC(Policy):
                 if last + 1 < n_road:
                     planner.roads[rows, last + 1 : n_road, cols] = planner.roads[rows, last : last + 1, cols]
 
-    def _rollout(self, plans: np.ndarray) -> np.ndarray:
-        """The cost (N x K) of each plan (N x K x H, [Pa abs]) over the horizon: minus the env's reward summed."""
-        self._clone()
-        planner = self.planner
+    def _rollout(self, plans: np.ndarray, planner=None, residuals: bool = False):
+        """The cost (N x K) of each plan (N x K x H, [Pa abs]) over the horizon: minus the env's reward summed.
+        ``residuals``: also the comfort residuals (N x K x H * samples_per_step), a_w / (a_ref sqrt(samples per
+        step)) of every plant sample, whose squares sum to the cost's comfort part."""
+        planner = self.planner if planner is None else planner
+        self._clone(planner)
         flat = plans.reshape(-1, self.h)
         cost = np.zeros(flat.shape[0])
+        m = planner.cfg.samples_per_step
+        planner.record = residuals
+        res = np.empty((flat.shape[0], self.h * m)) if residuals else None
         for j in range(self.h):
             cost -= planner.step(planner.action_from_pressure(flat[:, j]))[1]
-        return cost.reshape(plans.shape[:2])
+            if residuals:
+                res[:, j * m : (j + 1) * m] = planner.samples["aw_m_s2"]
+        cost = cost.reshape(plans.shape[:2])
+        if not residuals:
+            return cost
+        res /= (planner.a_ref * math.sqrt(m))[:, None]
+        return cost, res.reshape(*plans.shape[:2], -1)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         if self.core is None:
             raise RuntimeError("preview-mpc plans in the env core: bind(core) before act")
-        core, n, k = self.core, self.core.n, self.samples
-        pa, pmax = core.pa, core.pmax
-        p_opt = core.p_opt
+        core = self.core
         if self.plan is None:
-            self.plan = np.repeat(p_opt[:, None], self.h, axis=1)
+            self.plan = np.repeat(core.p_opt[:, None], self.h, axis=1)
         shifted = np.concatenate([self.plan[:, 1:], self.plan[:, -1:]], axis=1)
-        best, best_cost = shifted, np.full(n, np.inf)
-        center = shifted
+        run = self._gauss_newton if self.optimizer == "gauss-newton" else self._mppi
+        self.plan = run(shifted)
+        return self.plan[:, 0].copy()
+
+    def _perturbations(self, k: int, sigma: float) -> np.ndarray:
+        """``k`` random plan perturbations per plant (N x k x H) [Pa], from each plant's own generator."""
+        return np.stack([g.normal(0.0, sigma, (k, self._interp.shape[0])) for g in self.rngs]) @ self._interp
+
+    def _gauss_newton(self, center: np.ndarray) -> np.ndarray:
+        """Levenberg-Marquardt rounds from ``center`` (N x H) [Pa abs]; the best plan evaluated."""
+        core, n = self.core, self.core.n
+        pa, pmax, p_opt = core.pa, core.pmax, core.p_opt
+        basis = self._interp  # knots x H
+        nk = basis.shape[0]
+        rows = np.arange(n)
+        best, best_cost = center, np.full(n, np.inf)
+        for it in range(self.iterations):
+            # the Jacobian of the residuals in the knots: forward differences, away from the nearer limit
+            level = center @ basis.T / basis.sum(axis=1)  # each knot's mean pressure over its steps
+            sign = np.where(level > 0.5 * (pa + pmax), -1.0, 1.0)  # N x knots
+            probes = center[:, None, :] + (sign * self.fd_pa)[:, :, None] * basis[None]
+            probes = np.clip(np.concatenate([center[:, None, :], probes], axis=1), pa, pmax)
+            cost, res = self._rollout(probes, self.jacobian_planner, residuals=True)
+            better = cost[:, 0] < best_cost
+            best = np.where(better[:, None], center, best)
+            best_cost = np.where(better, cost[:, 0], best_cost)
+            r0 = res[:, 0]
+            jac = (res[:, 1:] - r0[:, None]) / (sign * self.fd_pa)[:, :, None]  # N x knots x samples
+            jtj = jac @ jac.transpose(0, 2, 1)
+            grad = np.einsum("nks,ns->nk", jac, r0)
+            scale = np.maximum(np.trace(jtj, axis1=1, axis2=2) / nk, 1e-300)[:, None, None]
+            eye = np.eye(nk)
+            steps = np.stack(
+                [-np.linalg.solve(jtj + (mu * scale + 1e-12 * scale) * eye, grad[..., None])[..., 0] for mu in DAMPING],
+                axis=1,
+            )  # N x damping x knots
+            plans = np.empty((n, self.samples, self.h))
+            plans[:, : len(DAMPING)] = center[:, None, :] + steps @ basis
+            plans[:, len(DAMPING) :] = center[:, None, :] + self._perturbations(
+                self.samples - len(DAMPING), self.sigma_pa * 0.5**it
+            )
+            if it == 0:  # the passive optimum is always a candidate
+                plans[:, -1] = p_opt[:, None]
+            plans = np.clip(plans, pa, pmax)
+            cost = self._rollout(plans)
+            j = np.argmin(cost, axis=1)
+            better = cost[rows, j] < best_cost
+            best = np.where(better[:, None], plans[rows, j], best)
+            best_cost = np.where(better, cost[rows, j], best_cost)
+            center = best
+        return best
+
+    def _mppi(self, center: np.ndarray) -> np.ndarray:
+        """MPPI rounds from ``center`` (N x H) [Pa abs]; the best plan evaluated."""
+        core, n = self.core, self.core.n
+        pa, pmax, p_opt = core.pa, core.pmax, core.p_opt
+        best, best_cost = center, np.full(n, np.inf)
         rows = np.arange(n)
         for it in range(self.iterations):
-            sigma = self.sigma_pa * 0.5**it
-            knots = np.stack([g.normal(0.0, sigma, (k, self._interp.shape[0])) for g in self.rngs])
-            plans = center[:, None, :] + knots @ self._interp
+            plans = center[:, None, :] + self._perturbations(self.samples, self.sigma_pa * 0.5**it)
             plans[:, 0] = center
             if it == 0:  # the previous plan and the passive optimum are always candidates
                 plans[:, 1] = p_opt[:, None]
@@ -199,5 +298,4 @@ class PreviewMPC(Policy):
                 lam = self.temperature * np.maximum(cost.mean(axis=1, keepdims=True) - c0, 1e-300)
                 w = np.exp(-(cost - c0) / lam)
                 center = np.einsum("nk,nkh->nh", w / w.sum(axis=1, keepdims=True), plans)
-        self.plan = best
-        return best[:, 0].copy()
+        return best

@@ -1,12 +1,13 @@
 """The preview MPC's settings on a small grid: how the gain against passive-optimum moves with the optimiser.
 
     python benchmarks/mpc_settings.py                                   # the defaults
-    python benchmarks/mpc_settings.py "samples=32" "horizon_s=1.0" "temperature=None,samples=32,iterations=2"
+    python benchmarks/mpc_settings.py "samples=16" "horizon_s=1.0" "optimizer='mppi',samples=16"
 
 Each argument is one setting of :class:`agents.PreviewMPC` (keyword=value, comma-separated). Every setting runs
 the four Table 2 cells at 75 kg on 12 s roads (seed base 2020, seed 0, the first 2 s left out): about 1-2.5 min
-each on 2 cores. The grid is small, so its cells carry a few points of noise between optimiser seeds; what it
-shows is which settings matter. Convergence of the bound itself is checked on the full grid
+each on 2 cores. The grid is small, so its cells carry a few points of noise between optimiser settings that
+find plans of the same cost (the closed loop's trajectories part, and 10 s of them is a short sample); what it
+shows is which settings matter by more than that. Convergence of the bound itself is checked on the full grid
 (``eval.py --policy preview-mpc``; ``docs/bound.md``).
 """
 

@@ -37,6 +37,27 @@ def assert_same_step(out_r, out_f, on, core=None):
         np.testing.assert_allclose(out_f[4][key][on], out_r[4][key][on], rtol=1e-9, atol=atol, err_msg=key)
 
 
+def test_the_threaded_kernel_steps_a_small_batch_bit_for_bit_as_the_serial_one():
+    """SeatCore(threaded=True), which the MPC's planners use below PARALLEL_FROM plants, changes speed only."""
+    cores = []
+    for threaded in (False, True, None):
+        core = SeatCore(5, EnvConfig(backend="numba", episode_s=6.0), threaded=threaded)
+        for i in range(5):
+            core.rngs[i] = np.random.default_rng(100 + i)
+        core.reset_plants(np.arange(5), {"road_class": "D"})
+        cores.append(core)
+    assert cores[1]._kernel_call[0] is not cores[0]._kernel_call[0] is cores[2]._kernel_call[0]
+    rng = np.random.default_rng(1)
+    for _ in range(40):
+        a = rng.uniform(-1, 1, (5, 1))
+        outs = [c.step(a) for c in cores]
+        for out in outs[1:]:
+            assert np.array_equal(out[0], outs[0][0]) and np.array_equal(out[1], outs[0][1])
+            assert all(np.array_equal(out[4][k], v) for k, v in outs[0][4].items())
+    with pytest.raises(ValueError, match="threaded must be a bool"):
+        SeatCore(2, EnvConfig(), threaded="yes")
+
+
 @pytest.mark.parametrize("n", [3, 64])  # the serial kernel, and the threaded one from PARALLEL_FROM plants
 def test_kernel_equals_numpy_reference_at_every_step(n):
     ref, fast = twin_cores(n, mass_range_kg=(40.0, 150.0), bump_probability=0.5)

@@ -120,6 +120,35 @@ def test_preview_mpc_is_no_worse_than_passive_optimum_on_a_short_road():
     assert np.ptp(pressure[:, 50:], axis=1).min() > 0.1  # it does control: not the constant optimum
 
 
+def test_the_gauss_newton_model_is_the_cost_and_its_step_lowers_it():
+    """The planner's residuals square-sum to the comfort part of the rollout's cost (what Gauss-Newton minimises),
+    their finite-difference Jacobian predicts a small change of plan to first order, and one round from the
+    passive optimum finds a plan of lower cost for every plant."""
+    from agents import PreviewMPC
+
+    src = _core(2, "numba", plant="nominal", action_mode="absolute", guard=False, reward_baseline="none",
+                peak_penalty=0.0, travel_penalty=0.0)  # fmt: skip
+    for _ in range(60):
+        src.step(src.action_from_pressure(src.p_opt))
+    mpc = PreviewMPC(horizon_s=0.3, samples=6, iterations=1)
+    mpc.bind(src)
+    center = np.repeat(src.p_opt[:, None], mpc.h, axis=1)
+    basis = mpc._interp
+    plans = np.stack([center, center + 0.05e5 * basis[1], center + 0.10e5 * basis[1]], axis=1)  # 3 plans
+    plans = np.concatenate([plans, plans[:, :1], plans[:, :1], plans[:, :1]], axis=1)[:, : mpc.samples]
+    cost, res = mpc._rollout(plans, residuals=True)
+    # no end-stop contact on this stretch (the penalty would show as a cost above the squares): cost = comfort
+    np.testing.assert_allclose(np.sum(res**2, axis=2), cost, rtol=1e-12)
+    jac = (res[:, 1] - res[:, 0]) / 0.05e5  # d residuals / d knot 1 [1/Pa]
+    predicted = res[:, 0] + 0.10e5 * jac
+    change = np.linalg.norm(res[:, 2] - res[:, 0], axis=1)
+    assert np.all(change > 0)  # the pressure moves the seat
+    assert np.all(np.linalg.norm(res[:, 2] - predicted, axis=1) < 0.05 * change)  # first order: within 5 %
+    best = mpc._gauss_newton(center)
+    best_cost = mpc._rollout(np.repeat(best[:, None], mpc.samples, axis=1))[:, 0]
+    assert np.all(best_cost < 0.99 * cost[:, 0]), (best_cost, cost[:, 0])
+
+
 @pytest.mark.parametrize("name", ["preview-mpc", "passive-optimum", "zero-stiffness"])
 def test_a_row_wise_study_split_by_class_is_the_whole_study_bit_for_bit(name):
     """eval.py --ray runs a row-wise policy's road study as one task per class: joined, the parts are the whole
@@ -133,7 +162,7 @@ def test_a_row_wise_study_split_by_class_is_the_whole_study_bit_for_bit(name):
     params = PlantParams()
 
     def policy():
-        return PreviewMPC(horizon_s=0.1, samples=4, iterations=1) if name == "preview-mpc" else get_policy(name)
+        return PreviewMPC(horizon_s=0.1, samples=6, iterations=1) if name == "preview-mpc" else get_policy(name)
 
     masses = (60.0, 90.0)
     whole = rollout.run_road_study(policy(), cfg, params, masses=masses, classes=classes)
@@ -156,13 +185,13 @@ def test_preview_limits_what_the_planner_knows_of_the_road():
                 peak_penalty=0.0)  # fmt: skip
     for _ in range(20):
         src.step(np.zeros(2))
-    mpc = PreviewMPC(horizon_s=1.0, samples=4, preview_s=0.1)
+    mpc = PreviewMPC(horizon_s=1.0, samples=6, preview_s=0.1)
     mpc.bind(src)
     mpc._clone()
     fs, m = src.cfg.plant.fs_hz, src.cfg.samples_per_step
     k0 = 20 * m
     for i in range(2):
-        rows = slice(4 * i, 4 * i + 4)
+        rows = slice(6 * i, 6 * i + 6)
         truth = src.make_road(src.scenario[i])[k0 : k0 + 50 * m + 1]
         seen = mpc.planner.roads[rows, : 50 * m + 1]
         front = int(0.1 * fs)
@@ -172,11 +201,11 @@ def test_preview_limits_what_the_planner_knows_of_the_road():
         assert np.all(seen[:, : rear + 1, 2:] == truth[: rear + 1, 2:])
         assert np.all(seen[:, rear:, 2:] == truth[rear, 2:])
         assert not np.all(truth[front:, 0] == truth[front, 0])  # the true road does go on changing
-    clairvoyant = PreviewMPC(horizon_s=1.0, samples=4)
+    clairvoyant = PreviewMPC(horizon_s=1.0, samples=6)
     clairvoyant.bind(src)
     clairvoyant._clone()
     np.testing.assert_array_equal(
-        clairvoyant.planner.roads[4:, : 50 * m + 1], np.broadcast_to(truth, (4, *truth.shape))
+        clairvoyant.planner.roads[6:, : 50 * m + 1], np.broadcast_to(truth, (6, *truth.shape))
     )
 
 
@@ -185,6 +214,10 @@ def test_preview_limits_what_the_planner_knows_of_the_road():
     [
         ({"horizon_s": 0.0}, "horizon_s must be within"),
         ({"samples": 2}, "samples must be an integer"),
+        ({"samples": 5}, r"samples must be an integer within \[6, 1024\] for gauss-newton"),
+        ({"samples": 4, "optimizer": "mppi"}, None),
+        ({"optimizer": "newton"}, "optimizer must be one of gauss-newton, mppi"),
+        ({"fd_bar": 0.0}, "fd_bar must be within"),
         ({"samples": 8.5}, "samples must be an integer"),
         ({"iterations": True}, "iterations must be an integer"),
         ({"preview_s": -0.1}, "preview_s must be within"),
@@ -196,6 +229,9 @@ def test_preview_limits_what_the_planner_knows_of_the_road():
 def test_preview_mpc_refuses_bad_settings(kwargs, message):
     from agents import PreviewMPC
 
+    if message is None:  # the least the other optimiser takes
+        PreviewMPC(**kwargs)
+        return
     with pytest.raises(ValueError, match=message):
         PreviewMPC(**kwargs)
 

@@ -412,8 +412,12 @@ class SeatCore:
 
     def __init__(
         self, n: int, cfg: EnvConfig, *, eager_optimum: bool = False, road_window: int | str | None = "auto",
-        _roads=None,
+        threaded: bool | None = None, _roads=None,
     ):  # fmt: skip
+        """``threaded``: step the plants with the multi-threaded kernel (None: from ``kernel.PARALLEL_FROM``
+        plants on; a planner that steps a few dozen plants for many steps gains from it)."""
+        if threaded is not None:
+            flag("threaded", threaded)
         self.n, self.cfg = int(n), cfg
         n_samples = cfg.max_episode_steps * cfg.samples_per_step + 1
         if road_window == "auto":  # whole roads while they fit the budget, windows beyond
@@ -500,7 +504,8 @@ class SeatCore:
                 self._obs_hi,
             )
             k = kernel.compiled()
-            fn = k.env_step_parallel if self.n >= kernel.PARALLEL_FROM else k.env_step_serial
+            threaded = self.n >= kernel.PARALLEL_FROM if threaded is None else bool(threaded)
+            fn = k.env_step_parallel if threaded else k.env_step_serial
             fixed = (self.x, self.roads, self.steps, self.filter.state, self._plant_values, self._sensors, self._trace,
                      self._recorded, consts)  # fmt: skip
             self._kernel_call = (fn, fixed)
