@@ -213,6 +213,36 @@ class PreviewMPC(Policy):
         res /= (planner.a_ref * math.sqrt(m))[:, None]
         return cost, res.reshape(*plans.shape[:2], -1)
 
+    def _jacobian_rollout(self, probes: np.ndarray):
+        """:meth:`_rollout` with residuals of the Jacobian's plans (N x (1 + knots) x H: the centre, then the centre
+        with knot k moved), bit for bit, at about half the cost: a knot's plan equals the centre's up to the first
+        step its knot moves, so its rows branch off the centre's trajectory there (``SeatCore.copy_state``)
+        instead of stepping the same steps again."""
+        planner = self.jacobian_planner
+        self._clone(planner)
+        n, q = probes.shape[:2]
+        m = planner.cfg.samples_per_step
+        start = np.concatenate([[0], np.argmax(self._interp != 0.0, axis=1)])  # each plan's first own step
+        flat = probes.reshape(-1, self.h)
+        centre = np.arange(n) * q
+        cost = np.zeros(n * q)
+        res = np.empty((n * q, self.h * m))
+        planner.record = True
+        for j in range(self.h):
+            branching = np.flatnonzero(start == j)
+            if j > 0 and branching.size:
+                dst = (centre[:, None] + branching[None, :]).ravel()
+                src = np.repeat(centre, branching.size)
+                planner.copy_state(src, dst)
+                cost[dst] = cost[src]
+                res[dst, : j * m] = res[src, : j * m]
+            active = np.tile(start <= j, n)
+            reward = planner.step(planner.action_from_pressure(flat[:, j]), active)[1]
+            cost[active] -= reward[active]
+            res[active, j * m : (j + 1) * m] = planner.samples["aw_m_s2"][active]
+        res /= (planner.a_ref * math.sqrt(m))[:, None]
+        return cost.reshape(n, q), res.reshape(n, q, -1)
+
     def act(self, obs: np.ndarray) -> np.ndarray:
         if self.core is None:
             raise RuntimeError("preview-mpc plans in the env core: bind(core) before act")
@@ -242,7 +272,7 @@ class PreviewMPC(Policy):
             sign = np.where(level > 0.5 * (pa + pmax), -1.0, 1.0)  # N x knots
             probes = center[:, None, :] + (sign * self.fd_pa)[:, :, None] * basis[None]
             probes = np.clip(np.concatenate([center[:, None, :], probes], axis=1), pa, pmax)
-            cost, res = self._rollout(probes, self.jacobian_planner, residuals=True)
+            cost, res = self._jacobian_rollout(probes)
             better = cost[:, 0] < best_cost
             best = np.where(better[:, None], center, best)
             best_cost = np.where(better, cost[:, 0], best_cost)

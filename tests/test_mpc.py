@@ -149,6 +149,33 @@ def test_the_gauss_newton_model_is_the_cost_and_its_step_lowers_it():
     assert np.all(best_cost < 0.99 * cost[:, 0]), (best_cost, cost[:, 0])
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_jacobian_rollout_branching_off_the_centre_is_the_full_rollout_bit_for_bit(backend):
+    """The Jacobian's plans branch off the centre's trajectory where they first differ (SeatCore.copy_state):
+    costs and residuals are those of stepping every plan from the start, bit for bit."""
+    from agents import PreviewMPC
+
+    src = _core(3, backend, plant="nominal", action_mode="absolute", guard=False, reward_baseline="none",
+                peak_penalty=0.0, travel_penalty=0.0)  # fmt: skip
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        src.step(rng.uniform(-1, 1, 3))
+    mpc = PreviewMPC(horizon_s=0.5, samples=6)
+    mpc.bind(src)
+    basis = mpc._interp
+    centre = np.clip(src.p_opt[:, None] + rng.normal(0.0, 2e5, (3, mpc.h)), src.pa, src.pmax)  # some at the limits
+    probes = np.concatenate([centre[:, None], centre[:, None] + 0.05e5 * basis[None]], axis=1)
+    probes = np.clip(probes, src.pa, src.pmax)
+    cost, res = mpc._jacobian_rollout(probes)
+    full_cost, full_res = mpc._rollout(probes, mpc.jacobian_planner, residuals=True)
+    assert np.array_equal(cost, full_cost) and np.array_equal(res, full_res)
+    assert not np.array_equal(res[:, 1], res[:, 0])  # the knots do move the seat
+    with pytest.raises(ValueError, match="must pair up"):
+        mpc.jacobian_planner.copy_state([0, 1], [2])
+    with pytest.raises(ValueError, match="rows must lie within"):
+        mpc.jacobian_planner.copy_state([0], [mpc.jacobian_planner.n])
+
+
 @pytest.mark.parametrize("name", ["preview-mpc", "passive-optimum", "zero-stiffness"])
 def test_a_row_wise_study_split_by_class_is_the_whole_study_bit_for_bit(name):
     """eval.py --ray runs a row-wise policy's road study as one task per class: joined, the parts are the whole

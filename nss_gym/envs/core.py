@@ -810,6 +810,25 @@ class SeatCore:
         if self.twin is not None:
             self.twin.clone_from(src.twin, i, rows, steps_ahead=steps_ahead, generators=generators, _road=False)
 
+    def copy_state(self, src_rows, dst_rows) -> None:
+        """Put the state of this core's plants ``src_rows`` (plant, valve pressure and lag, Wk filter, passenger,
+        seat parameters, episode peak, step counter, last observation) into its plants ``dst_rows``, pairwise.
+        Each destination keeps its own road: where it holds its source's (the rows of a planner cloned from one
+        plant), it then steps bit for bit as its source would (``tests/test_mpc.py``). A planner uses it to
+        branch rows off a trajectory part way along instead of stepping them all from the start."""
+        src, dst = self._check_rows(src_rows), self._check_rows(dst_rows)
+        if src.shape != dst.shape:
+            raise ValueError(f"src_rows and dst_rows must pair up, got {src.size} and {dst.size} rows")
+        if self.twin is not None:
+            raise ValueError("copy_state does not copy a passive twin's rows: use clone_from")
+        self._plant_values[:, dst] = self._plant_values[:, src]
+        self._p_opt_stale[dst] = self._p_opt_stale[src]
+        self.x[dst] = self.x[src]
+        self.filter.state[:, :, dst] = self.filter.state[:, :, src]
+        self._sensors[dst] = self._sensors[src]
+        self.steps[dst] = self.steps[src]
+        self._calm = 0
+
     def _check_rows(self, rows) -> np.ndarray:
         """``rows`` as an integer index array of this core's plants; ValueError if it is not one."""
         r = np.atleast_1d(np.asarray(rows))
