@@ -264,7 +264,6 @@ class PreviewMPC(Policy):
         pa, pmax, p_opt = core.pa, core.pmax, core.p_opt
         basis = self._interp  # knots x H
         nk = basis.shape[0]
-        rows = np.arange(n)
         best, best_cost = center, np.full(n, np.inf)
         for it in range(self.iterations):
             # the Jacobian of the residuals in the knots: forward differences, away from the nearer limit
@@ -293,21 +292,23 @@ class PreviewMPC(Policy):
             )
             if it == 0:  # the passive optimum is always a candidate
                 plans[:, -1] = p_opt[:, None]
-            plans = np.clip(plans, pa, pmax)
-            cost = self._rollout(plans)
-            j = np.argmin(cost, axis=1)
-            better = cost[rows, j] < best_cost
-            best = np.where(better[:, None], plans[rows, j], best)
-            best_cost = np.where(better, cost[rows, j], best_cost)
+            cost, best, best_cost = self._score(np.clip(plans, pa, pmax), best, best_cost)
             center = best
         return best
+
+    def _score(self, plans: np.ndarray, best: np.ndarray, best_cost: np.ndarray):
+        """Roll ``plans`` (N x K x H) out; return their cost (N x K) and the best plan and its cost, each plant's
+        ``best`` (N x H) kept where none of its plans beats ``best_cost``."""
+        cost = self._rollout(plans)
+        rows, j = np.arange(plans.shape[0]), np.argmin(cost, axis=1)
+        better = cost[rows, j] < best_cost
+        return cost, np.where(better[:, None], plans[rows, j], best), np.where(better, cost[rows, j], best_cost)
 
     def _mppi(self, center: np.ndarray) -> np.ndarray:
         """MPPI rounds from ``center`` (N x H) [Pa abs]; the best plan evaluated."""
         core, n = self.core, self.core.n
         pa, pmax, p_opt = core.pa, core.pmax, core.p_opt
         best, best_cost = center, np.full(n, np.inf)
-        rows = np.arange(n)
         for it in range(self.iterations):
             plans = center[:, None, :] + self._perturbations(self.samples, self.sigma_pa * 0.5**it)
             plans[:, 0] = center
@@ -316,11 +317,7 @@ class PreviewMPC(Policy):
             else:
                 plans[:, 1] = best
             plans = np.clip(plans, pa, pmax)
-            cost = self._rollout(plans)
-            j = np.argmin(cost, axis=1)
-            better = cost[rows, j] < best_cost
-            best = np.where(better[:, None], plans[rows, j], best)
-            best_cost = np.where(better, cost[rows, j], best_cost)
+            cost, best, best_cost = self._score(plans, best, best_cost)
             if self.temperature is None:
                 center = best
             else:  # MPPI: the plans weighted by exp(-cost / lambda), lambda a fraction of the cost spread
