@@ -43,7 +43,8 @@ from nss_gym.sim import PlantParams
 
 #: eval.py's road seed base: not one the calibration or the ensemble was fitted on.
 EVAL_SEED_BASE = 2020
-#: preview-mpc's settings when eval.py's flags leave them out (the shipped bound's; how far converged: docs/bound.md)
+#: preview-mpc's settings when eval.py's flags leave them out: the run within the cost target (24 min on the full grid).
+#: The shipped bound is the same with horizon_s 1.0 (1.6 points tighter, 51 min); how far converged: docs/bound.md
 MPC_DEFAULTS = {"horizon_s": 0.5, "samples": 8, "iterations": 4}
 #: the shipped clairvoyant bounds (results.json of ``python eval.py --policy preview-mpc --seeds 1 ...``): a trained
 #: agent's gain is set against the one whose roads are the run's
