@@ -19,10 +19,6 @@ def params():
 def sb3_logs_in_pytest_tmp(tmp_path_factory):
     """SB3's logger makes a /tmp/SB3-<date> folder for every model that learns without a log folder; the tests'
     go to pytest's own temporary folder instead (inherited by the CLIs and workers the tests start)."""
-    old = os.environ.get("SB3_LOGDIR")
-    os.environ["SB3_LOGDIR"] = str(tmp_path_factory.mktemp("sb3-logs"))
-    yield
-    if old is None:
-        os.environ.pop("SB3_LOGDIR", None)
-    else:
-        os.environ["SB3_LOGDIR"] = old
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3-logs")))
+        yield
