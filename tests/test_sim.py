@@ -61,8 +61,8 @@ def test_plants_do_not_interact():
     np.testing.assert_allclose(alone["seat_acc_m_s2"][0], crowd["seat_acc_m_s2"][1], rtol=1e-9, atol=1e-9)
 
 
-def test_halving_the_step_changes_wk_rms_by_less_than_0p1pct():
-    r = d_class_road(10.0, seed=1)
+def test_halving_the_step_changes_wk_rms_by_less_than_0p1pct():  # benchmarks/bench.py section 5 runs 20 s
+    r = d_class_road(5.0, seed=1)
     m, kinds = [60.0, 90.0, 60.0, 90.0], [True, True, False, False]
     p0 = [optimum_pressure(60.0).p0_pa, optimum_pressure(90.0).p0_pa, 1.5e5, 1.5e5]
     coarse = sim.simulate(r, p0, sim.make_plant(m, kinds))
@@ -71,8 +71,8 @@ def test_halving_the_step_changes_wk_rms_by_less_than_0p1pct():
     assert np.all(rel < 1e-3), rel
 
 
-def test_agrees_with_solve_ivp_on_a_10s_class_d_run():  # benchmarks/bench.py section 5 runs 20 s
-    r = d_class_road(10.0, seed=2)
+def test_agrees_with_solve_ivp_on_a_5s_class_d_run():  # benchmarks/bench.py section 5 runs 20 s
+    r = d_class_road(5.0, seed=2)
     plant = sim.make_plant([75.0, 75.0], [True, False])
     rk4 = sim.simulate(r, P0_75, plant)
     ref = sim.simulate_reference(r, P0_75, plant, rtol=1e-9, atol=1e-12)
