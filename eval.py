@@ -45,7 +45,7 @@ from nss_gym.sim import PlantParams
 EVAL_SEED_BASE = 2020
 #: preview-mpc's settings when eval.py's flags leave them out: the run within the cost target (24 min on the full grid).
 #: The shipped bound is the same with horizon_s 1.0 (1.6 points tighter, 51 min); how far converged: docs/bound.md
-MPC_DEFAULTS = {"horizon_s": 0.5, "samples": 8, "iterations": 4}
+MPC_DEFAULTS = {"horizon_s": 0.5, "samples": 8, "iterations": 4, "knot_s": 0.1}
 #: the shipped clairvoyant bounds (results.json of ``python eval.py --policy preview-mpc --seeds 1 ...``): a trained
 #: agent's gain is set against the one whose roads are the run's
 BOUND_DIR = Path(__file__).resolve().parent / "agents" / "bound"
@@ -100,6 +100,11 @@ def parse_args(argv):
     )
     mpc.add_argument(
         "--iterations", type=int, help=f"optimiser rounds per control step, 1-10 (default {MPC_DEFAULTS['iterations']})"
+    )
+    mpc.add_argument(
+        "--knot-s",
+        type=float,
+        help=f"spacing of the plan's knots [s], 0.02 to the horizon (default {MPC_DEFAULTS['knot_s']:g})",
     )
     mpc.add_argument(
         "--preview-s",
@@ -201,7 +206,7 @@ def check_writable(out: Path, json_path: Path | None) -> None:
 
 
 def mpc_settings(args) -> dict:
-    """preview-mpc's horizon, samples and rounds: eval.py's flags, else :data:`MPC_DEFAULTS`."""
+    """preview-mpc's horizon, samples, rounds and knot spacing: eval.py's flags, else :data:`MPC_DEFAULTS`."""
     return {k: v if (v := getattr(args, k)) is not None else d for k, d in MPC_DEFAULTS.items()}
 
 

@@ -80,6 +80,7 @@ def test_csv_and_figures_are_written(quick_run):
         (["--policy", "magic"], "valid choices: no-nss, passive-optimum, preview-mpc, zero-stiffness"),
         (["--policy", "no-nss", "--samples", "8"], "--samples set the preview MPC: they need --policy preview-mpc"),
         (["--policy", "no-nss", "--preview-s", "0.1"], "--preview-s set the preview MPC"),
+        (["--policy", "no-nss", "--knot-s", "0.2"], "--knot-s set the preview MPC"),
         (["--policy", "preview-mpc", "--engine", "direct"], "preview-mpc plans in the env core"),
         (["--policy", "no-nss", "--bound", "x.json"], "--bound is for a trained agent"),
         (["--policy", "no-nss", "--seeds", "0"], "--seeds must be within"),
@@ -91,6 +92,24 @@ def test_bad_arguments_are_usage_errors(argv, msg, capsys):
         nss_eval.main(argv)
     assert e.value.code == 2
     assert msg in capsys.readouterr().err
+
+
+def test_the_mpc_flags_reach_the_planner_and_a_bad_one_is_refused_before_any_run(tmp_path, capsys):
+    """--horizon-s, --samples, --iterations and --knot-s set agents.PreviewMPC; unset, its defaults are eval.py's."""
+    from agents import PreviewMPC
+
+    argv = ["--policy", "preview-mpc", "--horizon-s", "2.0", "--knot-s", "0.2", "--out", str(tmp_path / "a")]
+    settings = nss_eval.mpc_settings(nss_eval.parse_args(argv))
+    assert settings == {"horizon_s": 2.0, "samples": 8, "iterations": 4, "knot_s": 0.2}
+    assert PreviewMPC(**settings).settings["knot_s"] == 0.2
+    default = nss_eval.mpc_settings(nss_eval.parse_args(["--policy", "preview-mpc", "--out", str(tmp_path / "b")]))
+    assert default == nss_eval.MPC_DEFAULTS
+    # knots further apart than the horizon: a one-line error, and no results folder
+    out = tmp_path / "c"
+    assert nss_eval.main(["--policy", "preview-mpc", "--knot-s", "0.9", "--quick", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "knot_s must be within [0.02, horizon_s] s, got 0.9" in err
+    assert not (out / "results.json").exists()
 
 
 def test_policies_through_the_env_match_the_direct_simulation_within_1pct():
