@@ -201,7 +201,13 @@ def derivatives(x, z0, z0_dot, p0_pa, plant: Plant):
     xdot = np.empty_like(x)
     xdot[:, :VEL] = x[:, VEL:]
     car_state = np.concatenate([x[:, :N_DOF], x[:, VEL : VEL + N_DOF]], axis=1)
-    acc = car_state @ car.a[N_DOF:].T + z0 @ car.b_disp[N_DOF:].T + z0_dot @ car.b_vel[N_DOF:].T
+    # einsum, not @: BLAS's matrix product rounds a row by where it lies in a small batch (seen with OpenBLAS on
+    # AVX2: rows of a 21-row batch differ in the last bit), and a plant's path must not depend on its neighbours
+    acc = (
+        np.einsum("nj,kj->nk", car_state, car.a[N_DOF:])
+        + np.einsum("nj,kj->nk", z0, car.b_disp[N_DOF:])
+        + np.einsum("nj,kj->nk", z0_dot, car.b_vel[N_DOF:])
+    )
     xdot[:, VEL : VEL + N_DOF] = acc + f[:, None] * car.b_seat[None, N_DOF:]
     xdot[:, VEL + SEAT] = f / plant.batch.mass_kg
     return xdot, f

@@ -128,3 +128,16 @@ def test_per_plant_seat_parameters_run_on_the_reference_and_refuse_the_compiled_
     assert wk_rms(out["seat_acc_m_s2"][1:]) != pytest.approx(wk_rms(out["seat_acc_m_s2"][:1]), rel=1e-3)
     with pytest.raises(ValueError, match="per-plant seat parameters"):
         sim.simulate(r, P0_75, mixed, backend="numba")
+
+
+@pytest.mark.parametrize("n", [2, 3, 7, 21, 33])
+def test_a_plants_derivative_does_not_depend_on_where_it_lies_in_the_batch(n):
+    """sim.derivatives of n copies of one plant's state: every row is the first, bit for bit. The MPC's branching
+    rollout and the study's split parts rest on this; a BLAS matrix product can round a row by its place in a
+    small batch."""
+    rng = np.random.default_rng(n)
+    plant = sim.make_plant([75.0] * n, [True] * n)
+    x = np.tile(rng.normal(0.0, 1e-2, (1, 16)), (n, 1))
+    z0, z0_dot = np.tile(rng.normal(0.0, 1e-2, (1, 4)), (n, 1)), np.tile(rng.normal(0.0, 0.1, (1, 4)), (n, 1))
+    xdot, f = sim.derivatives(x, z0, z0_dot, np.full(n, 5.93 * BAR), plant)
+    assert np.array_equal(xdot, np.tile(xdot[:1], (n, 1))) and np.array_equal(f, np.full(n, f[0]))
