@@ -49,6 +49,23 @@ DAMPING = (0.0, 1e-3, 1e-2, 1e-1, 1.0)
 OPTIMIZERS = ("gauss-newton", "mppi")
 
 
+def whole_steps(name: str, seconds: float, dt: float) -> int:
+    """``seconds`` as a whole number of control periods ``dt`` [s]; ValueError if it is not one (a silently
+    rounded horizon or knot spacing would plan with another setting than the one recorded)."""
+    n = round(seconds / dt)
+    if n < 1 or abs(n * dt - seconds) > 1e-9 * max(1.0, seconds):
+        raise ValueError(
+            f"{name} must be a whole number of control steps ({dt:g} s at {1.0 / dt:g} Hz), got {seconds:g} s"
+        )
+    return n
+
+
+def knot_count(h: int, knot_steps: int) -> int:
+    """Knots of a piecewise-linear plan over control steps 0 .. h - 1, knots ``knot_steps`` apart from step 0:
+    enough to reach the last step, and no knot beyond it (each moves some step of the plan)."""
+    return max(2, math.ceil((h - 1) / knot_steps) + 1)
+
+
 class PreviewMPC(Policy):
     """The sampling-based preview MPC (see the module docstring). Binds to the core it drives (``bind``).
 
@@ -106,6 +123,15 @@ class PreviewMPC(Policy):
         self.optimizer, self.fd_pa = optimizer, float(fd_bar) * BAR
         self.temperature = None if temperature is None else float(temperature)
         self.core = self.planner = self.jacobian_planner = None
+        from nss_gym.envs.core import EnvConfig
+
+        self.plan_steps(EnvConfig.control_hz)  # the env's rate, so eval.py refuses a bad value before any run
+
+    def plan_steps(self, control_hz: float) -> tuple[int, int]:
+        """The horizon and the knot spacing in control steps at ``control_hz`` [Hz]; ValueError unless both are
+        whole numbers of steps."""
+        dt = 1.0 / control_hz
+        return whole_steps("horizon_s", self.horizon_s, dt), whole_steps("knot_s", self.knot_s, dt)
 
     @property
     def settings(self) -> dict:
@@ -138,10 +164,8 @@ class PreviewMPC(Policy):
         self.row_ids = np.arange(core.n) if row_ids is None else np.asarray(row_ids, dtype=int)
         if self.row_ids.shape != (core.n,):
             raise ValueError(f"row_ids must number the core's {core.n} plants, got shape {self.row_ids.shape}")
-        dt = 1.0 / core.cfg.control_hz
-        self.h = max(1, round(self.horizon_s / dt))
-        self.knot_steps = max(1, round(self.knot_s / dt))
-        n_knots = math.ceil(self.h / self.knot_steps) + 1
+        self.h, self.knot_steps = self.plan_steps(core.cfg.control_hz)
+        n_knots = knot_count(self.h, self.knot_steps)
         t = np.arange(self.h) / self.knot_steps  # each step's position between the knots
         lo = np.minimum(np.floor(t).astype(int), n_knots - 2)
         self._interp = np.zeros((n_knots, self.h))  # knots -> steps, linear

@@ -249,6 +249,8 @@ def test_preview_limits_what_the_planner_knows_of_the_road():
         ({"iterations": True}, "iterations must be an integer"),
         ({"preview_s": -0.1}, "preview_s must be within"),
         ({"horizon_s": 0.2, "knot_s": 0.5}, "knot_s must be within"),
+        ({"knot_s": 0.05}, r"knot_s must be a whole number of control steps \(0.02 s at 50 Hz\), got 0.05 s"),
+        ({"horizon_s": 0.55}, "horizon_s must be a whole number of control steps"),
         ({"sigma_bar": float("nan")}, "sigma_bar must be within"),
         ({"temperature": 0.0}, "temperature must be within"),
     ],
@@ -261,6 +263,27 @@ def test_preview_mpc_refuses_bad_settings(kwargs, message):
         return
     with pytest.raises(ValueError, match=message):
         PreviewMPC(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("horizon_s", "knot_s"), [(0.5, 0.1), (0.5, 0.04), (1.0, 0.2), (0.5, 0.5), (0.06, 0.04), (0.04, 0.02)]
+)
+def test_every_knot_moves_the_plan_and_the_plan_interpolates_them(horizon_s, knot_s):
+    """The knots-to-steps map of a bound planner: every knot moves some step (no dead knot, whose finite
+    difference would be wasted), each step is a convex mix of its two knots, and knot k is whole at step k x
+    knot_s: the plan is piecewise linear between knots knot_s apart."""
+    from agents import PreviewMPC
+
+    mpc = PreviewMPC(horizon_s=horizon_s, knot_s=knot_s, samples=6, iterations=1)
+    mpc.bind(SeatCore(1, EnvConfig()))
+    basis, h, ks = mpc._interp, mpc.h, mpc.knot_steps
+    assert (h, ks) == (round(horizon_s * 50), round(knot_s * 50))  # 50 Hz control
+    assert basis.shape == (math.ceil((h - 1) / ks) + 1 if h > 1 else 2, h)
+    assert np.all(basis.max(axis=1) > 0), basis  # every knot moves the plan
+    assert np.allclose(basis.sum(axis=0), 1.0) and basis.min() >= 0.0
+    for k in range(basis.shape[0]):
+        if k * ks < h:
+            assert basis[k, k * ks] == 1.0
 
 
 def test_gain_figure_of_eval_runs(tmp_path):
