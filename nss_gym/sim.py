@@ -201,12 +201,13 @@ def derivatives(x, z0, z0_dot, p0_pa, plant: Plant):
     xdot = np.empty_like(x)
     xdot[:, :VEL] = x[:, VEL:]
     car_state = np.concatenate([x[:, :N_DOF], x[:, VEL : VEL + N_DOF]], axis=1)
-    # einsum, not @: BLAS's matrix product rounds a row by where it lies in a small batch (seen with OpenBLAS on
-    # AVX2: rows of a 21-row batch differ in the last bit), and a plant's path must not depend on its neighbours
+    # products summed row by row, not @: BLAS's matrix product rounds a row by where it lies in a small batch
+    # (seen with OpenBLAS on AVX2: rows of a 21-row batch differ in the last bit), and a plant's path must not
+    # depend on its neighbours (tests/test_sim.py). Of the row-wise forms tried, this one is nearest the kernel
     acc = (
-        np.einsum("nj,kj->nk", car_state, car.a[N_DOF:])
-        + np.einsum("nj,kj->nk", z0, car.b_disp[N_DOF:])
-        + np.einsum("nj,kj->nk", z0_dot, car.b_vel[N_DOF:])
+        (car_state[:, None, :] * car.a[None, N_DOF:]).sum(axis=2)
+        + (z0[:, None, :] * car.b_disp[None, N_DOF:]).sum(axis=2)
+        + (z0_dot[:, None, :] * car.b_vel[None, N_DOF:]).sum(axis=2)
     )
     xdot[:, VEL : VEL + N_DOF] = acc + f[:, None] * car.b_seat[None, N_DOF:]
     xdot[:, VEL + SEAT] = f / plant.batch.mass_kg

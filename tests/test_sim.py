@@ -130,7 +130,7 @@ def test_per_plant_seat_parameters_run_on_the_reference_and_refuse_the_compiled_
         sim.simulate(r, P0_75, mixed, backend="numba")
 
 
-@pytest.mark.parametrize("n", [2, 3, 7, 21, 33])
+@pytest.mark.parametrize("n", [2, 3, 7, 21, 33, 64])
 def test_a_plants_derivative_does_not_depend_on_where_it_lies_in_the_batch(n):
     """sim.derivatives of n copies of one plant's state: every row is the first, bit for bit. The MPC's branching
     rollout and the study's split parts rest on this; a BLAS matrix product can round a row by its place in a
