@@ -104,7 +104,8 @@ def parse_args(argv):
     mpc.add_argument(
         "--knot-s",
         type=float,
-        help=f"spacing of the plan's knots [s], 0.02 to the horizon (default {MPC_DEFAULTS['knot_s']:g})",
+        help="spacing of the plan's knots [s]: whole 0.02 s control steps, up to the horizon "
+        f"(default {MPC_DEFAULTS['knot_s']:g})",
     )
     mpc.add_argument(
         "--preview-s",
