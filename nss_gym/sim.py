@@ -193,6 +193,14 @@ def _seat_force(zs, zs_dot, p0_pa, ps0_pa, mass_kg, nss, iso: IsolatorParams, co
     return np.where(nss, f_nss, f_conv) + guide_friction_force(zs_dot, iso) + end_stop_force(zs, zs_dot, iso.end_stop)
 
 
+def rows_times(x: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """x @ m.T (N x k) for a batch ``x`` (N x j), each row summed on its own: BLAS's matrix product rounds a row by
+    where it lies in a small batch (seen with OpenBLAS on AVX2: rows of a 21-row batch differ in the last bit),
+    and a plant's path must not depend on its neighbours (tests/test_sim.py). Of the row-wise forms tried
+    (this, einsum), this one is nearest the compiled kernel."""
+    return (x[:, None, :] * m[None]).sum(axis=2)
+
+
 def derivatives(x, z0, z0_dot, p0_pa, plant: Plant):
     """dx/dt (N x 16) and the seat force (N,) for states ``x`` and wheel inputs (N x 4) [m, m/s]."""
     car = plant.car
@@ -201,13 +209,10 @@ def derivatives(x, z0, z0_dot, p0_pa, plant: Plant):
     xdot = np.empty_like(x)
     xdot[:, :VEL] = x[:, VEL:]
     car_state = np.concatenate([x[:, :N_DOF], x[:, VEL : VEL + N_DOF]], axis=1)
-    # products summed row by row, not @: BLAS's matrix product rounds a row by where it lies in a small batch
-    # (seen with OpenBLAS on AVX2: rows of a 21-row batch differ in the last bit), and a plant's path must not
-    # depend on its neighbours (tests/test_sim.py). Of the row-wise forms tried, this one is nearest the kernel
     acc = (
-        (car_state[:, None, :] * car.a[None, N_DOF:]).sum(axis=2)
-        + (z0[:, None, :] * car.b_disp[None, N_DOF:]).sum(axis=2)
-        + (z0_dot[:, None, :] * car.b_vel[None, N_DOF:]).sum(axis=2)
+        rows_times(car_state, car.a[N_DOF:])
+        + rows_times(z0, car.b_disp[N_DOF:])
+        + rows_times(z0_dot, car.b_vel[N_DOF:])
     )
     xdot[:, VEL : VEL + N_DOF] = acc + f[:, None] * car.b_seat[None, N_DOF:]
     xdot[:, VEL + SEAT] = f / plant.batch.mass_kg

@@ -278,7 +278,9 @@ def test_every_knot_moves_the_plan_and_the_plan_interpolates_them(horizon_s, kno
     mpc.bind(SeatCore(1, EnvConfig()))
     basis, h, ks = mpc._interp, mpc.h, mpc.knot_steps
     assert (h, ks) == (round(horizon_s * 50), round(knot_s * 50))  # 50 Hz control
-    assert basis.shape == (math.ceil((h - 1) / ks) + 1 if h > 1 else 2, h)
+    assert (
+        basis.shape[1] == h and (basis.shape[0] - 2) * ks < h - 1 <= (basis.shape[0] - 1) * ks
+    )  # the last knot reaches the last step, no further
     assert np.all(basis.max(axis=1) > 0), basis  # every knot moves the plan
     assert np.allclose(basis.sum(axis=0), 1.0) and basis.min() >= 0.0
     for k in range(basis.shape[0]):
