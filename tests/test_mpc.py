@@ -342,3 +342,38 @@ def test_the_shipped_bound_is_of_this_plant_and_these_roads(path):
 
 def test_a_bound_is_shipped():
     assert sorted(p.name for p in nss_eval.BOUND_DIR.glob("*.json")), "agents/bound/ holds no bound"
+
+
+@pytest.mark.parametrize("optimizer", ["gauss-newton", "mppi"])
+def test_a_plants_plan_does_not_depend_on_the_other_plants_in_the_core(optimizer):
+    """A plant plans the same command whether it shares the core with others or is alone (with its row number in
+    the whole): what lets eval.py --ray split a study, and a cell be re-run alone as it ran in the grid. At the
+    bound's sizes (a 1.0 s horizon, 11 knots, 12 plants), where the planners' batches run on the threaded kernel
+    and a lone plant's on the serial one."""
+    from agents import PreviewMPC
+    from nss_gym.envs import rollout
+    from nss_gym.sim import PlantParams
+
+    cfg = rollout.env_config(PlantParams(), 6.0)
+    whole = SeatCore(12, replace(cfg, action_mode="absolute"), road_window=None)
+    for i in range(12):
+        whole.rngs[i] = np.random.default_rng(i)
+        whole.reset_plants([i], {"road_class": "ABCD"[i % 4], "mass_kg": 60.0 + 2.5 * i, "bump": False})
+    for _ in range(10):  # away from the static start
+        whole.step(whole.action_from_pressure(whole.p_opt + 0.3e5 * np.sin(np.arange(12))))
+    kw = dict(horizon_s=1.0, samples=8, iterations=2, optimizer=optimizer)
+    mpc = PreviewMPC(**kw)
+    mpc.bind(whole)
+    rows = (0, 5, 11)
+    alone = [SeatCore(1, whole.cfg, road_window=None) for _ in rows]
+    solo = [PreviewMPC(**kw) for _ in rows]
+    for core, planner, i in zip(alone, solo, rows, strict=True):
+        core.clone_from(whole, i, [0])
+        planner.bind(core, row_ids=[i])
+    for _ in range(3):  # a few steps: from the second on, the plans are no longer constant
+        together = mpc.act(whole.observe())
+        whole.step(whole.action_from_pressure(together))
+        for core, planner, i in zip(alone, solo, rows, strict=True):
+            cmd = planner.act(core.observe())
+            assert cmd[0] == together[i], (i, cmd[0] - together[i])
+            core.step(core.action_from_pressure(cmd))
