@@ -2,6 +2,7 @@
 
     python benchmarks/mpc_settings.py                                   # the defaults
     python benchmarks/mpc_settings.py "samples=16" "horizon_s=1.0" "optimizer='mppi',samples=16"
+    python benchmarks/mpc_settings.py --cells C60 "horizon_s=2.0" "horizon_s=2.0,iterations=8"
 
 Each argument is one setting of :class:`agents.PreviewMPC` (keyword=value, comma-separated). Every setting runs
 the four Table 2 cells at 75 kg on 12 s roads (seed base 2020, seed 0, the first 2 s left out): about 1-2.5 min
@@ -9,18 +10,26 @@ each on 2 cores. The grid is small, so its cells carry a few points of noise bet
 find plans of the same cost (the closed loop's trajectories part, and 10 s of them is a short sample); what it
 shows is which settings matter by more than that. Convergence of the bound itself is checked on the full grid
 (``eval.py --policy preview-mpc``; ``docs/bound.md``).
+
+``--cells`` runs chosen cells of that full grid instead (the bound's roads: seed base 2021, seed 0, 60 s, the
+first 5 s left out), e.g. ``C60,A75`` (class and mass [kg]). Each cell runs alone in a core of its own, with its
+row number in the whole grid, so its planner draws what it drew there (``tests/test_mpc.py``): a setting can be
+tried on the cells where it matters without the whole grid's hours. A lone cell runs on one core.
 """
 
 from __future__ import annotations
 
+import argparse
 import ast
-import sys
 import time
 from dataclasses import replace
+
+import numpy as np
 
 from agents import PreviewMPC, get_policy
 from nss_gym import study
 from nss_gym.envs import rollout
+from nss_gym.envs.core import SeatCore
 from nss_gym.sim import PlantParams
 
 MASSES_KG = (75.0,)
@@ -37,19 +46,71 @@ def parse(spec: str) -> dict:
     return out
 
 
+def parse_cells(spec: str) -> list[int]:
+    """ "C60,A75" -> the cells' rows in the full Table 2 grid (one seed); ValueError on a cell not in it."""
+    grid = study.road_grid("ABCD", study.MASSES_KG, 1)
+    rows = []
+    for item in filter(None, spec.split(",")):
+        cls, mass = item[:1].upper(), item[1:]
+        match = [i for i, (c, m, _) in enumerate(grid) if c == cls and mass.replace(".", "", 1).isdigit()
+                 and float(m) == float(mass)]  # fmt: skip
+        if not match:
+            raise ValueError(f"a cell is a class A-D and a mass of {study.MASSES_KG} kg, like C60; got {item!r}")
+        rows.append(match[0])
+    if not rows:
+        raise ValueError("--cells needs at least one cell, like C60")
+    return rows
+
+
+def run_cells(policy, rows: list[int], cfg: study.StudyConfig, params: PlantParams) -> tuple[np.ndarray, int]:
+    """The Wk rms [m/s^2] of each full-grid cell ``rows`` under ``policy``, each alone with its grid row number,
+    and their end-stop contacts after the start-up stretch."""
+    grid = study.road_grid("ABCD", study.MASSES_KG, cfg.seeds)
+    rms, hits = [], 0
+    for r in rows:
+        c, m, s = grid[r]
+        option = {"road_class": c, "speed_kmh": cfg.speeds_kmh[c], "mass_kg": float(m), "bump": False,
+                  "road_seed": (cfg.base_seed, "ABCDEFGH".index(c), s)}  # fmt: skip
+        core = SeatCore(1, rollout.env_config(params, cfg.duration_s, policy, dict(cfg.road_scale)))
+        out = rollout._drive(core, policy, [option], None, first_row=r)
+        rms.append(study.rms_after(out["aw"], params.fs_hz, cfg.discard_s)[0])
+        hits += int(study.contact_onsets(out["end_stop"][:, round(cfg.discard_s * core.cfg.control_hz) :]).sum())
+    return np.array(rms), hits
+
+
 def main(argv=None) -> int:
-    specs = (sys.argv[1:] if argv is None else argv) or [""]
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("settings", nargs="*", help="PreviewMPC settings, keyword=value,... (none: the defaults)")
+    ap.add_argument("--cells", help="full-grid cells instead of the small grid, like C60,A75 (seed base 2021, 60 s)")
+    args = ap.parse_args(argv)
     params = PlantParams()
-    cfg = replace(study.StudyConfig(seeds=1, duration_s=12.0, base_seed=2020), discard_s=2.0)
-    passive = rollout.run_road_study(get_policy("passive-optimum"), cfg, params, masses=MASSES_KG)
-    print(f"{'setting':>44} {'A':>7} {'B':>7} {'C':>7} {'D':>7} {'mean %':>7} {'hits':>5} {'wall s':>7}")
-    for spec in specs:
+    if args.cells:
+        try:
+            rows = parse_cells(args.cells)
+        except ValueError as e:
+            ap.error(str(e))
+        cfg = study.StudyConfig(seeds=1, duration_s=60.0, base_seed=2021)
+        grid = study.road_grid("ABCD", study.MASSES_KG, 1)
+        names = [f"{grid[r][0]}{grid[r][1]:.0f}" for r in rows]
+
+        def run(policy):
+            return run_cells(policy, rows, cfg, params)
+    else:
+        cfg = replace(study.StudyConfig(seeds=1, duration_s=12.0, base_seed=2020), discard_s=2.0)
+        names = list("ABCD")
+
+        def run(policy):
+            r = rollout.run_road_study(policy, cfg, params, masses=MASSES_KG)
+            return r["rms"], int(r["end_stop_hits"].sum())
+
+    passive, _ = run(get_policy("passive-optimum"))
+    print(f"{'setting':>44} " + " ".join(f"{n:>7}" for n in names) + f" {'mean %':>7} {'hits':>5} {'wall s':>7}")
+    for spec in args.settings or [""]:
         policy = PreviewMPC(params.isolator, **parse(spec))
         t0 = time.perf_counter()
-        r = rollout.run_road_study(policy, cfg, params, masses=MASSES_KG)
-        gain = 100.0 * (r["rms"] / passive["rms"] - 1.0)
-        cells = " ".join(f"{g:+7.1f}" for g in gain)
-        hits = int(r["end_stop_hits"].sum())
+        rms, hits = run(policy)
+        gain = 100.0 * (rms / passive - 1.0)
+        cells = " ".join(f"{g:+7.2f}" for g in gain)
         print(f"{spec or 'defaults':>44} {cells} {gain.mean():+7.2f} {hits:5d} {time.perf_counter() - t0:7.1f}")
     return 0
 
