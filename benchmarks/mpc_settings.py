@@ -14,7 +14,8 @@ shows is which settings matter by more than that. Convergence of the bound itsel
 ``--cells`` runs chosen cells of that full grid instead (the bound's roads: seed base 2021, seed 0, 60 s, the
 first 5 s left out), e.g. ``C60,A75`` (class and mass [kg]). Each cell runs alone in a core of its own, with its
 row number in the whole grid, so its planner draws what it drew there (``tests/test_mpc.py``): a setting can be
-tried on the cells where it matters without the whole grid's hours. A lone cell runs on one core.
+tried on the cells where it matters without the whole grid's hours. A lone cell's batches are small and
+run mostly on one core, so two runs can share a 2-core machine.
 """
 
 from __future__ import annotations
