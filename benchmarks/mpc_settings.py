@@ -12,10 +12,10 @@ shows is which settings matter by more than that. Convergence of the bound itsel
 (``eval.py --policy preview-mpc``; ``docs/bound.md``).
 
 ``--cells`` runs chosen cells of that full grid instead (the bound's roads: seed base 2021, seed 0, 60 s, the
-first 5 s left out), e.g. ``C60,A75`` (class and mass [kg]). Each cell runs alone in a core of its own, with its
-row number in the whole grid, so its planner draws what it drew there (``tests/test_mpc.py``): a setting can be
-tried on the cells where it matters without the whole grid's hours. A lone cell's batches are small and
-run mostly on one core, so two runs can share a 2-core machine.
+first 5 s left out), e.g. ``C60,A75`` (class and mass [kg]). The cells keep their row numbers in the whole grid,
+so their planners draw what they drew there (``tests/test_mpc.py``): a setting can be tried on the cells where it
+matters without the whole grid's hours. A lone cell's batches are small and run mostly on one core, so two runs
+can share a 2-core machine.
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ import numpy as np
 from agents import PreviewMPC, get_policy
 from nss_gym import study
 from nss_gym.envs import rollout
-from nss_gym.envs.core import SeatCore
 from nss_gym.sim import PlantParams
 
 MASSES_KG = (75.0,)
@@ -64,19 +63,10 @@ def parse_cells(spec: str) -> list[int]:
 
 
 def run_cells(policy, rows: list[int], cfg: study.StudyConfig, params: PlantParams) -> tuple[np.ndarray, int]:
-    """The Wk rms [m/s^2] of each full-grid cell ``rows`` under ``policy``, each alone with its grid row number,
-    and their end-stop contacts after the start-up stretch."""
-    grid = study.road_grid("ABCD", study.MASSES_KG, cfg.seeds)
-    rms, hits = [], 0
-    for r in rows:
-        c, m, s = grid[r]
-        option = {"road_class": c, "speed_kmh": cfg.speeds_kmh[c], "mass_kg": float(m), "bump": False,
-                  "road_seed": (cfg.base_seed, "ABCDEFGH".index(c), s)}  # fmt: skip
-        core = SeatCore(1, rollout.env_config(params, cfg.duration_s, policy, dict(cfg.road_scale)))
-        out = rollout._drive(core, policy, [option], None, first_row=r)
-        rms.append(study.rms_after(out["aw"], params.fs_hz, cfg.discard_s)[0])
-        hits += int(study.contact_onsets(out["end_stop"][:, round(cfg.discard_s * core.cfg.control_hz) :]).sum())
-    return np.array(rms), hits
+    """The Wk rms [m/s^2] of the full-grid cells ``rows`` under ``policy``, each as in the whole grid, and their
+    end-stop contacts after the start-up stretch."""
+    r = rollout.run_road_study(policy, cfg, params, rows=rows)
+    return r["rms"], int(r["end_stop_hits"].sum())
 
 
 def main(argv=None) -> int:

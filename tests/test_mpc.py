@@ -202,6 +202,16 @@ def test_a_row_wise_study_split_by_class_is_the_whole_study_bit_for_bit(name):
     assert [c for c in joined["class"]] == [c for c in classes for _ in range(4)]
     with pytest.raises(ValueError, match="part must be one of"):
         rollout.run_road_study(policy(), cfg, params, masses=masses, classes="AB", part="C")
+    chosen = [13, 2, 6]  # any cells, in any order: each as it ran in the whole
+    some = rollout.run_road_study(policy(), cfg, params, masses=masses, classes=classes, rows=chosen)
+    for key in ("rms", "end_stop_hits", "class", "mass_kg", "seed"):
+        assert np.array_equal(some[key], whole[key][chosen]), key
+    assert np.array_equal(some["aw"], whole["aw"][chosen])
+    for bad in ([], [16], [-1], [1.5]):
+        with pytest.raises(ValueError, match="rows must be indices within"):
+            rollout.run_road_study(policy(), cfg, params, masses=masses, classes=classes, rows=bad)
+    with pytest.raises(ValueError, match="part or rows"):
+        rollout.run_road_study(policy(), cfg, params, masses=masses, classes=classes, part="A", rows=[0])
 
 
 def test_preview_limits_what_the_planner_knows_of_the_road():

@@ -16,11 +16,11 @@ from .core import EnvConfig, SeatCore
 BUMP_EPISODE_S = 6.0  #: the env's shortest episode; the bump is met at 0.5 s
 
 
-def _drive(core: SeatCore, policy, options: list[dict], progress=None, first_row: int = 0) -> dict:
+def _drive(core: SeatCore, policy, options: list[dict], progress=None, rows=None) -> dict:
     """Reset plant i with ``options[i]``, run one episode under ``policy``; return per-sample traces. The plants
-    are rows ``first_row`` .. of the whole study (a part of a split one gets its rows' numbers)."""
+    are rows ``rows`` (default 0 ..) of the whole study (a part of a split one gets its rows' numbers)."""
     n = core.n
-    rows = first_row + np.arange(n)
+    rows = np.arange(n) if rows is None else np.asarray(rows, dtype=int)
     if hasattr(policy, "bind"):  # a trained agent maps its actions with the core's; the MPC numbers its generators
         policy.bind(core, rows)
     for i in range(n):
@@ -84,21 +84,28 @@ def run_road_study(
     speeds_kmh: dict | None = None,
     valve_time_constant_s: float | None = None,
     part: str | None = None,
+    rows=None,
 ):
     """Table 2's cells for the policy's seat, through the env core. Returns the keys of :func:`study.run_road_study`.
 
     ``classes``, ``speeds_kmh`` (per class; default the study's) and ``valve_time_constant_s`` [s] run other
     cells than the paper's: the held-out conditions of ``eval.py``. ``part`` (a road class of ``classes``) runs
     only that class's cells, as rows of the whole study: the parts of a row-wise policy
-    (``policy.row_wise``), joined by :func:`join_parts`, are the whole study bit for bit."""
+    (``policy.row_wise``), joined by :func:`join_parts`, are the whole study bit for bit. ``rows`` (indices into
+    the whole study's cells) runs only those cells, in that order, each as it runs in the whole."""
     speeds = {**cfg.speeds_kmh, **(speeds_kmh or {})}
     cells = study.road_grid(classes, masses, cfg.seeds)
-    first_row = 0
     if part is not None:
         if part not in classes:
             raise ValueError(f"part must be one of the study's classes {classes!r}, got {part!r}")
-        first_row = [c for c, _, _ in cells].index(part)
-        cells = [cell for cell in cells if cell[0] == part]
+        if rows is not None:
+            raise ValueError("give part or rows, not both")
+        rows = [i for i, cell in enumerate(cells) if cell[0] == part]
+    if rows is not None:
+        rows = list(rows)
+        if not rows or not all(isinstance(r, int | np.integer) and 0 <= r < len(cells) for r in rows):
+            raise ValueError(f"rows must be indices within [0, {len(cells) - 1}] of the study's cells, got {rows!r}")
+        cells = [cells[r] for r in rows]
     options = [
         {
             "road_class": c,
@@ -110,7 +117,7 @@ def run_road_study(
         for c, m, s in cells
     ]
     core = SeatCore(len(cells), env_config(params, cfg.duration_s, policy, dict(cfg.road_scale), valve_time_constant_s))
-    out = _drive(core, policy, options, progress, first_row)
+    out = _drive(core, policy, options, progress, rows)
     fs = params.fs_hz
     k0_step = round(cfg.discard_s * core.cfg.control_hz)
     stop = out["end_stop"][:, k0_step:]
