@@ -85,19 +85,24 @@ OPTION_SETS = {
         dict(action_mode="residual", guard=True, guard_travel_mm=8.0, guard_shock_m_s2=1.0),
         "guard_active",
     ),
-    "passive twin, penalties, per-road scale": (
+    # the plants start in their end stops (see IN_THE_STOPS), so that the contact term is reached, not only the
+    # soft travel penalty (both land in end_stop_cost)
+    "passive twin, penalties, per-road scale, end stops": (
         dict(
             action_mode="residual",
             reward_baseline="passive",
+            end_stop_penalty=3.0,
             travel_penalty=5.0,
             travel_soft_limit_mm=5.0,
             peak_penalty=2.0,
             reward_per_road=True,
         ),
-        "end_stop_cost",
+        "end_stop",
     ),
     "noise and weighted observation": (dict(sensor_noise=True, weighted_obs=True), "noise"),
 }
+#: seat travel [m] each plant starts at, beyond the +-40 mm end stops (the third plant as reset), per option set
+IN_THE_STOPS = {"passive twin, penalties, per-road scale, end stops": (0.045, -0.042, 0.0)}
 
 
 @pytest.mark.parametrize("options", list(OPTION_SETS))
@@ -106,6 +111,8 @@ def test_kernel_equals_numpy_reference_with_every_option(options):
     readable reference, step for step, with the branch seen acting."""
     kwargs, flag = OPTION_SETS[options]
     ref, fast = twin_cores(3, bump_probability=1.0, **kwargs)
+    for core in (ref, fast):
+        core.x[:, 7] += IN_THE_STOPS.get(options, 0.0)  # z_p: the passenger's height over its static place
     rng = np.random.default_rng(1)
     seen = False
     for k in range(299):
