@@ -61,23 +61,40 @@ def test_plants_do_not_interact():
     np.testing.assert_allclose(alone["seat_acc_m_s2"][0], crowd["seat_acc_m_s2"][1], rtol=1e-9, atol=1e-9)
 
 
-def test_halving_the_step_changes_wk_rms_by_less_than_0p1pct():  # benchmarks/bench.py section 5 runs 20 s
+def test_halving_the_step_changes_wk_rms_and_travel_by_rk4s_error_only():  # bench.py section 5 runs 20 s
+    """The numpy reference's RK4 at 1 kHz against itself at 2 kHz, on 5 s of class D road. Measured here: Wk rms
+    8.4e-6 apart at most (NSS seat, 90 kg), travel 2.2e-6 m. A second-order (midpoint) step in its place gives
+    2.1e-5..4.8e-5 and 1.2e-5 m, so the tolerances (2e-5, 5e-6 m) sit between the two: 2.4x and 2.3x the
+    measured error. (The compiled kernel is held to this reference by tests/test_kernel.py.)"""
     r = d_class_road(5.0, seed=1)
     m, kinds = [60.0, 90.0, 60.0, 90.0], [True, True, False, False]
     p0 = [optimum_pressure(60.0).p0_pa, optimum_pressure(90.0).p0_pa, 1.5e5, 1.5e5]
-    coarse = sim.simulate(r, p0, sim.make_plant(m, kinds))
-    fine = sim.simulate(r, p0, sim.make_plant(m, kinds, sim.PlantParams(substeps=2)))
+    coarse = sim.simulate(r, p0, sim.make_plant(m, kinds), backend="numpy")
+    fine = sim.simulate(r, p0, sim.make_plant(m, kinds, sim.PlantParams(substeps=2)), backend="numpy")
     rel = np.abs(wk_rms(fine["seat_acc_m_s2"]) / wk_rms(coarse["seat_acc_m_s2"]) - 1)
-    assert np.all(rel < 1e-3), rel
+    assert np.all(rel < 2e-5), rel
+    assert np.abs(fine["zs_m"] - coarse["zs_m"]).max() < 5e-6
 
 
-def test_agrees_with_solve_ivp_on_a_5s_class_d_run():  # benchmarks/bench.py section 5 runs 20 s
+@pytest.fixture(scope="module")
+def solve_ivp_d5():
+    """5 s of class D road, the NSS and conventional seats at 75 kg, integrated by DOP853 at rtol 1e-9 (once for
+    both backends' checks: it takes ~10 s)."""
     r = d_class_road(5.0, seed=2)
     plant = sim.make_plant([75.0, 75.0], [True, False])
-    rk4 = sim.simulate(r, P0_75, plant)
-    ref = sim.simulate_reference(r, P0_75, plant, rtol=1e-9, atol=1e-12)
+    return r, plant, sim.simulate_reference(r, P0_75, plant, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("backend", ["auto", "numpy"])
+def test_agrees_with_solve_ivp_on_a_5s_class_d_run(backend, solve_ivp_d5):  # benchmarks/bench.py section 5 runs 20 s
+    """RK4 at 1 kHz (the compiled loop, and the numpy reference) against DOP853 at rtol 1e-9 on 5 s of class D
+    road, 75 kg. Measured here: Wk rms 2.6e-5 apart (NSS seat; 1.2e-6 conventional), travel 4.5e-6 m. A
+    midpoint step gives 1.4e-4 and 2.6e-5 m: the tolerances (5e-5, 1e-5 m) are 1.9x and 2.2x the measured
+    error, below what a second-order integrator reaches."""
+    r, plant, ref = solve_ivp_d5
+    rk4 = sim.simulate(r, P0_75, plant, backend=backend)
     rel = np.abs(wk_rms(rk4["seat_acc_m_s2"]) / wk_rms(ref["seat_acc_m_s2"]) - 1)
-    assert np.all(rel < 1e-3), rel
+    assert np.all(rel < 5e-5), rel
     np.testing.assert_allclose(rk4["zs_m"], ref["zs_m"], atol=1e-5)  # 10 um of seat travel
 
 
