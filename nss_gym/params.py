@@ -251,7 +251,7 @@ class IsolatorParams:
         d_max = math.hypot(l0, lim) - l0
         _require(
             self.pla.initial_displacement_m + d_max <= self.pla.stroke_m,
-            f"PLA leaves its stroke: d_0 + d(travel limit) = "
+            f"end_stop.travel_limit_m = {lim:g} m takes the PLA out of its stroke: d_0 + d(travel limit) = "
             f"{(self.pla.initial_displacement_m + d_max) * 1e3:.1f} mm > stroke {self.pla.stroke_m * 1e3:.1f} mm",
         )
 

@@ -70,13 +70,21 @@ def test_the_shipped_defaults_are_inside_the_fit_bounds_and_are_member_0():
         assert cfg.road_scale[c] == pytest.approx(study.StudyConfig().road_scale[c], rel=1e-3)
 
 
-def test_calibrate_rejects_bad_arguments(capsys):
-    for argv in (["--seed-base", "-1"], ["--seeds", "0"], ["--duration", "nan"], ["--seed-base", "x"]):
-        with pytest.raises(SystemExit) as e:
-            calibrate.main(argv)
-        assert e.value.code == 2
-        err = capsys.readouterr().err.strip().splitlines()
-        assert err[-1].startswith("usage:") or "error:" in err[-1]
+@pytest.mark.parametrize(
+    ("argv", "says"),
+    [
+        (["--seed-base", "-1"], "error: --seed-base must be >= 0, got -1"),
+        (["--seeds", "0"], "error: --seeds must be within [1, 20], got 0"),
+        (["--duration", "nan"], "error: --duration must be within [10, 600] s, got nan"),
+        (["--seed-base", "x"], "error: argument --seed-base: invalid int value: 'x'"),
+    ],
+)
+def test_calibrate_rejects_bad_arguments_naming_the_argument(argv, says, capsys):
+    with pytest.raises(SystemExit) as e:
+        calibrate.main(argv)
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].endswith(says), err[-1]
 
 
 def test_cross_validation_writes_the_documented_json(tmp_path, capsys):

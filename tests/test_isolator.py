@@ -242,16 +242,16 @@ def test_bad_masses_raise_with_the_range(mass):
 
 @pytest.mark.parametrize("p0_bar", [0.5, 1.0, float("nan"), 12.0])
 def test_pressures_outside_ambient_to_rated_raise(p0_bar):
-    with pytest.raises(ValueError, match="bar abs"):
+    with pytest.raises(ValueError, match=r"PLA pressure must be within \[1.0132, 11\] bar abs"):
         nss_gym.restoring_stiffness(0.0, p0_bar, 75.0)
-    with pytest.raises(ValueError, match="bar abs"):
+    with pytest.raises(ValueError, match=r"PLA pressure must be within \[1.0132, 11\] bar abs"):
         iso.free_vibration(p0_bar, 75.0)
 
 
 def test_bad_travel_raises():
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(ValueError, match="zs_m must be finite"):
         nss_gym.restoring_stiffness(np.array([0.0, np.nan]), 5.0, 75.0)
-    with pytest.raises(ValueError, match="within"):
+    with pytest.raises(ValueError, match=r"zs_m must be within \[-0.1, 0.1\] m"):
         nss_gym.restoring_stiffness(0.5, 5.0, 75.0)
 
 

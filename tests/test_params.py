@@ -21,28 +21,28 @@ def test_params_are_frozen():
 
 
 @pytest.mark.parametrize(
-    "make",
+    ("make", "name"),
     [
-        lambda: AirSpringParams(volume_m3=0.0),
-        lambda: AirSpringParams(area_m2=-1e-3),
-        lambda: AirSpringParams(polytropic_index=1.6),
-        lambda: AirSpringParams(structural_damping_n_per_m=float("nan")),
-        lambda: PLAParams(initial_displacement_m=0.05),
-        lambda: IsolatorParams(friction_velocity_m_s=0.0),
-        lambda: NSSGeometry(joint_distance_m=0.0),
-        lambda: EndStopParams(travel_limit_m=-0.01),
-        lambda: IsolatorParams(mass_range_kg=(90.0, 60.0)),
-        lambda: IsolatorParams(damping_frequency_hz=0.0),
+        (lambda: AirSpringParams(volume_m3=0.0), "volume_m3 must be > 0"),
+        (lambda: AirSpringParams(area_m2=-1e-3), "area_m2 must be > 0"),
+        (lambda: AirSpringParams(polytropic_index=1.6), r"polytropic_index must be within \[1.0, 1.4\]"),
+        (lambda: AirSpringParams(structural_damping_n_per_m=float("nan")), "structural_damping_n_per_m must be finite"),
+        (lambda: PLAParams(initial_displacement_m=0.05), r"initial_displacement_m must be within \(0, stroke_m"),
+        (lambda: IsolatorParams(friction_velocity_m_s=0.0), "friction_velocity_m_s must be > 0"),
+        (lambda: NSSGeometry(joint_distance_m=0.0), "joint_distance_m must be > 0"),
+        (lambda: EndStopParams(travel_limit_m=-0.01), "travel_limit_m must be > 0"),
+        (lambda: IsolatorParams(mass_range_kg=(90.0, 60.0)), "mass_range_kg must be 0 < min < max"),
+        (lambda: IsolatorParams(damping_frequency_hz=0.0), "damping_frequency_hz must be > 0"),
         # a 150 mm travel would pull the piston out of its 40 mm stroke (Eq 5)
-        lambda: IsolatorParams(end_stop=EndStopParams(travel_limit_m=0.15)),
+        (lambda: IsolatorParams(end_stop=EndStopParams(travel_limit_m=0.15)), "end_stop.travel_limit_m = 0.15 m"),
         # non-numeric values are refused by name, not by a TypeError deep in a comparison
-        lambda: IsolatorParams(guide_friction_n="7"),
-        lambda: PLAParams(friction_area_m2=None),
-        lambda: AirSpringParams(structural_damping_n_per_m=True),
+        (lambda: IsolatorParams(guide_friction_n="7"), "IsolatorParams.guide_friction_n must be a number"),
+        (lambda: PLAParams(friction_area_m2=None), "PLAParams.friction_area_m2 must be a number"),
+        (lambda: AirSpringParams(structural_damping_n_per_m=True), "structural_damping_n_per_m must be a number"),
     ],
 )
-def test_unphysical_params_raise(make):
-    with pytest.raises(ValueError):
+def test_unphysical_params_raise_naming_the_argument(make, name):
+    with pytest.raises(ValueError, match=name):
         make()
 
 
