@@ -326,9 +326,12 @@ def test_gain_figure_of_eval_runs(tmp_path):
 
 
 @pytest.mark.parametrize("path", sorted(nss_eval.BOUND_DIR.glob("*.json")), ids=lambda p: p.name)
-def test_the_shipped_bound_is_of_this_plant_and_these_roads(path):
-    """agents/bound/*.json, the bounds a trained agent's gain is set against: passive-optimum's rms on each of
-    their realisations is what this plant gives on that road now, and the bound beats it in every cell."""
+def test_regression_alarm_the_shipped_bound_is_of_this_plant_and_these_roads(path):
+    """A regression alarm, not a check of the bound: agents/bound/*.json (the bounds a trained agent's gain is
+    set against) was written by this code (eval.py --policy preview-mpc), so agreement says only that the plant
+    and the roads have not changed since. passive-optimum's rms on each of its realisations is what this plant
+    gives on that road now (rel 1e-9: machines differ by ~1e-14, docs/bound.md), and the bound beats it in every
+    cell. Failing, it says the shipped bound is stale: re-run it (docs/bound.md), do not widen the tolerance."""
     from agents import get_policy
     from nss_gym import study
     from nss_gym.envs import rollout
