@@ -8,9 +8,11 @@
 Each mutation replaces exact text (found exactly once, else the script says so and stops: the code moved) in a
 scratch copy of the working tree (tracked and new files), runs ``pytest -x`` on its tests there, and puts the
 text back. First the union of all the tests runs on the unmutated copy: a mutation counts as killed only if the
-same tests pass without it. Where a mutation has a twin in the compiled kernel, both are mutated (so the
-kernel-against-reference check cannot be what kills it), unless its name says "reference only".
-The scratch copy compiles the numba kernel again when kernel.py changes (about 20 s a time). About 10 min.
+same tests pass without it. A mutation whose first failure is a regression alarm (a stored run of this code, in
+tests/golden/) runs again without the alarms, to name the check of the model's meaning that catches it, if any.
+Where a mutation has a twin in the compiled kernel, both are mutated (so the kernel-against-reference check
+cannot be what kills it), unless its name says "reference only". The scratch copy compiles the numba kernel
+again when kernel.py changes (about 20 s a time). About 15 min.
 """
 
 from __future__ import annotations
@@ -162,6 +164,20 @@ MUTATIONS = (
         ),
     ),
     Mutation(
+        "NSS seat damping (fitted eps_s) 6640 -> 5000 N/m",
+        (
+            (
+                "nss_gym/params.py",
+                "structural_damping_n_per_m: float = 6640.08",
+                "structural_damping_n_per_m: float = 5000.0",
+            ),
+        ),
+    ),
+    Mutation(
+        "rear wheels on the front wheels' profile (no wheelbase delay)",
+        (("nss_gym/road.py", "out[:, 2:] = tracks[:, :n_steps].T", "out[:, 2:] = out[:, :2]"),),
+    ),
+    Mutation(
         "end stops at +-45 mm, not +-40 mm",
         (("nss_gym/params.py", "travel_limit_m: float = 0.040", "travel_limit_m: float = 0.045"),),
     ),
@@ -184,13 +200,24 @@ def scratch_copy() -> Path:
     return dest
 
 
-def run_tests(where: Path, tests, timeout_s: float = 1800) -> tuple[int, str, float]:
-    """pytest -x on ``tests`` in the copy ``where`` (which its interpreter imports first)."""
+#: pytest's -k for the checks that are not regression alarms (a stored run of this code, tests/golden/): a
+#: mutation they catch is caught by a check of what the model must do, not only by "something changed"
+NOT_ALARMS = "not regression_alarm"
+
+
+def run_tests(where: Path, tests, timeout_s: float = 1800, select: str | None = None) -> tuple[int, str, float]:
+    """pytest -x on ``tests`` in the copy ``where`` (which its interpreter imports first); ``select``: its -k."""
     env = {**os.environ, "PYTHONPATH": str(where), "HYPOTHESIS_PROFILE": os.environ.get("HYPOTHESIS_PROFILE", "nss")}
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests]
+    if select:
+        cmd += ["-k", select]
     t0 = time.perf_counter()
     res = subprocess.run(cmd, cwd=where, env=env, capture_output=True, text=True, timeout=timeout_s)
     return res.returncode, res.stdout + res.stderr, time.perf_counter() - t0
+
+
+def as_code(text: str) -> str:
+    return f"`{text}`" if text.startswith("tests/") else text
 
 
 def first_failure(output: str) -> str:
@@ -248,13 +275,17 @@ def main(argv=None) -> int:
             saved = apply(where, m)
             try:
                 rc, out, dt = run_tests(where, m.tests)
+                # killed by an alarm only? then which check of the model's meaning, if any, kills it too
+                alarm = rc == 1 and "regression_alarm" in first_failure(out)
+                rc2, out2, dt2 = run_tests(where, m.tests, select=NOT_ALARMS) if alarm else (rc, out, 0.0)
             finally:
                 for path, text in saved.items():
                     path.write_text(text)
             verdict = "SURVIVED" if rc == 0 else ("killed" if rc == 1 else f"error (rc {rc})")
             killer = first_failure(out) if rc == 1 else ("" if rc == 0 else out.strip().splitlines()[-1][:120])
-            rows.append((m.name, verdict, killer, dt))
-            print(f"{verdict:>9}  {dt:6.0f} s  {m.name}  {killer}", flush=True)
+            other = first_failure(out2) if rc2 == 1 else "none: only the regression alarms"
+            rows.append((m.name, verdict, killer, other, dt + dt2))
+            print(f"{verdict:>9}  {dt + dt2:6.0f} s  {m.name}  {killer}  | without alarms: {other}", flush=True)
     finally:
         shutil.rmtree(where, ignore_errors=True)
     survivors = [r for r in rows if r[1] != "killed"]
