@@ -35,9 +35,8 @@ import numpy as np
 
 from agents import POLICIES, PreviewMPC, controller_factory, get_policy
 from agents.trained import PRETRAINED, is_model_path, trained_policy
-from nss_gym import ensemble, study
+from nss_gym import ensemble, rollout, study
 from nss_gym.calibrate import CALIBRATION_SEED_BASE
-from nss_gym.envs import rollout
 from nss_gym.io import write_json, write_text
 from nss_gym.sim import PlantParams
 

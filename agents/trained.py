@@ -37,9 +37,8 @@ import numpy as np
 from nss_gym.io import atomic_path, write_bytes
 
 from .base import Policy
+from .conventions import ALGOS, ENV_ID, JUDGED_ON  # noqa: F401  (re-exported: the scripts read them here)
 
-ENV_ID = "NSSSeat-v0"
-ALGOS = ("ppo", "sac")
 RUN_FILE = "run.yml"
 #: the zip entry with what nss-gym saves beside SB3's: VecNormalize statistics, env arguments, step count
 META = "nss_gym.json"
@@ -48,10 +47,6 @@ PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 #: ``eval.py --policy NAME`` for the agents shipped in ``agents/pretrained/NAME-without-suffix``.
 PRETRAINED = {f"{a}-pretrained": PRETRAINED_DIR / a / "model.zip" for a in ALGOS}
 ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu")
-#: What a run's judge (train.py's held-out EvalCallback and heldout.csv, rl-zoo3's evaluations through
-#: ``python -m agents.zoo eval-env-kwargs``) fixes whatever the training randomises: the nominal plant, the
-#: nominal valve, clean sensors, so that every evaluation of a run is on the same plants and its figures compare.
-JUDGED_ON = {"plant": "nominal", "valve_jitter": 0.0, "sensor_noise": False}
 #: entries of a model zip SB3 pickles that loading does without (None: SB3 rebuilds them on the next learn())
 NOT_NEEDED = (
     "_last_obs",

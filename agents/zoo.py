@@ -30,7 +30,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .trained import ALGOS, ENV_ID, JUDGED_ON
+from .conventions import ALGOS, ENV_ID, JUDGED_ON
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 #: the top-level section of a hyperparameter file that rl-zoo3 does not read: train.py's own keys, by env id

@@ -28,8 +28,7 @@ from dataclasses import replace
 import numpy as np
 
 from agents import PreviewMPC, get_policy
-from nss_gym import study
-from nss_gym.envs import rollout
+from nss_gym import rollout, study
 from nss_gym.sim import PlantParams
 
 MASSES_KG = (75.0,)

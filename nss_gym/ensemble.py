@@ -10,77 +10,34 @@ nominal plant, the package's defaults (``params.py``, ``road.PAPER_ROAD_SCALE``)
 the bump reading come from the deterministic bump (no seeds), so they are the same in every member; the road
 scales and the three seat parameters move.
 
-The members are data (``nss_gym/data/plant_ensemble.json``); :func:`member` turns one into the simulator's
-parameters, the env takes them with ``plant="ensemble"`` and ``eval.py --ensemble`` runs its grids on each.
+The members are data (``nss_gym/data/plant_ensemble.json``), read by :mod:`nss_gym.members` (which the env core
+uses without this fitting code); :func:`member` turns one into the simulator's parameters, the env takes them
+with ``plant="ensemble"`` and ``eval.py --ensemble`` runs its grids on each.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from dataclasses import replace
-from functools import lru_cache
 from pathlib import Path
 
 from . import calibrate, study
-from .params import IsolatorParams
+from .members import ENSEMBLE_FILE, SEAT_KEYS, check_index, members, plant_values, seat_values, size, with_values
 from .sim import PlantParams
 
-ENSEMBLE_FILE = Path(__file__).parent / "data" / "plant_ensemble.json"
 #: Calibration seed bases of the shipped members, the nominal one first. eval.py's default (2020) is not one.
 SEED_BASES = (calibrate.CALIBRATION_SEED_BASE, 2, 3, 4, 5)
-#: The seat parameters a member sets per plant (the env varies these across plants; see :func:`seat_values`).
-SEAT_KEYS = tuple(name for name, *_ in calibrate.NSS_FIT)
-
-
-@lru_cache(maxsize=4)
-def _load(path: str) -> tuple[dict, ...]:
-    with open(path) as fh:
-        data = json.load(fh)
-    members = tuple(data["members"])
-    if not members:
-        raise ValueError(f"{path}: no ensemble members")
-    return members
-
-
-def members(path: Path | str | None = None) -> tuple[dict, ...]:
-    """The ensemble's members (each {"seed_base", "params": {name: value}, "in_sample": {...}})."""
-    return _load(str(path or ENSEMBLE_FILE))
-
-
-def size(path: Path | str | None = None) -> int:
-    return len(members(path))
-
-
-def check_index(index, n: int | None = None) -> int:
-    """Validate an ensemble member index: an integer within [0, n - 1]."""
-    n = size() if n is None else n
-    if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < n:
-        raise ValueError(f"plant_index must be an integer within [0, {n - 1}] (the ensemble's members), got {index!r}")
-    return index
-
-
-def with_values(iso: IsolatorParams, values: dict) -> IsolatorParams:
-    """``iso`` with a member's seat parameters (:data:`SEAT_KEYS`)."""
-    return calibrate.with_nss(iso, [float(values[k]) for k in SEAT_KEYS])
+__all__ = ["ENSEMBLE_FILE", "SEAT_KEYS", "SEED_BASES", "check_index", "member", "members", "seat_values", "size",
+           "with_values"]  # fmt: skip
 
 
 def member(index: int, base: PlantParams | None = None, path=None) -> tuple[PlantParams, study.StudyConfig]:
     """Member ``index`` as (plant parameters, study configuration with its road scales and bump reading)."""
-    ms = members(path)
-    check_index(index, len(ms))
-    v = ms[index]["params"]
     p = base or PlantParams()
-    p = replace(p, isolator=with_values(p.isolator, v), mount=replace(p.mount, x_m=float(v["mount.x_m"])))
-    cfg = study.StudyConfig(road_scale={c: float(v[f"road_scale.{c}"]) for c in "ABCD"}, bump_form=v["bump_form"])
-    return p, cfg
-
-
-def seat_values(index: int) -> tuple[float, float, float]:
-    """(eps_s [N/m], guide friction [N], eps_2 [m^2]) of member ``index`` (:func:`nss_gym.params.with_seat`'s)."""
-    return tuple(float(members()[check_index(index)]["params"][k]) for k in SEAT_KEYS)
+    iso, mount, scales, bump_form = plant_values(index, p.isolator, p.mount, path)
+    return replace(p, isolator=iso, mount=mount), study.StudyConfig(road_scale=scales, bump_form=bump_form)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -115,8 +115,7 @@ def test_the_mpc_flags_reach_the_planner_and_a_bad_one_is_refused_before_any_run
 def test_policies_through_the_env_match_the_direct_simulation_within_1pct():
     """passive-optimum through the env core (valve, 50 Hz) against the direct simulation of the same roads."""
     from agents import controller_factory, get_policy
-    from nss_gym import study
-    from nss_gym.envs import rollout
+    from nss_gym import rollout, study
     from nss_gym.sim import PlantParams
 
     cfg, params = study.StudyConfig(duration_s=12.0, discard_s=3.0), PlantParams()

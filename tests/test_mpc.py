@@ -105,7 +105,7 @@ def _short_study(classes="C"):
 def test_preview_mpc_is_no_worse_than_passive_optimum_on_a_short_road():
     """Clairvoyant, with a short horizon and few samples (the bound's settings are eval.py's, checked there)."""
     from agents import PreviewMPC, get_policy
-    from nss_gym.envs import rollout
+    from nss_gym import rollout
     from nss_gym.sim import PlantParams
 
     cfg, classes = _short_study("BD")
@@ -181,7 +181,7 @@ def test_a_row_wise_study_split_by_class_is_the_whole_study_bit_for_bit(name):
     """eval.py --ray runs a row-wise policy's road study as one task per class: joined, the parts are the whole
     (the MPC's plants keep their generators by their row numbers in the whole study)."""
     from agents import PreviewMPC, get_policy
-    from nss_gym.envs import rollout
+    from nss_gym import rollout
     from nss_gym.sim import PlantParams
 
     cfg, classes = _short_study("ABCD")
@@ -333,8 +333,7 @@ def test_regression_alarm_the_shipped_bound_is_of_this_plant_and_these_roads(pat
     gives on that road now (rel 1e-9: machines differ by ~1e-14, docs/bound.md), and the bound beats it in every
     cell. Failing, it says the shipped bound is stale: re-run it (docs/bound.md), do not widen the tolerance."""
     from agents import get_policy
-    from nss_gym import study
-    from nss_gym.envs import rollout
+    from nss_gym import rollout, study
     from nss_gym.sim import PlantParams
 
     bound = json.loads(path.read_text())
@@ -364,7 +363,7 @@ def test_a_plants_plan_does_not_depend_on_the_other_plants_in_the_core(optimizer
     bound's sizes (a 1.0 s horizon, 11 knots, 12 plants), where the planners' batches run on the threaded kernel
     and a lone plant's on the serial one."""
     from agents import PreviewMPC
-    from nss_gym.envs import rollout
+    from nss_gym import rollout
     from nss_gym.sim import PlantParams
 
     cfg = rollout.env_config(PlantParams(), 6.0)

@@ -10,8 +10,7 @@ import pytest
 
 from agents import get_policy
 from agents.trained import PRETRAINED, trained_policy
-from nss_gym import study
-from nss_gym.envs import rollout
+from nss_gym import rollout, study
 from nss_gym.sim import PlantParams
 
 SHIPPED = [name for name, path in PRETRAINED.items() if path.is_file()]

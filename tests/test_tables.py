@@ -29,8 +29,8 @@ SHORT = {"duration_s": 12.0, "seeds": 1, "base_seed": 2020}
 #: Relative tolerance of the pinned rms and peaks [-]. The figures' own noise is rounding: the compiled kernel
 #: and the numpy reference, two arithmetic orders of the same plant, give this grid's rms 7.0e-14 apart at most
 #: and its peaks 3.2e-15 (measured: both backends on this grid); the bound's passive rms differ across machines
-#: by ~1e-14 (docs/bound.md). 1e-11 leaves 100x that for other machines; a one-line change of the physics
-#: moves them by 1e-4 or more (benchmarks/mutations.py).
+#: by ~1e-14 (docs/bound.md). 1e-11 leaves 100x that for other machines; the conventional seat's damping moved
+#: by 0.1 % (1000 -> 999 N s/m) moves its rms by 1.0e-4 to 2.6e-4 (measured), 1000 -> 800 by 1.5-4.8 %.
 REL_TOL = 1e-11
 #: The % changes are 100 x (a ratio of two such figures - 1): their tolerance in points.
 PCT_TOL = 100 * 2 * REL_TOL
@@ -41,8 +41,7 @@ def short_grid() -> dict:
     NSS seat at the fixed optimum pressure through the env core. Per cell: the conventional rms / peak [m/s^2]
     and the NSS seat's change against it [%]."""
     from agents import controller_factory, get_policy
-    from nss_gym import study
-    from nss_gym.envs import rollout
+    from nss_gym import rollout, study
     from nss_gym.sim import PlantParams
 
     params, cfg = PlantParams(), study.StudyConfig(**SHORT)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import comfort, ensemble, kernel, road
+from .. import comfort, kernel, members, road
 from ..isolator import levelling_pressure_pa, optimum_pressure_pa
 from ..params import BAR, seat_values
 from ..sim import (
@@ -376,7 +376,7 @@ def check_options(options: dict | None, cfg: EnvConfig) -> dict:
         if cfg.plant_set != "ensemble":
             raise ValueError("plant_index needs the plant ensemble (plant='ensemble')")
         i = out["plant_index"]
-        out["plant_index"] = ensemble.check_index(int(i) if isinstance(i, np.integer) else i)
+        out["plant_index"] = members.check_index(int(i) if isinstance(i, np.integer) else i)
     if "valve_time_constant_s" in out:
         out["valve_time_constant_s"] = check_valve_time_constant(out["valve_time_constant_s"])
     if "bump_at_s" in out:
@@ -567,7 +567,7 @@ class SeatCore:
             bump_at = float(rng.uniform(2.0, cfg.episode_s - 3.0))
         member = options.get("plant_index")
         if cfg.plant_set == "ensemble" and member is None:
-            member = int(rng.integers(ensemble.size()))
+            member = int(rng.integers(members.size()))
         tau = options.get("valve_time_constant_s")
         if tau is None:  # drawn only with a spread, so that runs without one keep their generator's sequence
             j = cfg.valve_jitter
@@ -627,7 +627,7 @@ class SeatCore:
         iso = self.cfg.plant.isolator
         self.scenario[i] = sc
         member = sc.get("plant_index")
-        self.seat[:, i] = seat_values(iso) if member is None else ensemble.seat_values(member)
+        self.seat[:, i] = seat_values(iso) if member is None else members.seat_values(member)
         self.mass[i] = sc["mass_kg"]
         self.valve_alpha[i] = valve_alpha(sc["valve_time_constant_s"], self.cfg.plant.dt_s)
         self.ps0[i] = levelling_pressure_pa(sc["mass_kg"], iso)

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import study
-from ..sim import PlantParams
-from .core import EnvConfig, SeatCore
+from . import study
+from .envs.core import EnvConfig, SeatCore
+from .sim import PlantParams
 
 BUMP_EPISODE_S = 6.0  #: the env's shortest episode; the bump is met at 0.5 s
 

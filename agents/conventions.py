@@ -1,0 +1,10 @@
+"""What a run of this project is, for the modules that read runs (:mod:`agents.trained`, :mod:`agents.zoo`):
+the env it trains on, the algorithms, and what its judge fixes. A module of constants, importing nothing, so
+that the two readers need not import each other."""
+
+ENV_ID = "NSSSeat-v0"
+ALGOS = ("ppo", "sac")
+#: What a run's judge (train.py's held-out EvalCallback and heldout.csv, rl-zoo3's evaluations through
+#: ``python -m agents.zoo eval-env-kwargs``) fixes whatever the training randomises: the nominal plant, the
+#: nominal valve, clean sensors, so that every evaluation of a run is on the same plants and its figures compare.
+JUDGED_ON = {"plant": "nominal", "valve_jitter": 0.0, "sensor_noise": False}
