@@ -283,18 +283,17 @@ def main(argv=None) -> int:
                     path.write_text(text)
             verdict = "SURVIVED" if rc == 0 else ("killed" if rc == 1 else f"error (rc {rc})")
             killer = first_failure(out) if rc == 1 else ("" if rc == 0 else out.strip().splitlines()[-1][:120])
-            other = first_failure(out2) if rc2 == 1 else "none: only the regression alarms"
+            other = first_failure(out2) if rc2 == 1 else ("none: only the regression alarms" if alarm else "")
             rows.append((m.name, verdict, killer, other, dt + dt2))
             print(f"{verdict:>9}  {dt + dt2:6.0f} s  {m.name}  {killer}  | without alarms: {other}", flush=True)
     finally:
         shutil.rmtree(where, ignore_errors=True)
     survivors = [r for r in rows if r[1] != "killed"]
     if args.markdown:
-        print("\n| mutation | result | first test to fail | s |\n|---|---|---|---|")
-        for name, verdict, killer, dt in rows:
-            print(
-                f"| {name} | {verdict} | `{killer}` | {dt:.0f} |" if killer else f"| {name} | {verdict} | | {dt:.0f} |"
-            )
+        print("\n| mutation | result | first test to fail | first to fail among the other checks | s |")
+        print("|---|---|---|---|---|")
+        for name, verdict, killer, other, dt in rows:
+            print(f"| {name} | {verdict} | {as_code(killer)} | {as_code(other)} | {dt:.0f} |")
     print(f"\n{len(rows) - len(survivors)} of {len(rows)} mutations killed; survived: {[r[0] for r in survivors]}")
     return 1 if survivors else 0
 

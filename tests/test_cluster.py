@@ -304,6 +304,17 @@ def checkpoints(folder: Path) -> list[Path]:
     return sorted(folder.glob("experiment/*/checkpoint_*"))
 
 
+def tune_recorded_every_run(folder: Path) -> bool:
+    """Tune's newest experiment state names every trial that has a run folder (the trial ids)."""
+    states = sorted((folder / "experiment").glob("experiment_state-*.json"), key=lambda p: p.stat().st_mtime)
+    runs = [p.name for p in (folder / "runs").iterdir()] if (folder / "runs").is_dir() else []
+    try:
+        text = states[-1].read_text() if states else ""
+    except OSError:  # replaced while read
+        return False
+    return bool(runs) and all(name in text for name in runs)
+
+
 def test_a_sweep_is_killed_resumes_and_writes_its_table(tmp_path):
     """2 samples x 2 seeds of a short PPO on a local Ray: the driver is killed once a trial has checkpointed; the
     same command resumes the sweep (that trial from its checkpoint), which then writes its table and best file."""
@@ -318,6 +329,12 @@ def test_a_sweep_is_killed_resumes_and_writes_its_table(tmp_path):
         assert checkpoints(folder), f"no checkpoint before the kill: {proc.poll()}"
         assert proc.poll() is None, "the sweep ended before it could be killed"
         time.sleep(2.0)  # let Tune save its experiment state with the trial's checkpoint in it
+        # and kill once that state lists every trial that has a run folder: a trial started in the last moment,
+        # before Tune recorded it, is not resumed but replaced by a new one (its folder stays), which this test
+        # does not count on (it made the test fail now and then: 5 run folders)
+        while not tune_recorded_every_run(folder) and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert proc.poll() is None, "the sweep ended before it could be killed"
         os.killpg(proc.pid, signal.SIGKILL)  # the driver and the local Ray it started, as a crash would
     finally:
         if proc.poll() is None:

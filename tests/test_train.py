@@ -111,7 +111,10 @@ def test_resume_keeps_the_runs_frequencies_and_counts_its_own_segment(ppo_run, t
                                         "--no-progress"]))  # fmt: skip
     steps = res["steps"]  # PPO ends on a whole rollout (1024 steps here): at or past 3072
     assert steps >= 3072 and res["steps_this_segment"] == steps - 1000
-    assert res["steps_per_s"] == pytest.approx(res["steps_this_segment"] / res["wall_s"], rel=0.01)
+    # wall_s and steps_per_s are rounded to 0.1: the rate is the segment over a wall within 0.05 s of wall_s, to
+    # 0.05 steps/s (a 1 s segment on a fast machine moved it by 2.3 %, past the 1 % this held before)
+    seg, wall = res["steps_this_segment"], res["wall_s"]
+    assert seg / (wall + 0.05) - 0.05 <= res["steps_per_s"] <= seg / max(wall - 0.05, 1e-9) + 0.05
     h = np.genfromtxt(run / "heldout.csv", delimiter=",", names=True)
     every = list(range(2000, steps + 1, 1000))  # the run's 1000-step interval, then the end
     assert list(h["timesteps"][len(walls) :]) == every + ([steps] if steps % 1000 else [])
