@@ -101,3 +101,12 @@ def test_cross_validation_writes_the_documented_json(tmp_path, capsys):
     assert data["n_fitted"] == 8 and data["n_targets"] == 42 and data["seed_base"] == 7
     assert set(data["params"]) >= {name for name, *_ in calibrate.NSS_FIT} | {"mount.x_m", "road_scale.A"}
     assert "Cross-validation" in capsys.readouterr().out
+
+
+def test_the_members_reader_names_the_seat_values_as_the_fit_does():
+    """nss_gym.members (what the env reads, without the fitting code) names a member's seat values as the
+    calibration writes them, in with_seat's order."""
+    from nss_gym import members
+
+    assert members.SEAT_KEYS == tuple(name for name, *_ in calibrate.NSS_FIT)
+    assert members.seat_values(0) == tuple(float(members.members()[0]["params"][k]) for k in members.SEAT_KEYS)
