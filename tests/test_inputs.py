@@ -249,14 +249,14 @@ def test_numpy_integers_are_accepted_as_num_envs():
 def test_the_memory_a_batch_needs_is_checked_before_it_is_allocated(monkeypatch):
     """The road is generated as the plants drive, so a plant's memory does not grow with episode_s; a batch the
     machine cannot hold is refused up front, naming num_envs, instead of meeting the OOM killer."""
-    from nss_gym.envs import core
+    from nss_gym.envs import checks, core
 
-    short = core.check_memory(1024, core.ROAD_WINDOW, twin=True)
+    short = checks.check_memory(1024, core.ROAD_WINDOW, twin=True)
     held = NSSSeatVectorEnv(64, episode_s=600.0).core.roads.nbytes
     assert held == 64 * core.ROAD_WINDOW * 4 * 8  # 600 s episodes hold windows, not 600,001 samples each
     assert NSSSeatVectorEnv(2, **SHORT).core.road_len == 6001  # small batches hold whole roads (the budget)
     assert short < 100 * 2**20  # 1024 plants' windows and state: under 100 MB
-    monkeypatch.setattr(core, "available_memory_bytes", lambda: 64 * 2**20)
+    monkeypatch.setattr(checks, "available_memory_bytes", lambda: 64 * 2**20)
     with pytest.raises(ValueError, match=r"num_envs=4096 needs about \d+ MB, more than the 64 MB"):
         NSSSeatVectorEnv(4096, **SHORT)
     with pytest.raises(ValueError, match="num_envs=4096 needs"):

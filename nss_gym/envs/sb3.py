@@ -14,7 +14,9 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env import VecEnv
 
-from .core import SeatCore, check_batch, check_num_envs, check_options, info_from_row, seed_value
+from .checks import check_batch, check_num_envs, seed_value
+from .config import check_options
+from .core import SeatCore, info_from_row
 from .seat_env import make_config, observation_space, scenario_info
 
 

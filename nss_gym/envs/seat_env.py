@@ -10,7 +10,9 @@ import numpy as np
 from gymnasium import spaces
 
 from ..sim import OBS_FIELDS
-from .core import OPTION_KEYS, WEIGHTED_FIELD, EnvConfig, SeatCore, seed_value
+from .checks import seed_value
+from .config import OPTION_KEYS, WEIGHTED_FIELD, EnvConfig
+from .core import SeatCore
 
 ENV_KWARGS = tuple(f.name for f in fields(EnvConfig) if f.name != "plant_set")  # plant_set is set from plant
 

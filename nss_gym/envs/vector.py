@@ -10,7 +10,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .core import SeatCore, check_batch, check_num_envs, seed_value
+from .checks import check_batch, check_num_envs, seed_value
+from .core import SeatCore
 from .seat_env import make_config, observation_space, scenario_info
 
 

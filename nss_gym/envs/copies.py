@@ -1,0 +1,118 @@
+"""Copies of a plant's state within and between cores: what a model-predictive planner branches its plans from."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+
+
+class StateCopies:
+    """The state-copy half of :class:`nss_gym.envs.core.SeatCore` (a mixin: its state is the core's)."""
+
+    def clone_from(
+        self,
+        src: StateCopies,  # a SeatCore
+        src_row: int,
+        rows,
+        *,
+        steps_ahead: int | None = None,
+        generators: bool = True,
+        _road: bool = True,
+    ) -> None:
+        """Put plant ``src_row`` of core ``src``, as it stands, into this core's plants ``rows``: its plant state,
+        valve (pressure and lag), Wk filter, passenger, seat parameters, last observation, generator and the road
+        ahead of it. From there ``step`` advances each of ``rows`` bit for bit as ``src`` would advance
+        ``src_row`` under the same actions (``tests/test_env.py``).
+
+        The road: row r's road from its sample 0 is ``src``'s from its current sample on, and its step counter
+        restarts at 0, so this core's episode is the stretch ahead (the horizon of a planner). Past the end of
+        ``src``'s road its last sample is held. ``steps_ahead`` (control steps) copies only the road those steps
+        need, for a planner that steps the rows no further (the rest of their road is left as it was); the
+        default copies as much as this core's episode holds. The two cores must share the plant parameters, the
+        control rate and the observation; a passive twin is cloned with its plant. ``generators=False`` leaves
+        the rows' generators as they were (copying them costs a third of a clone; a core without sensor noise or
+        resets does not draw from them).
+        """
+        rows = self._check_rows(rows)
+        if not isinstance(src, StateCopies):  # a SeatCore (the class this is a part of)
+            raise ValueError(f"src must be a SeatCore, got {type(src).__name__}")
+        if not (isinstance(src_row, int | np.integer) and 0 <= src_row < src.n):
+            raise ValueError(f"src_row must be an integer within [0, {src.n - 1}], got {src_row!r}")
+        a, b = self.cfg, src.cfg
+        if a.plant != b.plant or a.samples_per_step != b.samples_per_step or a.obs_dim != b.obs_dim:
+            raise ValueError("clone_from needs cores with the same plant parameters, control rate and observation")
+        if self.twin is not None and src.twin is None:
+            raise ValueError("this core has a passive twin and src has none to clone it from")
+        n_road = self.n_samples
+        if steps_ahead is not None:
+            if not (isinstance(steps_ahead, int | np.integer) and 1 <= steps_ahead <= self.cfg.max_episode_steps):
+                raise ValueError(
+                    f"steps_ahead must be an integer within [1, {self.cfg.max_episode_steps}], got {steps_ahead!r}"
+                )
+            n_road = int(steps_ahead) * self.cfg.samples_per_step + 1
+        i = int(src_row)
+        self._plant_values[:, rows] = src._plant_values[:, i : i + 1]
+        self._p_opt_stale[rows] = src._p_opt_stale[i]
+        self.x[rows] = src.x[i]
+        self.filter.state[:, :, rows] = src.filter.state[:, :, i : i + 1]
+        self._sensors[rows] = src._sensors[i]
+        if n_road > self.road_len:
+            raise ValueError(f"clone_from needs a core holding its whole road (road_window=None): {n_road} samples")
+        if _road:  # (a twin's road is its core's, copied there)
+            k0 = int(src.steps[i]) * src.cfg.samples_per_step
+            ahead = src.road_ahead(i, k0, n_road)
+            self.roads[rows, : ahead.shape[0]] = ahead
+            self.roads[rows, ahead.shape[0] : n_road] = ahead[-1]
+        self.road_base[rows] = 0.0
+        self._calm = 0
+        self._refill_at[rows] = np.iinfo(np.int64).max
+        for r in rows:
+            self.streams[r] = None
+        self.steps[rows] = 0
+        self._trace[rows] = 0.0
+        for r in rows:
+            self.scenario[r] = dict(src.scenario[i])
+            if generators:
+                self.rngs[r] = None if src.rngs[i] is None else copy.deepcopy(src.rngs[i])
+        if self.twin is not None:
+            self.twin.clone_from(src.twin, i, rows, steps_ahead=steps_ahead, generators=generators, _road=False)
+
+    def copy_state(self, src_rows, dst_rows) -> None:
+        """Put the state of this core's plants ``src_rows`` (plant, valve pressure and lag, Wk filter, passenger,
+        seat parameters, episode peak, step counter, last observation) into its plants ``dst_rows``, pairwise.
+        Each destination keeps its own road: where it holds its source's (the rows of a planner cloned from one
+        plant), it then steps bit for bit as its source would (``tests/test_mpc.py``). A planner uses it to
+        branch rows off a trajectory part way along instead of stepping them all from the start."""
+        src, dst = self._check_rows(src_rows), self._check_rows(dst_rows)
+        if src.shape != dst.shape:
+            raise ValueError(f"src_rows and dst_rows must pair up, got {src.size} and {dst.size} rows")
+        if self.twin is not None:
+            raise ValueError("copy_state does not copy a passive twin's rows: use clone_from")
+        self._plant_values[:, dst] = self._plant_values[:, src]
+        self._p_opt_stale[dst] = self._p_opt_stale[src]
+        self.x[dst] = self.x[src]
+        self.filter.state[:, :, dst] = self.filter.state[:, :, src]
+        self._sensors[dst] = self._sensors[src]
+        self.steps[dst] = self.steps[src]
+        self._calm = 0
+
+    def _check_rows(self, rows) -> np.ndarray:
+        """``rows`` as an integer index array of this core's plants; ValueError if it is not one."""
+        r = np.atleast_1d(np.asarray(rows))
+        if r.dtype == bool or not np.issubdtype(r.dtype, np.integer) or r.ndim != 1 or r.size == 0:
+            raise ValueError(f"rows must be a non-empty list of plant indices, got {rows!r}")
+        if r.min() < 0 or r.max() >= self.n:
+            raise ValueError(f"rows must lie within [0, {self.n - 1}], got {rows!r}")
+        return r.astype(np.int64)
+
+    def _save(self, rows) -> tuple:
+        return (
+            self.x[rows].copy(),
+            self.pressure[rows].copy(),
+            self.filter.state[:, :, rows].copy(),
+            self.aw[rows].copy(),
+        )
+
+    def _restore(self, rows, saved: tuple) -> None:
+        self.x[rows], self.pressure[rows], self.filter.state[:, :, rows], self.aw[rows] = saved
