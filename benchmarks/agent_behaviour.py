@@ -9,13 +9,10 @@ which is proportional to z_s * P), how large it is, and how often the guard over
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import train
+from agents import training as train
 from agents.trained import trained_policy
 from nss_gym.params import BAR
 

@@ -18,10 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import eval as nss_eval
 from nss_gym import calibrate, ensemble
+from nss_gym import evaluation as nss_eval
 
 
 def run(base: int, seeds: int, duration: float, out: Path) -> dict:

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 import yaml
 
-import sweep
-import train
+from agents import sweeping as sweep
+from agents import training as train
 from nss_gym import cluster
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -225,7 +225,7 @@ def test_sweep_refuses_a_folder_of_another_sweep_or_of_something_else(tmp_path, 
 
 
 def test_eval_refuses_an_unreachable_head(tmp_path, capsys):
-    import eval as nss_eval
+    from nss_gym import evaluation as nss_eval
 
     port = free_port()
     argv = ["--policy", "passive-optimum", "--quick", "--ray", f"127.0.0.1:{port}", "--out", str(tmp_path / "o")]
@@ -236,7 +236,7 @@ def test_eval_refuses_an_unreachable_head(tmp_path, capsys):
 
 def test_without_ray_both_commands_say_how_to_install_it(tmp_path, capsys, monkeypatch):
     """A Ray that does not import (the base install): one line naming the extra, nothing written."""
-    import eval as nss_eval
+    from nss_gym import evaluation as nss_eval
 
     monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` now raises ImportError
     rc, err = sweep_main(capsys, "--algo", "ppo", "--storage", str(tmp_path / "o"))

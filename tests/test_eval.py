@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-import eval as nss_eval
+from nss_gym import evaluation as nss_eval
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +132,7 @@ def test_policies_through_the_env_match_the_direct_simulation_within_1pct():
 
 def test_eval_runs_a_trained_agent_beside_the_baselines(tmp_path):
     """--policy PATH.zip: the agent, passive-optimum and zero-stiffness on the same roads, and the extra outputs."""
-    import train
+    from agents import training as train
 
     run = tmp_path / "run"
     argv = ["--algo", "ppo", "--timesteps", "512", "--n-envs", "2", "--out", str(run), "--no-progress"]

@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 import yaml
 
-import eval as evaluate
-import train
 from agents import trained
+from agents import training as train
+from nss_gym import evaluation as evaluate
 from nss_gym import io
 
 ROOT = Path(__file__).resolve().parents[1]

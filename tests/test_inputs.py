@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-import train
+from agents import training as train
 from nss_gym.envs import NSSSeatEnv, NSSSeatSB3VecEnv, NSSSeatVectorEnv
 from nss_gym.envs.core import EnvConfig
 

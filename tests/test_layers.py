@@ -110,10 +110,48 @@ def test_making_the_env_in_a_fresh_interpreter_loads_no_study_fit_or_policy_modu
     assert not bad, f"making the env loaded {bad}"
 
 
-def test_no_top_level_script_is_imported_by_the_package():
+def test_no_top_level_script_is_imported_by_anything():
+    """eval.py, train.py and sweep.py are command lines over package modules: nothing imports them (the package,
+    the tests, the benchmarks), and each is a parse-and-call of a few lines."""
     scripts = {p.stem for p in ROOT.glob("*.py")}
-    for name, path in modules().items():
+    assert scripts == {"eval", "train", "sweep"}
+    files = [*modules().values(), *sorted((ROOT / "tests").glob("*.py")), *sorted((ROOT / "benchmarks").glob("*.py"))]
+    for path in files:
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Import | ast.ImportFrom) and not getattr(node, "level", 0):
                 mods = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
-                assert not any(m.split(".")[0] in scripts for m in mods), f"{name} imports a script: {mods}"
+                assert not any(m.split(".")[0] in scripts for m in mods), f"{path.name} imports a script: {mods}"
+    for name in scripts:
+        tree = ast.parse((ROOT / f"{name}.py").read_text())
+        code = [n for n in tree.body if not (isinstance(n, ast.Expr) and isinstance(n.value, ast.Constant))]
+        assert len(code) <= 3, f"{name}.py is more than imports and a call"
+
+
+def code_map() -> dict[str, int]:
+    """docs/model.md's code map: module -> its line's place, bottom first (modules on a line share it)."""
+    import re
+
+    text = (ROOT / "docs" / "model.md").read_text().split("## Code map", 1)[1]
+    rank = {}
+    for k, row in enumerate(line for line in text.splitlines() if line.startswith("| `")):
+        first = row.split("|")[1]
+        folder = ""
+        for item in re.findall(r"`([^`]+\.py)`", first):
+            folder = item.rpartition("/")[0] + "/" if "/" in item else folder
+            path = ROOT / (item if "/" in item else folder + item)
+            if path.is_file() and path.parent != ROOT:
+                rank[module_name(path)] = k
+    return rank
+
+
+def test_the_code_map_lists_every_module_and_no_module_imports_one_drawn_above_it():
+    g, rank = graph(), code_map()
+    inits = {m for m, p in modules().items() if p.name == "__init__.py"}
+    assert set(g) - inits <= set(rank), f"not on docs/model.md's code map: {sorted(set(g) - inits - set(rank))}"
+
+    def through(m: str) -> set[str]:  # a package's __init__ stands for what it imports
+        return set().union(*(through(d) for d in g[m])) if m in inits else {m}
+
+    for m in sorted(set(g) - inits):
+        for d in sorted(set().union(*(through(x) for x in g[m])) if g[m] else set()):
+            assert rank[d] <= rank[m], f"{m} (line {rank[m]}) imports {d}, drawn above it (line {rank[d]})"

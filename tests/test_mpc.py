@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import eval as nss_eval
+from nss_gym import evaluation as nss_eval
 from nss_gym.envs.core import EnvConfig, SeatCore
 from nss_gym.kernel import HAVE_NUMBA
 

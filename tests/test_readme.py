@@ -32,6 +32,24 @@ def test_readme_records_a_video(tmp_path, monkeypatch):
 
 ROOT = README.parent
 PAGES = [README, *sorted((ROOT / "docs").glob("*.md"))]
+#: the Python examples of docs/ (tag -> page): a user's evaluation and training from Python, run as written
+DOC_BLOCKS = {"evaluation": "eval.md", "study": "eval.md", "training": "training.md"}
+
+
+@pytest.mark.parametrize("tag", list(DOC_BLOCKS))
+def test_a_docs_example_runs_as_written(tag, tmp_path, monkeypatch):
+    text = (ROOT / "docs" / DOC_BLOCKS[tag]).read_text()
+    m = re.search(rf"<!-- doc-test: {tag} -->\n```python\n(.*?)```", text, re.S)
+    assert m, f"docs/{DOC_BLOCKS[tag]}: block {tag!r} not found"
+    monkeypatch.chdir(tmp_path)  # the examples write results/ and runs/ where they run
+    ns: dict = {}
+    exec(compile(m.group(1), f"docs[{tag}]", "exec"), ns)
+    if tag == "evaluation":
+        assert (tmp_path / "results" / "po" / "results.json").is_file()
+    elif tag == "study":
+        assert ns["change_pct"].shape == (12,) and (ns["change_pct"] < 0).all()
+    else:
+        assert ns["summary"]["steps"] >= 1024 and (tmp_path / "runs" / "ppo-tiny" / "final_model.zip").is_file()
 
 
 def links(text: str) -> list[str]:

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import yaml
 
-import train
 from agents import trained
+from agents import training as train
 
 TINY = ["--n-envs", "4", "--eval-freq", "1000", "--checkpoint-freq", "1000", "--eval-episode-s", "6", "--no-progress"]
 SHORT_ENV = ["env_kwargs:{action_mode: residual, weighted_obs: true, episode_s: 6.0}"]
@@ -69,7 +69,7 @@ def test_trained_policy_loads_and_acts_within_the_pressure_range(ppo_run):
 
 
 def test_eval_takes_a_run_folder_for_its_best_model(ppo_run, tmp_path):
-    import eval as evaluate
+    from nss_gym import evaluation as evaluate
 
     out, _ = ppo_run
     assert trained.is_model_path(str(out)) and trained.trained_policy(str(out)).path == out / "best_model.zip"

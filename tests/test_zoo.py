@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import eval as evaluate
 from agents import trained, zoo
+from nss_gym import evaluation as evaluate
 
 pytest.importorskip("rl_zoo3")
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,0 +1,828 @@
+"""Train a PPO or SAC agent on NSSSeat-v0 (stable-baselines3), over the batched core with no subprocesses.
+
+    python train.py --algo sac --out runs/sac                 # the defaults of agents/hyperparams/sac.yml
+    python train.py --algo ppo --timesteps 200000 --n-envs 16 --seed 1 --out runs/ppo-short
+    python train.py --algo sac --hyperparams learning_rate:1e-4 gamma:0.99 --out runs/sac-lr
+    python train.py --resume runs/sac/checkpoints/rl_model_100000_steps.zip   # continue a run
+
+The run folder (--out) gets: ``run.yml`` (what was trained, with which env arguments and hyperparameters),
+TensorBoard logs in ``tb/``, checkpoints in ``checkpoints/`` every --checkpoint-freq steps, ``best_model.zip``
+(kept by an EvalCallback on held-out roads every --eval-freq steps), ``final_model.zip``, each with its
+VecNormalize statistics inside the zip (see agents/trained.py), ``evaluations.npz``, ``heldout.csv`` and
+``learning_curve.png``. Every file is written to a temporary name and renamed, so a kill leaves the previous
+version, never half a file. An existing run folder is refused unless ``--resume`` (continue it) or
+``--overwrite`` (delete it and start again).
+Ctrl-C (or SIGTERM) stops at the next step -- an evaluation under way finishes first -- saves a checkpoint
+and prints the command that resumes from it; a second Ctrl-C while it saves is ignored.
+
+The held-out roads: Table 2's 12 cells (classes A-D at the paper's speeds x 60/75/90 kg) on road realisations
+seeded ``(VALIDATION_SEED, class, mass index)``; training draws its roads from the env's generator and
+``eval.py`` uses the study's seeds (base 2020), so neither is seen in validation.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import json
+import math
+import os
+import shutil
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from agents import trained, zoo
+from nss_gym import io
+
+#: the hyperparameter file of each algorithm, in rl-zoo3's format (agents/zoo.py)
+HYPERPARAMS = {algo: zoo.hyperparams_file(algo) for algo in trained.ALGOS}
+VALIDATION_SEED = 8608
+#: env steps between held-out evaluations and between checkpoints, unless given (or kept by the resumed run)
+EVAL_FREQ, CHECKPOINT_FREQ = 50_000, 100_000
+MASSES_KG = (60.0, 75.0, 90.0)
+#: keys of a hyperparameter section that are train.py's own, not the algorithm's constructor arguments
+OWN_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "deploy_env_kwargs")
+
+
+class UsageError(ValueError):
+    """Bad arguments or files: reported in one line, exit status 2."""
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--algo", choices=("ppo", "sac"), help="the algorithm (required unless --resume)")
+    ap.add_argument("--timesteps", type=int, help="total env steps of the run (default: n_timesteps in the yml)")
+    ap.add_argument("--n-envs", type=int, help="plants stepped together, 1-4096 (default: n_envs in the yml)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the env's generators and the networks (>= 0)")
+    ap.add_argument("--out", type=Path, help="run folder (default runs/ALGO-seedS; with --resume the run's)")
+    ap.add_argument("--resume", type=Path, help="continue from this saved model zip (its run.yml is reused)")
+    ap.add_argument(
+        "--init-from",
+        type=Path,
+        help="start a new run from this model zip's weights and VecNormalize statistics (fine-tuning: the yml's "
+        "hyperparameters and env arguments, step count from 0)",
+    )
+    ap.add_argument(
+        "--hyperparams",
+        nargs="+",
+        action="extend",
+        default=[],
+        metavar="KEY:VALUE",
+        help="override the yml, values as YAML (the flag may be repeated; a key given twice is refused)",
+    )
+    ap.add_argument(
+        "--hyperparams-file",
+        type=Path,
+        help="a hyperparameter yml in rl-zoo3's format (default: agents/hyperparams/ALGO.yml)",
+    )
+    ap.add_argument(
+        "--eval-freq",
+        type=int,
+        help=f"env steps between evaluations on held-out roads (default: {EVAL_FREQ}; with --resume the run's); "
+        "a run also ends with one",
+    )
+    ap.add_argument(
+        "--checkpoint-freq",
+        type=int,
+        help=f"env steps between checkpoints (default: {CHECKPOINT_FREQ}; with --resume the run's)",
+    )
+    ap.add_argument("--eval-episode-s", type=float, default=20.0, help="length of each held-out episode [s], 6-600")
+    ap.add_argument("--threads", type=int, default=1, help="torch threads, 1-64 (1 is fastest for small MLPs)")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ap.add_argument("--verbose", type=int, default=0, choices=(0, 1, 2), help="SB3 verbosity")
+    ap.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="--out holds a run: delete it and start again (with --resume: go on although the env arguments differ)",
+    )
+    ap.add_argument(
+        "--allow-pickle",
+        action="store_true",
+        help="read an older run's pickles (X_vecnormalize.pkl, a .pkl replay buffer): a pickle runs code, "
+        "so only for files you made or trust",
+    )
+    args = ap.parse_args(argv)
+    if args.algo is None and args.resume is None:
+        ap.error("--algo is required (or --resume PATH)")
+    if args.init_from is not None and args.resume is not None:
+        ap.error("--init-from starts a new run and --resume continues one: give one of them")
+    for name, lo, hi in (("timesteps", 1, 10**10), ("n_envs", 1, 4096), ("threads", 1, 64)):
+        v = getattr(args, name)
+        if v is not None and not lo <= v <= hi:
+            ap.error(f"--{name.replace('_', '-')} must be within [{lo}, {hi}], got {v}")
+    if args.seed < 0:
+        ap.error(f"--seed must be >= 0, got {args.seed}")
+    for name in ("eval_freq", "checkpoint_freq"):
+        if getattr(args, name) is not None and getattr(args, name) < 1:
+            ap.error(f"--{name.replace('_', '-')} must be >= 1 env step, got {getattr(args, name)}")
+    if not (math.isfinite(args.eval_episode_s) and 6.0 <= args.eval_episode_s <= 600.0):
+        ap.error(f"--eval-episode-s must be within [6, 600] s, got {args.eval_episode_s}")
+    return args
+
+
+def parse_overrides(items: list[str]) -> dict:
+    import yaml
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition(":")
+        if not sep or not key:
+            raise UsageError(f"--hyperparams takes KEY:VALUE pairs, got {item!r}")
+        if key in out:
+            raise UsageError(f"--hyperparams {key} is given twice: give it once")
+        try:
+            out[key] = yaml.safe_load(value)
+        except yaml.YAMLError as e:
+            first = str(e).splitlines()[0] if str(e) else type(e).__name__
+            raise UsageError(f"--hyperparams {key}: {value!r} is not a YAML value ({first})") from None
+        if isinstance(out[key], str):  # YAML 1.1 reads 1e-4 (no dot) as a string
+            try:
+                out[key] = float(out[key])
+            except ValueError:
+                pass
+    return out
+
+
+def load_hyperparams(path: Path, algo: str, env_id: str) -> dict:
+    """The env id's section of a hyperparameter file (agents.zoo.read_hyperparams), a usage error if bad."""
+    try:
+        return zoo.read_hyperparams(path, env_id, algo)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+
+
+def resolve(hp: dict, algo_cls) -> dict:
+    """The hyperparameters (yml section with the overrides applied), checked against the algorithm's constructor."""
+    valid = set(inspect.signature(algo_cls.__init__).parameters) - {"self", "env", "policy", "device", "seed"}
+    unknown = set(hp) - valid - set(OWN_KEYS)
+    if unknown:
+        raise UsageError(
+            f"unknown hyperparameters for {algo_cls.__name__}: {sorted(unknown)}; "
+            f"valid: {', '.join(sorted(valid | set(OWN_KEYS)))}"
+        )
+    for key in ("env_kwargs", "deploy_env_kwargs"):
+        if not isinstance(hp.get(key, {}), dict):
+            raise UsageError(f"{key} must be a mapping of NSSSeat-v0 arguments")
+    try:
+        return {**hp, "normalize": zoo.normalize_setting(hp.get("normalize", True), "the hyperparameters")}
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+
+
+def count(value, name: str, most: int) -> int:
+    """A positive whole number from the yml or --hyperparams (``2e6`` is read as 2000000); UsageError otherwise."""
+    try:
+        v = float(value) if not isinstance(value, bool) else math.nan
+    except (TypeError, ValueError):
+        v = math.nan
+    if not (math.isfinite(v) and v == int(v) and 1 <= v <= most):
+        raise UsageError(f"{name} must be a whole number within [1, {most}], got {value!r}")
+    return int(v)
+
+
+def schedule(value, name: str):
+    """rl-zoo3's ``lin_X`` (agents.trained.schedule), with a bad X a usage error."""
+
+    try:
+        return trained.schedule(value, name)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+
+
+def policy_kwargs(pk: dict | str | None) -> dict:
+    """The yml's policy_kwargs -- a mapping, or rl-zoo3's "dict(...)" string -- with activation_fn turned into
+    its class (agents.trained.policy_kwargs), a usage error if bad."""
+
+    try:
+        return trained.policy_kwargs(pk)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+
+
+#: What the held-out judge (the EvalCallback that picks best_model.zip, and heldout.csv) fixes whatever the
+#: training randomises (agents.trained.JUDGED_ON: the nominal plant and valve, clean sensors).
+JUDGED_ON = trained.JUDGED_ON
+
+
+def validation_scenarios(road_classes: str = "ABCD") -> list[dict]:
+    """The held-out evaluation set: Table 2's cells on roads no training episode and no eval.py run uses."""
+    from nss_gym.envs.core import CLASS_SPEEDS_KMH
+
+    return [
+        {
+            "road_class": c,
+            "speed_kmh": CLASS_SPEEDS_KMH[c],
+            "mass_kg": m,
+            "bump": False,
+            "road_seed": (VALIDATION_SEED, "ABCDEFGH".index(c), j),
+        }
+        for c in road_classes
+        for j, m in enumerate(MASSES_KG)
+    ]
+
+
+def make_envs(
+    n_envs: int, env_kwargs: dict, normalize, seed: int, gamma: float, eval_episode_s: float, deploy: dict | None = None
+):
+    """The training VecEnv (VecMonitor, VecNormalize) and the held-out one (statistics frozen, raw reward).
+
+    The held-out env runs the agent as it is deployed: ``env_kwargs`` updated with ``deploy`` (the
+    ``deploy_env_kwargs`` of the yml, e.g. the guard on and the training-only penalties off)."""
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from nss_gym.envs import NSSSeatSB3VecEnv
+
+    try:
+        venv = NSSSeatSB3VecEnv(n_envs, **env_kwargs)
+        kw = {**env_kwargs, **(deploy or {}), "episode_s": eval_episode_s, **JUDGED_ON}
+        scen = validation_scenarios(kw.get("road_classes", "ABCD"))
+        eval_env = NSSSeatSB3VecEnv(len(scen), scenarios=scen, **kw)
+    except (TypeError, ValueError) as e:
+        raise UsageError(f"env_kwargs: {e}") from None
+    venv.seed(seed)
+    eval_env.seed(seed + 10**6)  # draws nothing the scenarios pin; seeded for completeness
+    venv, eval_env = VecMonitor(venv), VecMonitor(eval_env)
+    if normalize is not False:
+        nk = {"norm_obs": True, "norm_reward": True, **(normalize if isinstance(normalize, dict) else {})}
+        try:
+            venv = VecNormalize(venv, gamma=gamma, **nk)
+        except TypeError as e:
+            raise UsageError(f"normalize: {e}") from None
+        eval_env = VecNormalize(eval_env, training=False, norm_obs=nk["norm_obs"], norm_reward=False)
+    return venv, eval_env
+
+
+def validation_core(env_kwargs: dict, episode_s: float):
+    """An env core of train.py's held-out scenarios (one plant each), with ``env_kwargs`` and clean sensors."""
+    from nss_gym.envs.core import EnvConfig, SeatCore
+
+    kw = {**env_kwargs, "episode_s": episode_s, **JUDGED_ON}
+    scenarios = validation_scenarios(kw.get("road_classes", "ABCD"))
+    return SeatCore(len(scenarios), EnvConfig(**kw)), scenarios
+
+
+def restart(core, scenarios: list[dict]) -> np.ndarray:
+    """Start every plant of ``core`` on its held-out scenario; return the first observation."""
+    for i, sc in enumerate(scenarios):
+        core.rngs[i] = np.random.default_rng(i)  # draws nothing: the scenario pins everything
+        core.reset_plants([i], sc)
+    return core.observe()
+
+
+class HeldOutComfort:
+    """The result the agent is judged by, on the held-out roads: Wk rms per cell (after ``DISCARD_S``) against
+    the passive optimum's on the same road [%], and their mean over the cells. The passive optimum (the paper's
+    seat, unguarded) runs once, in the constructor; its mean episode return is ``passive_return``."""
+
+    DISCARD_S = 5.0
+
+    def __init__(self, env_kwargs: dict, episode_s: float):
+        from agents import get_policy
+
+        self.core, self.scenarios = validation_core(env_kwargs, episode_s)
+        passive, _ = validation_core({**env_kwargs, "guard": False}, episode_s)
+        pol = get_policy("passive-optimum", passive.cfg.plant.isolator)
+        self.passive, self.passive_return = self.run(lambda obs: passive.action_from_pressure(pol.act(obs)), passive)
+
+    def run(self, act, core=None) -> tuple[np.ndarray, float]:
+        """One held-out episode per plant under ``act(obs) -> action``: (Wk rms per plant, mean return)."""
+        core = core or self.core
+        obs = restart(core, self.scenarios)
+        k0 = round(self.DISCARD_S * core.cfg.control_hz)
+        sq, ret = np.zeros(core.n), np.zeros(core.n)
+        for k in range(core.cfg.max_episode_steps):
+            obs, r, _, _, info = core.step(act(obs))
+            ret += r
+            if k >= k0:
+                sq += info["aw_rms_step_m_s2"] ** 2
+        return np.sqrt(sq / (core.cfg.max_episode_steps - k0)), float(ret.mean())
+
+    def change_pct(self, model, vecnorm) -> np.ndarray:
+        def act(obs):
+            x = vecnorm.normalize_obs(obs) if vecnorm is not None else obs
+            return model.predict(x, deterministic=True)[0]
+
+        return 100.0 * (self.run(act)[0] / self.passive - 1.0)
+
+
+def comfort_callback(judge: HeldOutComfort, out: Path):
+    """After every evaluation: log the held-out Wk change to TensorBoard and append it to ``heldout.csv``."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class LogComfort(BaseCallback):
+        def _on_step(self) -> bool:
+            ch = self.last = judge.change_pct(self.model, self.model.get_vec_normalize_env())
+            self.logger.record("eval/wk_change_vs_passive_pct", float(ch.mean()))
+            f = out / "heldout.csv"
+            text = f.read_text() if f.is_file() else "timesteps,wall_s,mean_change_pct," + ",".join(self.cells()) + "\n"
+            wall = time.perf_counter() - T0[0]
+            row = f"{self.num_timesteps},{wall:.1f},{ch.mean():.3f}," + ",".join(f"{c:.3f}" for c in ch) + "\n"
+            io.write_text(f, text + row)  # the whole file, renamed into place: a kill never leaves half a row
+            return True
+
+        def cells(self):
+            return [f"{sc['road_class']}{sc['mass_kg']:g}" for sc in judge.scenarios]
+
+    return LogComfort()
+
+
+T0 = [time.perf_counter()]
+
+
+def learning_curve(out: Path, reference: float | None) -> Path | None:
+    """learning_curve.png from the EvalCallback's evaluations.npz (mean +- sd of held-out returns)."""
+    f = out / "evaluations.npz"
+    if not f.is_file():
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    d = np.load(f)
+    t, r = d["timesteps"], d["results"]
+    mean, sd = r.mean(axis=1), r.std(axis=1)
+    heldout = out / "heldout.csv"
+    fig, axes = plt.subplots(2 if heldout.is_file() else 1, 1, figsize=(7, 7 if heldout.is_file() else 4))
+    axes = np.atleast_1d(axes)
+    ax = axes[0]
+    ax.plot(t, mean, "o-", label="agent (deterministic), held-out roads")
+    ax.fill_between(t, mean - sd, mean + sd, alpha=0.2)
+    if reference is not None:
+        ax.axhline(reference, color="k", ls="--", label="passive optimum (paper), same roads")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("episode return [-]")
+    ax.set_title(f"{out.name}: learning curve")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    if heldout.is_file():
+        h = np.genfromtxt(heldout, delimiter=",", names=True)
+        h = np.atleast_1d(h)
+        axes[1].plot(h["timesteps"], h["mean_change_pct"], "o-", color="C1")
+        axes[1].axhline(0.0, color="k", ls="--", label="passive optimum")
+        axes[1].axhline(-15.0, color="g", ls=":", label="target -15 %")
+        axes[1].set(xlabel="env steps", ylabel="Wk rms vs passive [%]", title="held-out Table 2 cells, mean")
+        axes[1].grid(alpha=0.3)
+        axes[1].legend()
+    fig.tight_layout()
+    path = out / "learning_curve.png"
+    with io.atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return path
+
+
+def continue_evaluations(evaluator, npz: Path) -> None:
+    """On --resume: the EvalCallback carries on the run's evaluations.npz, and its best model stays the best
+    unless beaten (a fresh callback would overwrite both with its first evaluation)."""
+    if not npz.is_file():
+        return
+    d = np.load(npz)
+    evaluator.evaluations_timesteps = d["timesteps"].tolist()
+    evaluator.evaluations_results = d["results"].tolist()
+    evaluator.evaluations_length = d["ep_lengths"].tolist()
+    if len(d["results"]):
+        evaluator.best_mean_reward = float(np.max(np.mean(d["results"], axis=1)))
+
+
+def final_evaluation(evaluator) -> None:
+    """One more held-out evaluation of the model as it ends, through the run's EvalCallback (so evaluations.npz,
+    best_model.zip and heldout.csv get it, as at every --eval-freq steps)."""
+    freq = evaluator.eval_freq
+    evaluator.eval_freq = 1  # its next on_step evaluates
+    try:
+        evaluator.on_step()
+    finally:
+        evaluator.eval_freq = freq
+
+
+def write_run(out: Path, run: dict) -> None:
+    import yaml
+
+    class Plain(yaml.SafeDumper):  # no &id anchors for values that appear twice
+        def ignore_aliases(self, data):
+            return True
+
+    io.write_text(out / "run.yml", yaml.dump(run, Dumper=Plain, sort_keys=False))
+
+
+def continued_stats(model_path: Path, venv, allow_pickle: bool = False):
+    """The VecNormalize statistics saved with ``model_path``, over the training env ``venv`` (a VecNormalize)
+    in its place: they go on updating, with the run's reward normalisation and discount (--resume, --init-from)."""
+
+    stats = trained.load_vecnormalize(model_path, venv.venv, allow_pickle=allow_pickle)
+    stats.training, stats.norm_reward, stats.gamma = True, venv.norm_reward, venv.gamma
+    return stats
+
+
+def _plain(x):
+    """``x`` as JSON would give it back (tuples as lists): YAML- and JSON-read settings compare equal."""
+    return json.loads(json.dumps(x, default=str))
+
+
+def check_out(out: Path, *, continuing: bool, overwrite: bool) -> bool:
+    """Refuse an ``--out`` that cannot be written, is a file, or (for a new run) already holds something, unless
+    ``overwrite`` and it is a train.py run folder. Checked before any simulation. True: clear it before writing."""
+    out = Path(out)
+    try:
+        io.check_output_folder(out, "--out")
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    if continuing or not out.is_dir() or not any(out.iterdir()):
+        return False
+    if not overwrite:
+        raise UsageError(
+            f"--out {out} already holds a run: give --resume CHECKPOINT to continue it, --overwrite to delete it "
+            "and start again, or another --out"
+        )
+    if not (out / "run.yml").is_file():
+        raise UsageError(f"--out {out} is not empty and holds no run.yml: --overwrite deletes only a train.py run")
+    return True
+
+
+def resume_differences(args, prev: dict, overrides: dict, out: Path) -> list[str]:
+    """What would make a resumed run another run than the checkpoint's: env arguments or normalisation changed
+    by --hyperparams, a checkpoint whose own env arguments are not its run.yml's (moved from another run), or an
+    --out whose run.yml trained another env."""
+
+    diffs = []
+    for key in ("env_kwargs", "deploy_env_kwargs", "normalize"):
+        if key in overrides and _plain(overrides[key]) != _plain(prev["hyperparams"].get(key)):
+            diffs.append(f"--hyperparams {key} {overrides[key]} (the run's: {prev['hyperparams'].get(key)})")
+    meta = trained.model_meta(args.resume)
+    if meta is not None and _plain(meta["env_kwargs"]) != _plain(prev.get("env_kwargs", {})):
+        diffs.append(
+            f"{args.resume} was trained with env_kwargs {meta['env_kwargs']}, its run.yml says {prev.get('env_kwargs')}"
+        )
+    other = out / trained.RUN_FILE
+    mine = trained.find_run_file(args.resume)
+    if other.is_file() and other.resolve() != mine.resolve():
+        theirs = trained.read_run_file(other)
+        for key in ("algo", "env_kwargs", "deploy_env_kwargs", "normalize"):
+            if _plain(theirs.get(key)) != _plain(prev.get(key)):
+                diffs.append(f"{other} has {key} {theirs.get(key)}, the checkpoint's run {prev.get(key)}")
+    return diffs
+
+
+class Interrupt:
+    """SIGINT / SIGTERM during training: the first sets ``count`` (the :func:`stop_callback` stops the run at the
+    next step, after an evaluation under way); later ones only say the run is being saved."""
+
+    def __init__(self):
+        self.count = 0
+
+    def __call__(self, signum, frame) -> None:
+        self.count += 1
+        if self.count == 1:
+            print("\nstopping at the next step (an evaluation under way finishes first), then saving", file=sys.stderr)
+        else:
+            print("\nstill saving the run: wait (a kill would lose only what is not yet saved)", file=sys.stderr)
+
+
+def stop_callback(interrupt: Interrupt):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class StopOnInterrupt(BaseCallback):
+        def _on_step(self) -> bool:
+            return interrupt.count == 0
+
+    return StopOnInterrupt()
+
+
+def checkpoint_callback(save_freq: int, folder: Path, env_kwargs: dict, replay_buffer: bool):
+    """SB3's CheckpointCallback's files (``rl_model_N_steps.zip``, SAC's buffer beside), written atomically with
+    the statistics in the zip (agents.trained.save_model)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Checkpoint(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.n_calls % save_freq == 0:
+                path = folder / f"rl_model_{self.num_timesteps}_steps.zip"
+                trained.save_model(self.model, path, env_kwargs=env_kwargs, replay_buffer=replay_buffer)
+                if replay_buffer:
+                    keep_newest_buffer(path)
+            return True
+
+    return Checkpoint()
+
+
+def keep_newest_buffer(checkpoint: Path) -> list[Path]:
+    """Delete the replay buffers of the checkpoints beside ``checkpoint`` other than its own (SAC's default run
+    would keep ~70 MB a checkpoint); the older checkpoints stay, and resume with an empty buffer."""
+    newest = trained.replay_buffer_path(checkpoint)
+    if not newest.is_file():
+        return []
+    gone = [p for p in checkpoint.parent.glob("*_replay_buffer_*_steps.npz") if p != newest]
+    for p in gone:
+        p.unlink()
+    return gone
+
+
+def progress_callback(total: int):
+    """A progress bar over the whole run: its total is the run's steps, and a resumed run starts where it was."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Progress(BaseCallback):
+        def _on_training_start(self) -> None:
+            from tqdm.rich import tqdm
+
+            self.pbar = tqdm(total=total, initial=self.model.num_timesteps, unit="step")
+
+        def _on_step(self) -> bool:
+            self.pbar.update(self.training_env.num_envs)
+            return True
+
+        def _on_training_end(self) -> None:
+            self.pbar.refresh()
+            self.pbar.close()
+
+    return Progress()
+
+
+def previous_wall_s(out: Path) -> float:
+    """The wall time a resumed run had already spent [s]: its heldout.csv's last row (0 if none)."""
+    f = out / "heldout.csv"
+    try:
+        rows = [line.split(",") for line in f.read_text().splitlines()[1:] if line.strip()]
+        return float(rows[-1][1]) if rows else 0.0
+    except (OSError, IndexError, ValueError):
+        return 0.0
+
+
+def init_from(model, venv, path: Path, algo: str, normalize, allow_pickle: bool = False):
+    """Load the weights (policy and optimiser) of the model zip ``path`` into ``model``, and its VecNormalize
+    statistics into the training env (they go on updating); returns the training env. The spaces must match."""
+    import torch
+
+    if trained.model_algo(path) != algo:
+        raise UsageError(f"--init-from {path} is a {trained.model_algo(path).upper()} model, not {algo.upper()}")
+    src = trained.load_model(path, trained.read_run(path))
+    trained.check_spaces(src, venv.observation_space, venv.action_space, str(path))
+    try:
+        model.set_parameters(src.get_parameters(), exact_match=True, device="cpu")
+    except ValueError as e:
+        raise UsageError(f"--init-from {path}: its networks differ from the yml's policy_kwargs ({e})") from None
+    if getattr(src, "log_ent_coef", None) is not None and getattr(model, "log_ent_coef", None) is not None:
+        with torch.no_grad():  # SAC's learned entropy coefficient is a tensor of its own, not in the state dicts
+            model.log_ent_coef.copy_(src.log_ent_coef)
+    if normalize is not False:
+        stats = continued_stats(path, venv, allow_pickle)
+        model.set_env(stats)
+        return stats
+    return venv
+
+
+def train(args, extra_callbacks=(), on_evaluation=None) -> dict:
+    """The run ``args`` asks for (see :func:`parse_args`); its result summary. ``extra_callbacks`` go into SB3's
+    callback list; ``on_evaluation(model, change_pct)`` is called after every held-out evaluation, with the
+    held-out Wk change per cell against passive-optimum [%], once that evaluation's files are written
+    (``sweep.py`` reports it to Ray Tune and checkpoints the run there)."""
+    import stable_baselines3 as sb3
+    import torch
+    import yaml
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
+
+    torch.set_num_threads(args.threads)
+    overrides = parse_overrides(args.hyperparams)
+    if args.resume is not None:
+        algo = trained.model_algo(args.resume)
+        if args.algo is not None and args.algo != algo:
+            raise UsageError(f"--algo {args.algo} but {args.resume} is a {algo.upper()} model")
+        prev = trained.read_run(args.resume)
+        if prev["algo"] != algo:
+            raise UsageError(f"{args.resume} is a {algo.upper()} model but its run.yml says {prev['algo']!r}")
+        if not isinstance(prev.get("hyperparams"), dict):
+            raise UsageError(f"{trained.find_run_file(args.resume)} has no hyperparams section")
+        hp = {**prev["hyperparams"], **overrides}
+        out = Path(args.out or trained.find_run_file(args.resume).parent)
+        seed = prev.get("seed", args.seed)
+        same_run = out.resolve() == trained.find_run_file(args.resume).parent.resolve()
+        diffs = resume_differences(args, prev, overrides, out)
+        if diffs and not args.overwrite:
+            raise UsageError(
+                "--resume would continue another run than the checkpoint's: " + "; ".join(diffs) + "; "
+                "give --overwrite to go on anyway"
+            )
+        for d in diffs:
+            print(f"--overwrite: resuming although {d}", file=sys.stderr)
+        clear = check_out(out, continuing=same_run, overwrite=args.overwrite)
+    else:
+        algo = args.algo
+        hp = load_hyperparams(args.hyperparams_file or HYPERPARAMS[algo], algo, trained.ENV_ID)
+        hp = {**hp, **overrides}
+        out = Path(args.out or Path("runs") / f"{algo}-seed{args.seed}")
+        seed = args.seed
+        clear = check_out(out, continuing=False, overwrite=args.overwrite)
+    algo_cls = getattr(sb3, algo.upper())
+    hp = resolve(hp, algo_cls)
+    kept = (prev.get("freqs") or {}) if args.resume is not None else {}
+    eval_freq = args.eval_freq or count(kept.get("eval_freq", EVAL_FREQ), "the run's eval_freq", 10**10)
+    checkpoint_freq = args.checkpoint_freq or count(
+        kept.get("checkpoint_freq", CHECKPOINT_FREQ), "the run's checkpoint_freq", 10**10
+    )
+    n_envs = args.n_envs or count(hp.get("n_envs", 8), "n_envs", 4096)
+    total = args.timesteps or count(hp.get("n_timesteps", 100_000), "n_timesteps", 10**10)
+    env_kwargs = dict(hp.get("env_kwargs", {}))
+    deploy = dict(hp.get("deploy_env_kwargs", {}))
+    normalize = hp.get("normalize", True)
+    algo_kw = {k: v for k, v in hp.items() if k not in OWN_KEYS}
+    algo_kw["policy_kwargs"] = policy_kwargs(algo_kw.get("policy_kwargs"))
+    for key in ("learning_rate", "clip_range"):
+        if key in algo_kw:
+            algo_kw[key] = schedule(algo_kw[key], key)
+    gamma = float(algo_kw.get("gamma", 0.99))
+    learning_starts = inspect.signature(algo_cls.__init__).parameters.get("learning_starts")  # SAC's, not PPO's
+    starts = algo_kw.get("learning_starts", learning_starts.default if learning_starts is not None else None)
+    if isinstance(starts, int | float) and total <= starts:
+        print(
+            f"train.py: warning: {algo.upper()} starts learning after learning_starts={int(starts)} steps and this "
+            f"run ends at {total}: nothing will be learned (give --timesteps above it, or --hyperparams "
+            "learning_starts:N)",
+            file=sys.stderr,
+        )
+
+    venv, eval_env = make_envs(n_envs, env_kwargs, normalize, seed, gamma, args.eval_episode_s, deploy)
+    judge = HeldOutComfort({**env_kwargs, **deploy}, args.eval_episode_s)
+    reference = judge.passive_return  # the line the agent's held-out return must pass
+
+    if args.resume is not None:
+        model = trained.load_model(args.resume, prev)
+        trained.check_spaces(model, venv.observation_space, venv.action_space, str(args.resume))
+        if normalize is not False:
+            venv = continued_stats(args.resume, venv, args.allow_pickle)
+        model = trained.load_model(args.resume, prev, env=venv, tensorboard_log=str(out / "tb"))
+        if hasattr(model, "replay_buffer"):
+            trained.load_replay_buffer(model, trained.replay_buffer_path(args.resume), allow_pickle=args.allow_pickle)
+        if total <= model.num_timesteps:
+            raise UsageError(f"{args.resume} already has {model.num_timesteps} steps; give --timesteps above that")
+    else:
+        try:
+            model = algo_cls(
+                hp.get("policy", "MlpPolicy"),
+                venv,
+                seed=seed,
+                device="cpu",
+                verbose=args.verbose,
+                tensorboard_log=str(out / "tb"),
+                **algo_kw,
+            )
+        except (TypeError, ValueError, AssertionError) as e:
+            raise UsageError(f"{algo.upper()} rejected the hyperparameters: {e}") from None
+        if args.init_from is not None:
+            venv = init_from(model, venv, args.init_from, algo, normalize, args.allow_pickle)
+
+    if clear:  # --overwrite: every check has passed, so the old run goes only now
+        shutil.rmtree(out)
+        print(f"--overwrite: deleted the run that was in {out}", file=sys.stderr)
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in out.rglob(f".*{io.TMP_SUFFIX}*"):  # writes a kill cut short: never a result
+        stale.unlink()
+    run = {
+        "env_id": trained.ENV_ID,
+        "algo": algo,
+        "seed": seed,
+        "n_envs": n_envs,
+        "total_timesteps": total,
+        "env_kwargs": env_kwargs,
+        "deploy_env_kwargs": deploy,
+        "normalize": normalize,
+        "hyperparams": {**hp, "n_envs": n_envs, "n_timesteps": total},
+        "init_from": str(args.init_from) if args.init_from is not None else None,
+        "validation": {"seed": VALIDATION_SEED, "episode_s": args.eval_episode_s, "passive_return": reference},
+        "freqs": {"eval_freq": eval_freq, "checkpoint_freq": checkpoint_freq},
+        "versions": {"stable_baselines3": str(sb3.__version__), "torch": str(torch.__version__)},
+    }
+    write_run(out, run)
+    evaluations = out / "evaluations.npz"
+    partial = out / f".evaluations{io.TMP_SUFFIX}"  # np.savez adds .npz
+
+    class SaveBest(BaseCallback):
+        def _on_step(self) -> bool:
+            trained.save_model(self.model, out / "best_model.zip", env_kwargs=env_kwargs)
+            return True
+
+    class AfterEval(BaseCallback):
+        """The EvalCallback's evaluations.npz, written to a temporary name, renamed; then the comfort judge."""
+
+        def __init__(self):
+            super().__init__()
+            self.comfort = comfort_callback(judge, out)
+
+        def _init_callback(self) -> None:
+            self.comfort.init_callback(self.model)
+
+        def _on_step(self) -> bool:
+            done = Path(f"{partial}.npz")
+            if done.is_file():
+                os.replace(done, evaluations)
+            ok = self.comfort.on_step()
+            if on_evaluation is not None:
+                on_evaluation(self.model, self.comfort.last)
+            return ok
+
+    per = max(1, n_envs)
+    evaluator = EvalCallback(
+        eval_env,
+        n_eval_episodes=eval_env.num_envs,
+        eval_freq=max(1, eval_freq // per),
+        best_model_save_path=None,  # SaveBest writes it, atomically, with its statistics inside
+        log_path=str(out),
+        deterministic=True,
+        callback_on_new_best=SaveBest(),
+        callback_after_eval=AfterEval(),
+        verbose=args.verbose,
+    )
+    evaluator.log_path = str(partial)
+    if args.resume is not None:
+        continue_evaluations(evaluator, evaluations)
+    interrupt = Interrupt()
+    callbacks = [
+        checkpoint_callback(
+            max(1, checkpoint_freq // per), out / "checkpoints", env_kwargs, hasattr(model, "replay_buffer")
+        ),
+        evaluator,
+        *extra_callbacks,
+        stop_callback(interrupt),
+    ]
+    if not args.no_progress:
+        callbacks.append(progress_callback(total))
+    start_steps = int(model.num_timesteps)
+    t0 = time.perf_counter()
+    T0[0] = t0 - (previous_wall_s(out) if args.resume is not None else 0.0)  # heldout.csv's wall time goes on
+    interrupted = False
+    previous = {}
+    if threading.current_thread() is threading.main_thread():  # a Ray Tune trial runs in a thread of its own
+        previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        try:
+            model.learn(
+                total_timesteps=total - model.num_timesteps if args.resume is not None else total,
+                callback=CallbackList(callbacks),
+                progress_bar=False,
+                reset_num_timesteps=args.resume is None,
+                tb_log_name=algo,
+            )
+        except KeyboardInterrupt:
+            interrupted = True
+        interrupted = interrupted or interrupt.count > 0
+        if not interrupted and evaluator.evaluations_timesteps[-1:] != [model.num_timesteps]:
+            final_evaluation(evaluator)  # a run shorter than --eval-freq, or one that ends between evaluations
+        wall = time.perf_counter() - t0
+        if interrupted:
+            saved = out / "checkpoints" / f"interrupted_{model.num_timesteps}_steps.zip"
+            trained.save_model(model, saved, env_kwargs=env_kwargs, replay_buffer=hasattr(model, "replay_buffer"))
+            print(f"\ninterrupted at {model.num_timesteps} steps: saved {saved} (its statistics inside)")
+            print(f"resume with: python train.py --resume {saved} --timesteps {total}")
+        else:
+            saved = out / "final_model.zip"
+            trained.save_model(model, saved, env_kwargs=env_kwargs)
+        curve = learning_curve(out, reference)
+        segment = int(model.num_timesteps) - start_steps
+        summary = {
+            "steps": int(model.num_timesteps),
+            "steps_this_segment": segment,
+            "wall_s": round(wall, 1),
+            "steps_per_s": round(segment / wall, 1) if wall > 0 else None,  # this segment's (a resumed run's own)
+            "interrupted": interrupted,
+            "saved": str(saved),
+            "passive_return": reference,
+        }
+        if evaluations.is_file():
+            d = np.load(evaluations)
+            best = int(np.argmax(d["results"].mean(axis=1)))
+            summary["best_return"] = float(d["results"].mean(axis=1)[best])
+            summary["best_at_steps"] = int(d["timesteps"][best])
+        run["result"] = summary
+        write_run(out, run)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    print(yaml.safe_dump({"result": summary}, sort_keys=False), end="")
+    if curve:
+        print(f"wrote {curve}")
+    return summary
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    try:
+        summary = train(args)
+    except ValueError as e:  # UsageError and agents.trained's checks on files
+        print(f"train.py: error: {' '.join(str(e).split())}", file=sys.stderr)  # one line, whatever raised it
+        return 2
+    except KeyboardInterrupt:
+        print("train.py: interrupted before training began: nothing saved", file=sys.stderr)
+        return 130
+    except OSError as e:  # a disk that filled, a folder that went away
+        print(f"train.py: error: {e.strerror or e}: {e.filename or ''}", file=sys.stderr)
+        return 1
+    return 130 if summary["interrupted"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
