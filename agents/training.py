@@ -33,6 +33,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -577,106 +578,110 @@ def init_from(model, venv, path: Path, algo: str, normalize, allow_pickle: bool 
     return venv
 
 
-def train(args, extra_callbacks=(), on_evaluation=None) -> dict:
-    """The run ``args`` asks for (see :func:`parse_args`); its result summary. ``extra_callbacks`` go into SB3's
-    callback list; ``on_evaluation(model, change_pct)`` is called after every held-out evaluation, with the
-    held-out Wk change per cell against passive-optimum [%], once that evaluation's files are written
-    (``sweep.py`` reports it to Ray Tune and checkpoints the run there)."""
-    import stable_baselines3 as sb3
-    import torch
-    import yaml
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
-
-    torch.set_num_threads(args.threads)
+def plan_run(args) -> SimpleNamespace:
+    """What run ``args`` asks for, a new one or a resumed one: its algorithm, hyperparameters (with --hyperparams
+    on top), folder, seed, the resumed run's record (``prev``) and whether --overwrite clears the folder first."""
     overrides = parse_overrides(args.hyperparams)
-    if args.resume is not None:
-        algo = trained.model_algo(args.resume)
-        if args.algo is not None and args.algo != algo:
-            raise UsageError(f"--algo {args.algo} but {args.resume} is a {algo.upper()} model")
-        prev = trained.read_run(args.resume)
-        if prev["algo"] != algo:
-            raise UsageError(f"{args.resume} is a {algo.upper()} model but its run.yml says {prev['algo']!r}")
-        if not isinstance(prev.get("hyperparams"), dict):
-            raise UsageError(f"{trained.find_run_file(args.resume)} has no hyperparams section")
-        hp = {**prev["hyperparams"], **overrides}
-        out = Path(args.out or trained.find_run_file(args.resume).parent)
-        seed = prev.get("seed", args.seed)
-        same_run = out.resolve() == trained.find_run_file(args.resume).parent.resolve()
-        diffs = resume_differences(args, prev, overrides, out)
-        if diffs and not args.overwrite:
-            raise UsageError(
-                "--resume would continue another run than the checkpoint's: " + "; ".join(diffs) + "; "
-                "give --overwrite to go on anyway"
-            )
-        for d in diffs:
-            print(f"--overwrite: resuming although {d}", file=sys.stderr)
-        clear = check_out(out, continuing=same_run, overwrite=args.overwrite)
-    else:
+    if args.resume is None:
         algo = args.algo
         hp = load_hyperparams(args.hyperparams_file or HYPERPARAMS[algo], algo, trained.ENV_ID)
-        hp = {**hp, **overrides}
         out = Path(args.out or Path("runs") / f"{algo}-seed{args.seed}")
-        seed = args.seed
         clear = check_out(out, continuing=False, overwrite=args.overwrite)
-    algo_cls = getattr(sb3, algo.upper())
-    hp = resolve(hp, algo_cls)
-    kept = (prev.get("freqs") or {}) if args.resume is not None else {}
+        return SimpleNamespace(algo=algo, hp={**hp, **overrides}, out=out, seed=args.seed, prev={}, clear=clear)
+    algo = trained.model_algo(args.resume)
+    if args.algo is not None and args.algo != algo:
+        raise UsageError(f"--algo {args.algo} but {args.resume} is a {algo.upper()} model")
+    prev = trained.read_run(args.resume)
+    if prev["algo"] != algo:
+        raise UsageError(f"{args.resume} is a {algo.upper()} model but its run.yml says {prev['algo']!r}")
+    if not isinstance(prev.get("hyperparams"), dict):
+        raise UsageError(f"{trained.find_run_file(args.resume)} has no hyperparams section")
+    out = Path(args.out or trained.find_run_file(args.resume).parent)
+    same_run = out.resolve() == trained.find_run_file(args.resume).parent.resolve()
+    diffs = resume_differences(args, prev, overrides, out)
+    if diffs and not args.overwrite:
+        raise UsageError(
+            "--resume would continue another run than the checkpoint's: " + "; ".join(diffs) + "; "
+            "give --overwrite to go on anyway"
+        )
+    for d in diffs:
+        print(f"--overwrite: resuming although {d}", file=sys.stderr)
+    clear = check_out(out, continuing=same_run, overwrite=args.overwrite)
+    hp = {**prev["hyperparams"], **overrides}
+    return SimpleNamespace(algo=algo, hp=hp, out=out, seed=prev.get("seed", args.seed), prev=prev, clear=clear)
+
+
+def run_settings(args, plan: SimpleNamespace, algo_cls) -> SimpleNamespace:
+    """The run's numbers from its hyperparameters and flags: frequencies, envs, steps, env arguments and the
+    algorithm's own arguments (schedules and policy_kwargs built); warns when SAC would never start learning."""
+    hp = resolve(plan.hp, algo_cls)
+    kept = (plan.prev.get("freqs") or {}) if args.resume is not None else {}
     eval_freq = args.eval_freq or count(kept.get("eval_freq", EVAL_FREQ), "the run's eval_freq", 10**10)
     checkpoint_freq = args.checkpoint_freq or count(
         kept.get("checkpoint_freq", CHECKPOINT_FREQ), "the run's checkpoint_freq", 10**10
     )
     n_envs = args.n_envs or count(hp.get("n_envs", 8), "n_envs", 4096)
     total = args.timesteps or count(hp.get("n_timesteps", 100_000), "n_timesteps", 10**10)
-    env_kwargs = dict(hp.get("env_kwargs", {}))
-    deploy = dict(hp.get("deploy_env_kwargs", {}))
-    normalize = hp.get("normalize", True)
     algo_kw = {k: v for k, v in hp.items() if k not in OWN_KEYS}
     algo_kw["policy_kwargs"] = policy_kwargs(algo_kw.get("policy_kwargs"))
     for key in ("learning_rate", "clip_range"):
         if key in algo_kw:
             algo_kw[key] = schedule(algo_kw[key], key)
-    gamma = float(algo_kw.get("gamma", 0.99))
     learning_starts = inspect.signature(algo_cls.__init__).parameters.get("learning_starts")  # SAC's, not PPO's
     starts = algo_kw.get("learning_starts", learning_starts.default if learning_starts is not None else None)
     if isinstance(starts, int | float) and total <= starts:
         print(
-            f"train.py: warning: {algo.upper()} starts learning after learning_starts={int(starts)} steps and this "
-            f"run ends at {total}: nothing will be learned (give --timesteps above it, or --hyperparams "
+            f"train.py: warning: {plan.algo.upper()} starts learning after learning_starts={int(starts)} steps and "
+            f"this run ends at {total}: nothing will be learned (give --timesteps above it, or --hyperparams "
             "learning_starts:N)",
             file=sys.stderr,
         )
+    return SimpleNamespace(
+        hp=hp, eval_freq=eval_freq, checkpoint_freq=checkpoint_freq, n_envs=n_envs, total=total,
+        env_kwargs=dict(hp.get("env_kwargs", {})), deploy=dict(hp.get("deploy_env_kwargs", {})),
+        normalize=hp.get("normalize", True), algo_kw=algo_kw, gamma=float(algo_kw.get("gamma", 0.99)),
+    )  # fmt: skip
 
-    venv, eval_env = make_envs(n_envs, env_kwargs, normalize, seed, gamma, args.eval_episode_s, deploy)
-    judge = HeldOutComfort({**env_kwargs, **deploy}, args.eval_episode_s)
-    reference = judge.passive_return  # the line the agent's held-out return must pass
 
+def build_model(args, plan: SimpleNamespace, s: SimpleNamespace, algo_cls, venv):
+    """The model to train: the resumed checkpoint's (its statistics and replay buffer with it), or a new one
+    (from --init-from's weights if given). Returns (model, venv): the venv carries the statistics it goes on from."""
     if args.resume is not None:
-        model = trained.load_model(args.resume, prev)
+        model = trained.load_model(args.resume, plan.prev)
         trained.check_spaces(model, venv.observation_space, venv.action_space, str(args.resume))
-        if normalize is not False:
+        if s.normalize is not False:
             venv = continued_stats(args.resume, venv, args.allow_pickle)
-        model = trained.load_model(args.resume, prev, env=venv, tensorboard_log=str(out / "tb"))
+        model = trained.load_model(args.resume, plan.prev, env=venv, tensorboard_log=str(plan.out / "tb"))
         if hasattr(model, "replay_buffer"):
             trained.load_replay_buffer(model, trained.replay_buffer_path(args.resume), allow_pickle=args.allow_pickle)
-        if total <= model.num_timesteps:
+        if s.total <= model.num_timesteps:
             raise UsageError(f"{args.resume} already has {model.num_timesteps} steps; give --timesteps above that")
-    else:
-        try:
-            model = algo_cls(
-                hp.get("policy", "MlpPolicy"),
-                venv,
-                seed=seed,
-                device="cpu",
-                verbose=args.verbose,
-                tensorboard_log=str(out / "tb"),
-                **algo_kw,
-            )
-        except (TypeError, ValueError, AssertionError) as e:
-            raise UsageError(f"{algo.upper()} rejected the hyperparameters: {e}") from None
-        if args.init_from is not None:
-            venv = init_from(model, venv, args.init_from, algo, normalize, args.allow_pickle)
+        return model, venv
+    try:
+        model = algo_cls(
+            s.hp.get("policy", "MlpPolicy"),
+            venv,
+            seed=plan.seed,
+            device="cpu",
+            verbose=args.verbose,
+            tensorboard_log=str(plan.out / "tb"),
+            **s.algo_kw,
+        )
+    except (TypeError, ValueError, AssertionError) as e:
+        raise UsageError(f"{plan.algo.upper()} rejected the hyperparameters: {e}") from None
+    if args.init_from is not None:
+        venv = init_from(model, venv, args.init_from, plan.algo, s.normalize, args.allow_pickle)
+    return model, venv
 
-    if clear:  # --overwrite: every check has passed, so the old run goes only now
+
+def start_folder(args, plan: SimpleNamespace, s: SimpleNamespace, reference: float) -> dict:
+    """The run folder, once every check has passed (--overwrite's old run deleted only now, a killed write's
+    temporary files removed), and its run.yml; returns the run record."""
+    import stable_baselines3 as sb3
+    import torch
+
+    out = plan.out
+    if plan.clear:
         shutil.rmtree(out)
         print(f"--overwrite: deleted the run that was in {out}", file=sys.stderr)
     out.mkdir(parents=True, exist_ok=True)
@@ -684,26 +689,34 @@ def train(args, extra_callbacks=(), on_evaluation=None) -> dict:
         stale.unlink()
     run = {
         "env_id": trained.ENV_ID,
-        "algo": algo,
-        "seed": seed,
-        "n_envs": n_envs,
-        "total_timesteps": total,
-        "env_kwargs": env_kwargs,
-        "deploy_env_kwargs": deploy,
-        "normalize": normalize,
-        "hyperparams": {**hp, "n_envs": n_envs, "n_timesteps": total},
+        "algo": plan.algo,
+        "seed": plan.seed,
+        "n_envs": s.n_envs,
+        "total_timesteps": s.total,
+        "env_kwargs": s.env_kwargs,
+        "deploy_env_kwargs": s.deploy,
+        "normalize": s.normalize,
+        "hyperparams": {**s.hp, "n_envs": s.n_envs, "n_timesteps": s.total},
         "init_from": str(args.init_from) if args.init_from is not None else None,
         "validation": {"seed": VALIDATION_SEED, "episode_s": args.eval_episode_s, "passive_return": reference},
-        "freqs": {"eval_freq": eval_freq, "checkpoint_freq": checkpoint_freq},
+        "freqs": {"eval_freq": s.eval_freq, "checkpoint_freq": s.checkpoint_freq},
         "versions": {"stable_baselines3": str(sb3.__version__), "torch": str(torch.__version__)},
     }
     write_run(out, run)
+    return run
+
+
+def held_out_evaluator(args, out: Path, s: SimpleNamespace, eval_env, judge, on_evaluation):
+    """SB3's EvalCallback on the held-out roads, keeping best_model.zip (with its statistics) and evaluations.npz
+    (each written to a temporary name and renamed), then the comfort judge and ``on_evaluation``."""
+    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+
     evaluations = out / "evaluations.npz"
     partial = out / f".evaluations{io.TMP_SUFFIX}"  # np.savez adds .npz
 
     class SaveBest(BaseCallback):
         def _on_step(self) -> bool:
-            trained.save_model(self.model, out / "best_model.zip", env_kwargs=env_kwargs)
+            trained.save_model(self.model, out / "best_model.zip", env_kwargs=s.env_kwargs)
             return True
 
     class AfterEval(BaseCallback):
@@ -725,11 +738,10 @@ def train(args, extra_callbacks=(), on_evaluation=None) -> dict:
                 on_evaluation(self.model, self.comfort.last)
             return ok
 
-    per = max(1, n_envs)
     evaluator = EvalCallback(
         eval_env,
         n_eval_episodes=eval_env.num_envs,
-        eval_freq=max(1, eval_freq // per),
+        eval_freq=max(1, s.eval_freq // max(1, s.n_envs)),
         best_model_save_path=None,  # SaveBest writes it, atomically, with its statistics inside
         log_path=str(out),
         deterministic=True,
@@ -740,65 +752,100 @@ def train(args, extra_callbacks=(), on_evaluation=None) -> dict:
     evaluator.log_path = str(partial)
     if args.resume is not None:
         continue_evaluations(evaluator, evaluations)
-    interrupt = Interrupt()
-    callbacks = [
-        checkpoint_callback(
-            max(1, checkpoint_freq // per), out / "checkpoints", env_kwargs, hasattr(model, "replay_buffer")
-        ),
-        evaluator,
-        *extra_callbacks,
-        stop_callback(interrupt),
-    ]
-    if not args.no_progress:
-        callbacks.append(progress_callback(total))
-    start_steps = int(model.num_timesteps)
+    return evaluator
+
+
+def learn(args, plan: SimpleNamespace, s: SimpleNamespace, model, callbacks: list, evaluator, interrupt):
+    """model.learn with Ctrl-C and SIGTERM caught (a checkpoint saved), the final evaluation if the last one was
+    not at the end; returns (saved model path, interrupted, wall [s])."""
+    from stable_baselines3.common.callbacks import CallbackList
+
     t0 = time.perf_counter()
-    T0[0] = t0 - (previous_wall_s(out) if args.resume is not None else 0.0)  # heldout.csv's wall time goes on
+    T0[0] = t0 - (previous_wall_s(plan.out) if args.resume is not None else 0.0)  # heldout.csv's wall time goes on
     interrupted = False
+    try:
+        model.learn(
+            total_timesteps=s.total - model.num_timesteps if args.resume is not None else s.total,
+            callback=CallbackList(callbacks),
+            progress_bar=False,
+            reset_num_timesteps=args.resume is None,
+            tb_log_name=plan.algo,
+        )
+    except KeyboardInterrupt:
+        interrupted = True
+    interrupted = interrupted or interrupt.count > 0
+    if not interrupted and evaluator.evaluations_timesteps[-1:] != [model.num_timesteps]:
+        final_evaluation(evaluator)  # a run shorter than --eval-freq, or one that ends between evaluations
+    wall = time.perf_counter() - t0
+    if interrupted:
+        saved = plan.out / "checkpoints" / f"interrupted_{model.num_timesteps}_steps.zip"
+        trained.save_model(model, saved, env_kwargs=s.env_kwargs, replay_buffer=hasattr(model, "replay_buffer"))
+        print(f"\ninterrupted at {model.num_timesteps} steps: saved {saved} (its statistics inside)")
+        print(f"resume with: python train.py --resume {saved} --timesteps {s.total}")
+    else:
+        saved = plan.out / "final_model.zip"
+        trained.save_model(model, saved, env_kwargs=s.env_kwargs)
+    return saved, interrupted, wall
+
+
+def run_summary(out: Path, model, start_steps: int, saved: Path, interrupted: bool, wall: float, reference) -> dict:
+    """The result of a run (or of this segment of a resumed one) for run.yml and the caller."""
+    segment = int(model.num_timesteps) - start_steps
+    summary = {
+        "steps": int(model.num_timesteps),
+        "steps_this_segment": segment,
+        "wall_s": round(wall, 1),
+        "steps_per_s": round(segment / wall, 1) if wall > 0 else None,  # this segment's (a resumed run's own)
+        "interrupted": interrupted,
+        "saved": str(saved),
+        "passive_return": reference,
+    }
+    evaluations = out / "evaluations.npz"
+    if evaluations.is_file():
+        d = np.load(evaluations)
+        best = int(np.argmax(d["results"].mean(axis=1)))
+        summary["best_return"] = float(d["results"].mean(axis=1)[best])
+        summary["best_at_steps"] = int(d["timesteps"][best])
+    return summary
+
+
+def train(args, extra_callbacks=(), on_evaluation=None) -> dict:
+    """The run ``args`` asks for (see :func:`parse_args`); its result summary. ``extra_callbacks`` go into SB3's
+    callback list; ``on_evaluation(model, change_pct)`` is called after every held-out evaluation, with the
+    held-out Wk change per cell against passive-optimum [%], once that evaluation's files are written
+    (``sweep.py`` reports it to Ray Tune and checkpoints the run there)."""
+    import stable_baselines3 as sb3
+    import torch
+    import yaml
+
+    torch.set_num_threads(args.threads)
+    plan = plan_run(args)
+    algo_cls = getattr(sb3, plan.algo.upper())
+    s = run_settings(args, plan, algo_cls)
+    venv, eval_env = make_envs(s.n_envs, s.env_kwargs, s.normalize, plan.seed, s.gamma, args.eval_episode_s, s.deploy)
+    judge = HeldOutComfort({**s.env_kwargs, **s.deploy}, args.eval_episode_s)
+    reference = judge.passive_return  # the line the agent's held-out return must pass
+    model, venv = build_model(args, plan, s, algo_cls, venv)
+    run = start_folder(args, plan, s, reference)
+    evaluator = held_out_evaluator(args, plan.out, s, eval_env, judge, on_evaluation)
+    interrupt = Interrupt()
+    per = max(1, s.n_envs)
+    checkpoints = checkpoint_callback(
+        max(1, s.checkpoint_freq // per), plan.out / "checkpoints", s.env_kwargs, hasattr(model, "replay_buffer")
+    )
+    callbacks = [checkpoints, evaluator, *extra_callbacks, stop_callback(interrupt)]
+    if not args.no_progress:
+        callbacks.append(progress_callback(s.total))
+    start_steps = int(model.num_timesteps)
     previous = {}
     if threading.current_thread() is threading.main_thread():  # a Ray Tune trial runs in a thread of its own
         previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        try:
-            model.learn(
-                total_timesteps=total - model.num_timesteps if args.resume is not None else total,
-                callback=CallbackList(callbacks),
-                progress_bar=False,
-                reset_num_timesteps=args.resume is None,
-                tb_log_name=algo,
-            )
-        except KeyboardInterrupt:
-            interrupted = True
-        interrupted = interrupted or interrupt.count > 0
-        if not interrupted and evaluator.evaluations_timesteps[-1:] != [model.num_timesteps]:
-            final_evaluation(evaluator)  # a run shorter than --eval-freq, or one that ends between evaluations
-        wall = time.perf_counter() - t0
-        if interrupted:
-            saved = out / "checkpoints" / f"interrupted_{model.num_timesteps}_steps.zip"
-            trained.save_model(model, saved, env_kwargs=env_kwargs, replay_buffer=hasattr(model, "replay_buffer"))
-            print(f"\ninterrupted at {model.num_timesteps} steps: saved {saved} (its statistics inside)")
-            print(f"resume with: python train.py --resume {saved} --timesteps {total}")
-        else:
-            saved = out / "final_model.zip"
-            trained.save_model(model, saved, env_kwargs=env_kwargs)
-        curve = learning_curve(out, reference)
-        segment = int(model.num_timesteps) - start_steps
-        summary = {
-            "steps": int(model.num_timesteps),
-            "steps_this_segment": segment,
-            "wall_s": round(wall, 1),
-            "steps_per_s": round(segment / wall, 1) if wall > 0 else None,  # this segment's (a resumed run's own)
-            "interrupted": interrupted,
-            "saved": str(saved),
-            "passive_return": reference,
-        }
-        if evaluations.is_file():
-            d = np.load(evaluations)
-            best = int(np.argmax(d["results"].mean(axis=1)))
-            summary["best_return"] = float(d["results"].mean(axis=1)[best])
-            summary["best_at_steps"] = int(d["timesteps"][best])
+        saved, interrupted, wall = learn(args, plan, s, model, callbacks, evaluator, interrupt)
+        curve = learning_curve(plan.out, reference)
+        summary = run_summary(plan.out, model, start_steps, saved, interrupted, wall, reference)
         run["result"] = summary
-        write_run(out, run)
+        write_run(plan.out, run)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
