@@ -54,7 +54,23 @@ LOCAL_RAY = "local"
 
 
 def parse_args(argv):
+    """eval.py's arguments, checked: a usage error (exit status 2) names the flag and what it takes."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    add_study_arguments(ap)
+    add_run_arguments(ap)
+    args = ap.parse_args(argv)
+    check_arguments(ap, args)
+    if args.out is None:
+        args.out = default_out(args.policy, args.quick)
+    try:
+        check_writable(args.out, args.json)
+    except ValueError as e:
+        ap.error(str(e))
+    return args
+
+
+def add_study_arguments(ap: argparse.ArgumentParser) -> None:
+    """The policy, the roads and the outputs."""
     ap.add_argument(
         "--policy",
         required=True,
@@ -91,6 +107,10 @@ def parse_args(argv):
         action="store_true",
         help="a trained agent: run it without the deployment guard its run.yml switches on (guard=False)",
     )
+
+
+def add_run_arguments(ap: argparse.ArgumentParser) -> None:
+    """The preview MPC's settings, the bound, Ray, and how the grids run."""
     mpc = ap.add_argument_group("preview-mpc", "the model-predictive bound (--policy preview-mpc, agents/mpc.py)")
     mpc.add_argument(
         "--horizon-s", type=float, help=f"planning horizon [s], 0.04-5 (default {MPC_DEFAULTS['horizon_s']:g})"
@@ -141,7 +161,10 @@ def parse_args(argv):
         default="env",
         help="run the policy's seat through the env core (default) or the direct simulation (constant pressure)",
     )
-    args = ap.parse_args(argv)
+
+
+def check_arguments(ap: argparse.ArgumentParser, args) -> None:
+    """What the parser's types cannot say: which flags go with which policy, and the ranges."""
     if args.policy not in POLICIES and not is_model_path(args.policy):
         valid = ", ".join(sorted(POLICIES) + sorted(PRETRAINED))
         ap.error(
@@ -174,13 +197,6 @@ def parse_args(argv):
             cluster.parse_address(None if args.ray == LOCAL_RAY else args.ray)
         except cluster.ClusterError as e:
             ap.error(str(e).replace("--address", "--ray"))
-    if args.out is None:
-        args.out = default_out(args.policy, args.quick)
-    try:
-        check_writable(args.out, args.json)
-    except ValueError as e:
-        ap.error(str(e))
-    return args
 
 
 def default_out(policy: str, quick: bool) -> Path:
@@ -769,28 +785,21 @@ def main(argv=None) -> int:
         return 1
 
 
-def run(args) -> int:
-    t0 = time.perf_counter()
-    params = PlantParams()
-    cfg = study.StudyConfig(seeds=args.seeds, duration_s=args.duration, base_seed=args.seed_base)
-    masses = study.MASSES_KG
-    if args.quick:
-        cfg, masses = replace(cfg, seeds=1, duration_s=12.0, discard_s=2.0), (75.0,)
-    trained = is_model_path(args.policy)
-    is_mpc = args.policy == "preview-mpc"
-    try:
-        if trained:
-            policy = trained_policy(args.policy, allow_pickle=args.allow_pickle)
-        elif is_mpc:
-            policy = PreviewMPC(params.isolator, preview_s=args.preview_s, **mpc_settings(args))
-        else:
-            policy = get_policy(args.policy, params.isolator)
-    except ValueError as e:
-        print(f"eval.py: error: {' '.join(str(e).split())}", file=sys.stderr)
-        return 2
+def make_policy(args, params: PlantParams):
+    """The policy --policy names: a trained agent, the preview MPC with its settings, or a baseline."""
+    if is_model_path(args.policy):
+        policy = trained_policy(args.policy, allow_pickle=args.allow_pickle)
+    elif args.policy == "preview-mpc":
+        policy = PreviewMPC(params.isolator, preview_s=args.preview_s, **mpc_settings(args))
+    else:
+        policy = get_policy(args.policy, params.isolator)
     if args.no_guard:
         policy.env_kwargs["guard"] = False
-    compare = COMPARE_WITH if trained or is_mpc else ()
+    return policy
+
+
+def run_config(args, policy, params: PlantParams, cfg: study.StudyConfig) -> dict:
+    """The JSON's ``config``: what ran (the roads, the plant's rate, the engine; an agent's guard, the MPC's)."""
     config = {
         "seeds": cfg.seeds,
         "seed_base": cfg.base_seed,
@@ -801,38 +810,18 @@ def run(args) -> int:
         "fs_hz": params.fs_hz,
         "engine": args.engine,
     }
-    if trained:
+    if is_model_path(args.policy):
         config["guard"] = bool(policy.env_kwargs.get("guard", False))
-    if is_mpc:
+    if args.policy == "preview-mpc":
         config["mpc"] = policy.settings
-    bound, bound_path = None, args.bound
-    if trained and args.bound is not None:
-        try:
-            bound = load_bound(bound_path, config)
-        except ValueError as e:
-            print(f"eval.py: error: --bound {bound_path}: {e}", file=sys.stderr)
-            return 2
-    elif trained:
-        bound_path, bound = shipped_bound(config)
-    held_out = trained and not args.no_held_out
-    members = []
-    if args.ensemble:
-        for k, m in enumerate(ensemble.members()):
-            p_k, c_k = ensemble.member(k)
-            members.append((m["seed_base"], p_k, replace(cfg, road_scale=c_k.road_scale, bump_form=c_k.bump_form)))
+    return config
 
-    ray = None
-    if args.ray is not None:
-        from nss_gym import cluster
 
-        try:
-            ray = cluster.init(None if args.ray == LOCAL_RAY else args.ray, "eval.py --ray")
-        except cluster.ClusterError as e:
-            print(f"eval.py: error: {str(e).replace('--address', '--ray')}", file=sys.stderr)
-            return 2
+def simulate_grids(args, policy, plants: list, masses, compare, held_out: bool, ray) -> tuple[list[dict], list | None]:
+    """Every grid's simulations (here, or as Ray tasks), assembled per plant; and the held-out conditions'."""
     from tqdm import tqdm
 
-    plants = [(params, cfg)] + [(p_k, c_k) for _, p_k, c_k in members]
+    params, cfg = plants[0]
 
     def all_calls(split: bool) -> tuple[list[dict], list[tuple]]:
         sets = [grid_calls(policy, p, c, masses, args.engine, compare, split=split) for p, c in plants]
@@ -856,13 +845,90 @@ def run(args) -> int:
         assemble_grid({name: next(results) for name in s}, c, masses, args.engine, compare)
         for s, (_, c) in zip(call_sets, plants, strict=True)
     ]
-    g, grids = grids[0], grids[1:]
-    held = assemble_held_out(list(results)) if held_out else None
+    return grids, (assemble_held_out(list(results)) if held_out else None)
+
+
+def write_outputs(args, result: dict, g: dict, params: PlantParams, cfg: study.StudyConfig) -> list[Path]:
+    """results.json (and --json), the CSVs and the figures, each to a temporary name renamed into place."""
+    args.out.mkdir(parents=True, exist_ok=True)
+    vs = result.get("vs_passive_optimum")
+    json_paths = [args.out / "results.json"] + ([args.json] if args.json else [])
+    for p in json_paths:
+        write_json(p, result)
+    write_csv(args.out / "table2.csv", result["road"])
+    write_csv(args.out / "table3.csv", result["bump"])
+    written = [*json_paths, args.out / "table2.csv", args.out / "table3.csv"]
+    if vs is not None:
+        write_csv(args.out / "table2_vs_passive.csv", vs["road"])
+        written.append(args.out / "table2_vs_passive.csv")
+    if not args.no_figures:
+        from nss_gym.figures import pressure_figure, study_figures
+
+        written += study_figures(g["r"], g["b"], params, cfg, args.out)
+        if is_model_path(args.policy):
+            passive = g["others"]["passive-optimum"]["r"]
+            written.append(pressure_figure(g["r_pol"], passive, cfg, args.policy, args.out / "agent_pressure.png"))
+    return written
+
+
+def run(args) -> int:
+    """The evaluation ``args`` (see :func:`parse_args`) asks for: simulate, print, write; the exit status."""
+    t0 = time.perf_counter()
+    params = PlantParams()
+    cfg = study.StudyConfig(seeds=args.seeds, duration_s=args.duration, base_seed=args.seed_base)
+    masses = study.MASSES_KG
+    if args.quick:
+        cfg, masses = replace(cfg, seeds=1, duration_s=12.0, discard_s=2.0), (75.0,)
+    trained = is_model_path(args.policy)
+    try:
+        policy = make_policy(args, params)
+    except ValueError as e:
+        print(f"eval.py: error: {' '.join(str(e).split())}", file=sys.stderr)
+        return 2
+    compare = COMPARE_WITH if trained or args.policy == "preview-mpc" else ()
+    config = run_config(args, policy, params, cfg)
+    bound, bound_path = None, args.bound
+    if trained and args.bound is not None:
+        try:
+            bound = load_bound(bound_path, config)
+        except ValueError as e:
+            print(f"eval.py: error: --bound {bound_path}: {e}", file=sys.stderr)
+            return 2
+    elif trained:
+        bound_path, bound = shipped_bound(config)
+    members = []
+    if args.ensemble:
+        for k, m in enumerate(ensemble.members()):
+            p_k, c_k = ensemble.member(k)
+            members.append((m["seed_base"], p_k, replace(cfg, road_scale=c_k.road_scale, bump_form=c_k.bump_form)))
+    ray = None
+    if args.ray is not None:
+        from nss_gym import cluster
+
+        try:
+            ray = cluster.init(None if args.ray == LOCAL_RAY else args.ray, "eval.py --ray")
+        except cluster.ClusterError as e:
+            print(f"eval.py: error: {str(e).replace('--address', '--ray')}", file=sys.stderr)
+            return 2
+    plants = [(params, cfg)] + [(p_k, c_k) for _, p_k, c_k in members]
+    held_out = trained and not args.no_held_out
+    grids, held = simulate_grids(args, policy, plants, masses, compare, held_out, ray)
+    g = grids[0]
+    result = report(args, g, grids[1:], members, held, cfg, config, bound, bound_path)
+    written = write_outputs(args, result, g, params, cfg)
+    print("\nwrote " + ", ".join(str(p) for p in written))
+    print(f"done in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def report(args, g: dict, member_grids: list, members: list, held, cfg, config: dict, bound, bound_path) -> dict:
+    """Print the tables (and the comparisons, the ensemble's, the held-out conditions', the bound's); return the
+    JSON's content."""
     road, bump, others, vs = g["road"], g["bump"], g["others"], g["vs"]
     print_tables(args.policy, road, bump, cfg.seeds, cfg.base_seed)
     if vs is not None:
         print_comparison(args.policy, vs, cfg.seeds)
-    summary = ensemble_summary(grids, [b for b, _, _ in members]) if members else None
+    summary = ensemble_summary(member_grids, [b for b, _, _ in members]) if members else None
     if summary is not None:
         print_ensemble(summary, args.policy)
     if held is not None:
@@ -876,16 +942,9 @@ def run(args) -> int:
                 print_bound(vs_bound, args.policy, bound_path)
             except ValueError as e:
                 print(f"(no bound column: {bound_path.name} {e})", file=sys.stderr)
-
-    args.out.mkdir(parents=True, exist_ok=True)
     t2, t3 = provenance(cfg.base_seed)
-    result = {
-        "policy": args.policy,
-        "road": road,
-        "bump": bump,
-        "provenance": {"table2": t2, "table3": t3},
-        "config": config,
-    }
+    result = {"policy": args.policy, "road": road, "bump": bump, "provenance": {"table2": t2, "table3": t3},
+              "config": config}  # fmt: skip
     if vs is not None:
         result["baselines"] = {k: {"road": v["road"], "bump": v["bump"]} for k, v in others.items()}
         result["vs_passive_optimum"] = vs
@@ -895,25 +954,7 @@ def run(args) -> int:
         result["ensemble"] = summary
     if held is not None:
         result["held_out"] = held
-    json_paths = [args.out / "results.json"] + ([args.json] if args.json else [])
-    for p in json_paths:
-        write_json(p, result)
-    write_csv(args.out / "table2.csv", road)
-    write_csv(args.out / "table3.csv", bump)
-    written = [*json_paths, args.out / "table2.csv", args.out / "table3.csv"]
-    if vs is not None:
-        write_csv(args.out / "table2_vs_passive.csv", vs["road"])
-        written.append(args.out / "table2_vs_passive.csv")
-    if not args.no_figures:
-        from nss_gym.figures import pressure_figure, study_figures
-
-        written += study_figures(g["r"], g["b"], params, cfg, args.out)
-        if trained:
-            passive = others["passive-optimum"]["r"]
-            written.append(pressure_figure(g["r_pol"], passive, cfg, args.policy, args.out / "agent_pressure.png"))
-    print("\nwrote " + ", ".join(str(p) for p in written))
-    print(f"done in {time.perf_counter() - t0:.1f} s")
-    return 0
+    return result
 
 
 if __name__ == "__main__":
