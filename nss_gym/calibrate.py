@@ -375,7 +375,8 @@ def _pp(e: dict) -> str:
     return f"mean {e['mean_pp']:.2f} pp, max {e['max_pp']:.2f} pp"
 
 
-def main(argv: list[str] | None = None) -> int:
+def parse_args(argv: list[str] | None):
+    """The calibration's arguments, checked (a usage error, exit status 2, names the flag and its range)."""
     ap = argparse.ArgumentParser(prog="python -m nss_gym.calibrate", description=__doc__.split("\n")[0])
     ap.add_argument("--seed-base", type=int, default=CALIBRATION_SEED_BASE, help="road seeds of the fit, >= 0")
     ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds per road cell in the fit [s]")
@@ -392,23 +393,12 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--seeds must be within [1, 20], got {args.seeds}")
     if not 1 <= args.max_nfev <= 500:
         ap.error(f"--max-nfev must be within [1, 500], got {args.max_nfev}")
+    return args
 
-    t0 = time.perf_counter()
-    cfg = study.StudyConfig(duration_s=args.duration, seeds=args.seeds, base_seed=args.seed_base)
-    params, cfg, obj, theta = calibrate(PlantParams(), cfg, max_nfev=args.max_nfev)
-    values = fitted_values(params, cfg)
-    print(f"\nFitted ({len(values) - 1} numbers + the bump reading, on seed base {args.seed_base}):")
-    for (name, bounds, unit, why), v in zip(NSS_FIT, theta, strict=True):
-        print(f"  {name:40s} = {v:.6g} {unit}  bounds {bounds}: {why}")
-    for k, v in values.items():
-        if k.startswith(("mount", "road_scale", "bump")):
-            print(f"  {k:40s} = {v}")
-    e = obj.evaluate(theta, keep_runs=True)
-    rows2, rows3 = residual_rows(e)
-    print_rows(rows2, rows3, f"In-sample residuals (seed base {args.seed_base}, {args.seeds} x {args.duration:g} s):")
-    ins = errors(e)
-    print(f"  in sample: Table 2 {_pp(ins['t2'])}; Table 3 {_pp(ins['t3'])}")
 
+def diagnostics(e: dict, obj, theta, params: PlantParams, cfg) -> tuple[dict, dict, dict]:
+    """Print and return the seat travel rates against the friction width, and the equal-damping ablation (the NSS
+    seat at the conventional seat's damping): (velocities, ablation errors, ablation evaluation)."""
     vel = velocity_report(e, params, cfg)
     vf = params.isolator.friction_velocity_m_s
     print(f"\nSeat travel rates against the friction width v_f = {1e3 * vf:g} mm/s (NSS seat / conventional seat):")
@@ -430,6 +420,28 @@ def main(argv: list[str] | None = None) -> int:
         f"\n  Table 3 changes {np.array2string(e_eq['ch3'], precision=1)}; off the paper: Table 2 {_pp(abl['t2'])}, "
         f"Table 3 {_pp(abl['t3'])}"
     )
+    return vel, abl, e_eq
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    t0 = time.perf_counter()
+    cfg = study.StudyConfig(duration_s=args.duration, seeds=args.seeds, base_seed=args.seed_base)
+    params, cfg, obj, theta = calibrate(PlantParams(), cfg, max_nfev=args.max_nfev)
+    values = fitted_values(params, cfg)
+    print(f"\nFitted ({len(values) - 1} numbers + the bump reading, on seed base {args.seed_base}):")
+    for (name, bounds, unit, why), v in zip(NSS_FIT, theta, strict=True):
+        print(f"  {name:40s} = {v:.6g} {unit}  bounds {bounds}: {why}")
+    for k, v in values.items():
+        if k.startswith(("mount", "road_scale", "bump")):
+            print(f"  {k:40s} = {v}")
+    e = obj.evaluate(theta, keep_runs=True)
+    rows2, rows3 = residual_rows(e)
+    print_rows(rows2, rows3, f"In-sample residuals (seed base {args.seed_base}, {args.seeds} x {args.duration:g} s):")
+    ins = errors(e)
+    print(f"  in sample: Table 2 {_pp(ins['t2'])}; Table 3 {_pp(ins['t3'])}")
+
+    vel, abl, e_eq = diagnostics(e, obj, theta, params, cfg)
 
     out = {
         "seed_base": args.seed_base,
