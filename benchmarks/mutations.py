@@ -86,7 +86,7 @@ MUTATIONS = (
     ),
     Mutation(
         "no valve lag (the PLA pressure jumps to its command)",
-        (("nss_gym/envs/core.py", "return 1.0 - math.exp(-dt_s / time_constant_s)", "return 1.0"),),
+        (("nss_gym/envs/config.py", "return 1.0 - math.exp(-dt_s / time_constant_s)", "return 1.0"),),
     ),
     Mutation(
         "a Wk corner moved (f4 12.5 -> 16 Hz)",
@@ -96,7 +96,7 @@ MUTATIONS = (
         "no passive-twin subtraction in the reward",
         (
             (
-                "nss_gym/envs/core.py",
+                "nss_gym/envs/reference.py",
                 "comfort_cost = (sq - twin[0] if self.twin is not None else sq) / n_sub",
                 "comfort_cost = sq / n_sub",
             ),
@@ -111,7 +111,7 @@ MUTATIONS = (
         "episodes truncated one step early",
         (
             (
-                "nss_gym/envs/core.py",
+                "nss_gym/envs/config.py",
                 "return round(self.episode_s * self.control_hz)",
                 "return round(self.episode_s * self.control_hz) - 1",
             ),
@@ -137,7 +137,7 @@ MUTATIONS = (
         "end-stop cost per step in contact, not per sample",
         (
             (
-                "nss_gym/envs/core.py",
+                "nss_gym/envs/reference.py",
                 "stop_cost = cfg.end_stop_penalty * contact / n_sub",
                 "stop_cost = cfg.end_stop_penalty * (contact > 0)",
             ),
