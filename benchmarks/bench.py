@@ -107,6 +107,51 @@ def ppo(total: int, n_envs: int) -> dict:
     return out
 
 
+def training_rate(algo: str, total: int) -> dict:
+    """train.py's rate against its own envs' (issue: training throughput). The yml's env arguments and n_envs;
+    the batched env alone (uniform random actions, its own resets as training meets them: 20 s episodes, so the
+    full run's PPO steps reach two per env and --quick's none) and train.py's model on the same envs (VecMonitor
+    and VecNormalize as train.py wraps them, one torch thread), timed over ``total`` env steps after a warm-up
+    (one rollout for PPO, learning_starts for SAC: the learner's steady rate). train.py's callbacks (held-out
+    evaluations, checkpoints) are left out: they run every 50k/100k steps."""
+    with tempfile.TemporaryDirectory() as tmp:  # the run's folder (only TensorBoard writes there), removed after
+        return _training_rate(algo, total, Path(tmp) / "run")
+
+
+def _training_rate(algo: str, total: int, out: Path) -> dict:
+    import stable_baselines3 as sb3
+    import torch
+
+    from agents import training
+    from nss_gym.envs import NSSSeatSB3VecEnv
+
+    torch.set_num_threads(1)
+    args = training.parse_args(["--algo", algo, "--out", str(out), "--no-progress"])
+    plan = training.plan_run(args)
+    algo_cls = getattr(sb3, algo.upper())
+    s = training.run_settings(args, plan, algo_cls)
+    env = NSSSeatSB3VecEnv(s.n_envs, **s.env_kwargs)
+    env.seed(0)
+    env.reset()
+    rng = np.random.default_rng(0)
+    n_calls = max(1, total // s.n_envs)
+    actions = rng.uniform(-1.0, 1.0, (n_calls, s.n_envs, 1)).astype(np.float32)
+    for a in actions[:20]:  # warm-up: the compiled kernel loaded, the first steps' allocations made
+        env.step(a)
+    t0 = time.perf_counter()
+    for a in actions:
+        env.step(a)
+    alone = n_calls * s.n_envs / (time.perf_counter() - t0)
+    venv, _ = training.make_envs(s.n_envs, s.env_kwargs, s.normalize, 0, s.gamma, 6.0, s.deploy)
+    model, venv = training.build_model(args, plan, s, algo_cls, venv)
+    warm = int(s.algo_kw.get("learning_starts", 0)) + s.n_envs if algo == "sac" else s.n_envs * s.algo_kw["n_steps"]
+    model.learn(total_timesteps=warm)
+    start, t0 = model.num_timesteps, time.perf_counter()
+    model.learn(total_timesteps=total, reset_num_timesteps=False)
+    learning = (model.num_timesteps - start) / (time.perf_counter() - t0)
+    return {"n_envs": s.n_envs, "env_alone": alone, "training": learning, "ratio": learning / alone}
+
+
 def eval_grid() -> float:
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
@@ -327,6 +372,19 @@ def main(argv=None) -> int:
         f"{81e-3 * k['seat_force_ns']:.2f} us, so on {os.cpu_count()} cores the plant alone caps a batch at "
         f"{k['vector_ceiling_env_steps_per_s']:,.0f} env-steps/s"
     )
+    res["training_rate"] = {
+        a: training_rate(a, n) for a, n in (("ppo", 16_384 if q else 65_536), ("sac", 2_048 if q else 8_192))
+    }
+    print(
+        "8. training (the yml's env arguments and n_envs, one torch thread), env-steps/s: the batched env alone "
+        f"(random actions; {'no reset in the --quick steps' if q else 'two resets per env'}) and "
+        "train.py's model learning on the same envs (callbacks left out)"
+    )
+    for a, r in res["training_rate"].items():
+        print(
+            f"     {a.upper()} (n_envs {r['n_envs']}): env alone {r['env_alone']:,.0f}, training {r['training']:,.0f}, "
+            f"ratio {r['ratio']:.3f}" + ("   target >= 0.5" if a == "ppo" else "   (reported)")
+        )
     if args.json:
         from nss_gym.io import write_json
 
