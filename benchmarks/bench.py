@@ -152,6 +152,24 @@ def _training_rate(algo: str, total: int, out: Path) -> dict:
     return {"n_envs": s.n_envs, "env_alone": alone, "training": learning, "ratio": learning / alone}
 
 
+def training_section(quick: bool) -> dict:
+    """Section 8: training_rate for PPO and SAC, printed."""
+    out = {
+        a: training_rate(a, n) for a, n in (("ppo", 16_384 if quick else 65_536), ("sac", 2_048 if quick else 8_192))
+    }
+    print(
+        "8. training (the yml's env arguments and n_envs, one torch thread), env-steps/s: the batched env alone "
+        f"(random actions; {'no reset in the --quick steps' if quick else 'two resets per env'}) and "
+        "train.py's model learning on the same envs (callbacks left out)"
+    )
+    for a, r in out.items():
+        print(
+            f"     {a.upper()} (n_envs {r['n_envs']}): env alone {r['env_alone']:,.0f}, training {r['training']:,.0f}, "
+            f"ratio {r['ratio']:.3f}" + ("   target >= 0.5" if a == "ppo" else "   (reported)")
+        )
+    return out
+
+
 def eval_grid() -> float:
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
@@ -372,19 +390,7 @@ def main(argv=None) -> int:
         f"{81e-3 * k['seat_force_ns']:.2f} us, so on {os.cpu_count()} cores the plant alone caps a batch at "
         f"{k['vector_ceiling_env_steps_per_s']:,.0f} env-steps/s"
     )
-    res["training_rate"] = {
-        a: training_rate(a, n) for a, n in (("ppo", 16_384 if q else 65_536), ("sac", 2_048 if q else 8_192))
-    }
-    print(
-        "8. training (the yml's env arguments and n_envs, one torch thread), env-steps/s: the batched env alone "
-        f"(random actions; {'no reset in the --quick steps' if q else 'two resets per env'}) and "
-        "train.py's model learning on the same envs (callbacks left out)"
-    )
-    for a, r in res["training_rate"].items():
-        print(
-            f"     {a.upper()} (n_envs {r['n_envs']}): env alone {r['env_alone']:,.0f}, training {r['training']:,.0f}, "
-            f"ratio {r['ratio']:.3f}" + ("   target >= 0.5" if a == "ppo" else "   (reported)")
-        )
+    res["training_rate"] = training_section(q)
     if args.json:
         from nss_gym.io import write_json
 

@@ -181,7 +181,7 @@ class EnvConfig:
         set_, iso = object.__setattr__, self.plant.isolator
         pa, pmax = iso.ambient_pressure_pa / BAR, iso.max_pla_pressure_pa / BAR
         set_(self, "max_pressure_bar", real("max_pressure_bar", self.max_pressure_bar, pa + 0.5, pmax, unit="bar abs"))
-        lim_mm = 1e3 * self.plant.isolator.end_stop.travel_limit_m
+        lim_mm = self._travel_limit_mm
         for name in ("end_stop_penalty", "travel_penalty", "peak_penalty"):
             set_(self, name, real(name, getattr(self, name), 0.0, MAX_PENALTY))
         soft = real("travel_soft_limit_mm", self.travel_soft_limit_mm, 0.0, lim_mm, unit="mm (the end stops)",
@@ -200,8 +200,7 @@ class EnvConfig:
             set_(self, name, flag(name, getattr(self, name)))
 
     def _check_action_and_backend(self) -> None:
-        set_ = object.__setattr__
-        lim_mm = 1e3 * self.plant.isolator.end_stop.travel_limit_m
+        set_, lim_mm = object.__setattr__, self._travel_limit_mm
         choice("action_mode", self.action_mode, ACTION_MODES)
         set_(self, "residual_range_bar", real("residual_range_bar", self.residual_range_bar, 0.05, 10.0, unit="bar"))
         if self.guard and self.action_mode != "residual":
@@ -223,6 +222,11 @@ class EnvConfig:
             raise ValueError(
                 f"the env integrates one RK4 step per plant sample: plant.substeps must be 1, got {self.plant.substeps}"
             )
+
+    @property
+    def _travel_limit_mm(self) -> float:
+        """The end stops' travel [mm]: the bound of the soft limit and the guard's travel."""
+        return 1e3 * self.plant.isolator.end_stop.travel_limit_m
 
     @property
     def samples_per_step(self) -> int:
