@@ -89,7 +89,7 @@ if __name__ == "__main__":  # python tests/test_pretrained.py --write: rewrite t
         sys.exit("usage: python tests/test_pretrained.py --write   (rewrites tests/golden/pretrained_short_grid.json)")
     doc = {"what": "regression alarm: the shipped agents on the short grid when the file was written "
            "(python tests/test_pretrained.py --write)", **{name: short_grid(name) for name in SHIPPED}}  # fmt: skip
-    tmp = GOLDEN.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(doc, indent=1) + "\n")
-    tmp.replace(GOLDEN)
+    from nss_gym.io import write_json
+
+    write_json(GOLDEN, doc)  # to a temporary name, renamed
     print(f"wrote {GOLDEN}")

@@ -163,7 +163,7 @@ if __name__ == "__main__":  # python tests/test_tables.py --write: rewrite the r
         **figures,
     }
     GOLDEN.parent.mkdir(exist_ok=True)
-    tmp = GOLDEN.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(doc, indent=1) + "\n")
-    tmp.replace(GOLDEN)
+    from nss_gym.io import write_json
+
+    write_json(GOLDEN, doc)  # to a temporary name, renamed
     print(f"wrote {GOLDEN}")
