@@ -112,3 +112,45 @@ def test_the_end_stop_cost_is_its_penalty_times_the_share_of_samples_in_contact(
     np.testing.assert_allclose(info["end_stop_cost"], penalty * contacts / n_sub, rtol=1e-12, atol=0)
     np.testing.assert_array_equal(info["end_stop"], contacts > 0)
     np.testing.assert_allclose(reward, -(info["comfort_cost"] + info["end_stop_cost"]), rtol=1e-12)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_history_steps_carries_the_earlier_readings_and_the_actions_as_applied(backend):
+    """``history_steps=K``: the observation is today's readings, then the K readings before them (newest first)
+    and the last K actions, clipped to [-1, 1] as applied; at reset the past is the first reading repeated (the
+    seat stood still) and actions of 0. The readings now are bit for bit those of the same plants without it,
+    and a plant left out of a step keeps its past."""
+    k, d = 3, len(SLOT)
+    plain, deep = make_core(backend, sensor_noise=True), make_core(backend, sensor_noise=True, history_steps=k)
+    assert deep.cfg.obs_dim == d * (k + 1) + k
+    lo, hi = deep.cfg.obs_bounds()
+    assert lo.shape == (deep.cfg.obs_dim,) and np.array_equal(lo[-k:], -np.ones(k))
+    assert np.array_equal(hi[:d], hi[d : 2 * d])
+    seen, applied = [plain.observe()], []
+    got = deep.observe()
+    np.testing.assert_array_equal(got[:, :d], seen[0])
+    np.testing.assert_array_equal(got[:, d : (k + 1) * d], np.tile(seen[0], k))
+    np.testing.assert_array_equal(got[:, (k + 1) * d :], 0.0)
+    rng = np.random.default_rng(5)
+    for step in range(6):
+        a = rng.uniform(-1.5, 1.5, (3, 1))  # out of range too: the past holds what was applied
+        active = np.array([True, step != 2, True])  # plant 1 sits out step 2
+        o_plain = plain.step(a, active)[0]
+        got = deep.step(a, active)[0]
+        np.testing.assert_array_equal(got[:, :d], o_plain)
+        seen.append(o_plain)
+        applied.append(np.where(active, np.clip(a[:, 0], -1, 1), np.nan))
+        np.testing.assert_array_equal(got, deep.observe())
+    for i in range(3):  # each plant's own past: the steps it took
+        took = [j for j in range(len(applied)) if not np.isnan(applied[j][i])]
+        readings = [seen[0][i]] * k + [seen[j + 1][i] for j in took]  # its readings, oldest first
+        np.testing.assert_array_equal(got[i, d : (k + 1) * d], np.concatenate(readings[-k - 1 : -1][::-1]))
+        actions = [applied[j][i] for j in took][::-1][:k]
+        np.testing.assert_allclose(got[i, (k + 1) * d :], actions, rtol=1e-7)
+    twin = make_core(backend, sensor_noise=True, history_steps=k)
+    twin.clone_from(deep, 1, [0])
+    np.testing.assert_array_equal(twin.observe()[0], got[1])
+    deep.copy_state([2], [0])
+    np.testing.assert_array_equal(deep.observe()[0], got[2])
+    with pytest.raises(ValueError, match=r"history_steps must be a whole number within \[0, 100\]"):
+        EnvConfig(history_steps=2.5)

@@ -62,6 +62,11 @@ ROAD_BUDGET_BYTES = 64 * 2**20
 #: moving a window regenerates nothing; larger ones regenerate the pieces a window needs (chosen: 64 plants
 #: keep 4 MB; 1024 would keep 64 MB).
 CACHE_BLOCKS_UP_TO = 64
+#: Most past control steps ``history_steps`` takes: 100, 2 s at 50 Hz (chosen: a full period of the Wk band's
+#: lower end, 0.5 Hz; the observation grows by 7-8 numbers a step).
+MAX_HISTORY_STEPS = 100
+#: Bounds of the past actions in the observation with ``history_steps`` (the action space's).
+ACTION_BOUND = 1.0
 #: Longest valve time constant the env takes [s] (a valve this slow no longer follows a 0.5 Hz seat motion).
 MAX_VALVE_TIME_CONSTANT_S = 2.0
 #: What ``plant`` names: the nominal calibrated plant, or a member of the plausible-plant ensemble per episode.
@@ -99,6 +104,8 @@ class EnvConfig:
     peak_penalty: float = 0.0
     sensor_noise: bool = False
     weighted_obs: bool = False
+    #: past control steps the observation carries: the sensors' last K readings and the last K actions
+    history_steps: int = 0
     action_mode: str = "absolute"
     residual_range_bar: float = 2.0
     guard: bool = False
@@ -198,6 +205,10 @@ class EnvConfig:
             raise ValueError("peak_penalty > 0 needs reward_baseline='passive' (it penalises peaks above the twin's)")
         for name in ("reward_per_road", "sensor_noise", "weighted_obs", "guard"):
             set_(self, name, flag(name, getattr(self, name)))
+        k = self.history_steps
+        if not (isinstance(k, int | np.integer) and not isinstance(k, bool) and 0 <= k <= MAX_HISTORY_STEPS):
+            raise ValueError(f"history_steps must be a whole number within [0, {MAX_HISTORY_STEPS}], got {k!r}")
+        set_(self, "history_steps", int(k))
 
     def _check_action_and_backend(self) -> None:
         set_, lim_mm = object.__setattr__, self._travel_limit_mm
@@ -237,14 +248,28 @@ class EnvConfig:
         return round(self.episode_s * self.control_hz)
 
     @property
-    def obs_dim(self) -> int:
+    def sensor_dim(self) -> int:
+        """The sensors' readings of one instant: the observation without ``history_steps``' past."""
         return len(OBS_FIELDS) + (1 if self.weighted_obs else 0)
 
-    def obs_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+    @property
+    def obs_dim(self) -> int:
+        """The observation: the readings now, the ``history_steps`` readings before them and as many actions."""
+        return self.sensor_dim * (self.history_steps + 1) + self.history_steps
+
+    def sensor_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of one instant's readings (leaving them is a failure of the plant)."""
         extra = 1 if self.weighted_obs else 0
         lo = np.array(OBS_LOW + (-AW_BOUND,) * extra, dtype=np.float32)
         hi = np.array(OBS_HIGH + (AW_BOUND,) * extra, dtype=np.float32)
         return lo, hi
+
+    def obs_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of the observation: the readings' for now and each past step, the action space's for actions."""
+        k = self.history_steps
+        lo, hi = self.sensor_bounds()
+        act = np.full(k, ACTION_BOUND, dtype=np.float32)
+        return np.concatenate([np.tile(lo, k + 1), -act]), np.concatenate([np.tile(hi, k + 1), act])
 
 
 def check_options(options: dict | None, cfg: EnvConfig) -> dict:

@@ -57,6 +57,7 @@ class StateCopies:
         self.x[rows] = src.x[i]
         self.filter.state[:, :, rows] = src.filter.state[:, :, i : i + 1]
         self._sensors[rows] = src._sensors[i]
+        self._past[rows] = src._past[i]
         if n_road > self.road_len:
             raise ValueError(f"clone_from needs a core holding its whole road (road_window=None): {n_road} samples")
         if _road:  # (a twin's road is its core's, copied there)
@@ -94,6 +95,7 @@ class StateCopies:
         self.x[dst] = self.x[src]
         self.filter.state[:, :, dst] = self.filter.state[:, :, src]
         self._sensors[dst] = self._sensors[src]
+        self._past[dst] = self._past[src]
         self.steps[dst] = self.steps[src]
         self._calm = 0
 

@@ -116,20 +116,22 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         self.rngs: list[np.random.Generator | None] = [None] * self.n
         self._rows = np.arange(self.n)
         self._all = np.ones(self.n, dtype=bool)
-        self._sensors = np.zeros((self.n, cfg.obs_dim), dtype=np.float32)  # the last observation of each plant
-        self._no_noise = np.zeros((self.n, cfg.obs_dim))
+        self._sensors = np.zeros((self.n, cfg.sensor_dim), dtype=np.float32)  # the sensors' last readings
+        self._no_noise = np.zeros((self.n, cfg.sensor_dim))
+        #: ``history_steps`` K: each plant's K readings before its last and its last K actions, newest first
+        self._past = np.zeros((self.n, cfg.obs_dim - cfg.sensor_dim), dtype=np.float32)
         self._no_twin = np.zeros((2, self.n))
         #: ``reward_baseline="passive"``: the same plants on the same roads at the fixed optimum pressure
         self.twin = self._passive_twin(road_window) if cfg.reward_baseline == "passive" else None
         self.use_kernel = cfg.backend == "numba" or (cfg.backend == "auto" and kernel.jit_enabled())
         self._packed = kernel.pack(self.plant)
-        self._obs_lo, self._obs_hi = cfg.obs_bounds()  # fixed for the env's life: not rebuilt every step
+        self._obs_lo, self._obs_hi = cfg.sensor_bounds()  # fixed for the env's life: not rebuilt every step
         self._trace = np.zeros((self.n, 250))  # ring buffer: the last 250 steps of a_w, for rendering
         self._trace_pos = 0
         #: When True, ``step`` keeps the step's per-sample seat acceleration and a_w in ``samples``.
         self.record = False
         self._out_shape = (self.n, len(kernel.OUT_FIELDS))
-        self._obs_shape = (self.n, cfg.obs_dim)
+        self._obs_shape = (self.n, cfg.sensor_dim)
         if self.use_kernel:
             self._kernel_call = self._kernel_arguments(threaded)
 
@@ -138,7 +140,9 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         array: this core moves them for both)."""
         from dataclasses import replace
 
-        cfg = replace(self.cfg, reward_baseline="none", peak_penalty=0.0, sensor_noise=False, guard=False)
+        cfg = replace(
+            self.cfg, reward_baseline="none", peak_penalty=0.0, sensor_noise=False, guard=False, history_steps=0
+        )
         return SeatCore(self.n, cfg, eager_optimum=True, road_window=road_window, _roads=self.roads)
 
     def _kernel_arguments(self, threaded: bool | None) -> tuple:
@@ -258,6 +262,10 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         zs, zs_dot, acc, floor = self._readings()
         obs = self._observation(zs, zs_dot, acc, floor, self._draw_noise(mask))
         self._sensors[mask] = obs[mask]
+        if self.cfg.history_steps:  # the seat stood still before its episode: its past readings are the first
+            k, d = self.cfg.history_steps, self.cfg.sensor_dim
+            self._past[mask, : k * d] = np.tile(obs[mask], k)
+            self._past[mask, k * d :] = 0.0
 
     def command_pa(self, action) -> np.ndarray:
         """Action in [-1, 1] -> PLA pressure command [Pa abs].
@@ -352,6 +360,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         else:
             twin = self._no_twin
         noise = self._draw_noise(act)
+        before = self._sensors.copy() if self.cfg.history_steps else None
         if self.use_kernel:  # the compiled twin of _advance_numpy (kernel.env_step_serial)
             obs = np.empty(self._obs_shape, dtype=np.float32)
             out = np.empty(self._out_shape)
@@ -362,7 +371,24 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
             self._check_step(a, act)
             obs, out = self._advance_numpy(a, act, noise, twin)
         self._trace_pos = (self._trace_pos + 1) % 250
+        if before is not None:
+            self._remember(before, a, act)
+            obs = self._with_past(obs)
         return obs, out
+
+    def _remember(self, before: np.ndarray, a: np.ndarray, act: np.ndarray) -> None:
+        """``history_steps``: the plants ``act`` (bool) push their readings before the step (``before``) and
+        its action (clipped to [-1, 1], as applied) onto their past; the oldest of each falls off."""
+        k, d = self.cfg.history_steps, self.cfg.sensor_dim
+        readings, actions = self._past[:, : k * d], self._past[:, k * d :]  # views
+        readings[act, d:] = readings[act, : (k - 1) * d]  # (a boolean index copies)
+        readings[act, :d] = before[act]
+        actions[act, 1:] = actions[act, :-1]
+        actions[act, 0] = np.clip(a[act], -1.0, 1.0)
+
+    def _with_past(self, readings: np.ndarray) -> np.ndarray:
+        """The observation (N x obs_dim, float32): the readings now, then the past (``history_steps``)."""
+        return np.concatenate([readings, self._past], axis=1) if self.cfg.history_steps else readings
 
     def _check_step(self, a: np.ndarray, act: np.ndarray) -> None:
         if not np.all(np.isfinite(a[act])):
@@ -398,7 +424,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
 
     def observe(self) -> np.ndarray:
         """Each plant's last observation (N x d, float32; a fresh array): that of its last step or reset."""
-        return self._sensors.copy()
+        return self._with_past(self._sensors.copy())
 
     @property
     def trace(self) -> np.ndarray:

@@ -52,8 +52,11 @@ class NSSSeatSB3VecEnv(VecEnv):
         for i, s in enumerate(seeds):
             if s is not None or self.core.rngs[i] is None:
                 self.core.rngs[i] = seeding.np_random(s)[0]
-        for i in range(self.num_envs):
-            self.core.reset_plants([i], self._pinned(i, self._options[i]))
+        if self.scenarios is None and not any(self._options):  # all at once: the same plants as one by one
+            self.core.reset_plants(np.arange(self.num_envs))
+        else:
+            for i in range(self.num_envs):
+                self.core.reset_plants([i], self._pinned(i, self._options[i]))
         self._reset_seeds()
         self._reset_options()
         self._scenario_info = [scenario_info(s) for s in self.core.scenario]
@@ -83,7 +86,12 @@ class NSSSeatSB3VecEnv(VecEnv):
         idx = np.flatnonzero(done)
         for i in idx:
             infos[i]["terminal_observation"] = obs[i].copy()
-            self.core.reset_plants([i], self._pinned(i, None))
+        if idx.size and self.scenarios is None:  # all at once: each draws from its own generator, as one by one
+            self.core.reset_plants(idx)
+        else:
+            for i in idx:
+                self.core.reset_plants([i], self._pinned(i, None))
+        for i in idx:
             self._scenario_info[i] = scenario_info(self.core.scenario[i])
         if idx.size:
             obs = self.core.observe()

@@ -73,6 +73,12 @@ class NSSSeatEnv(gym.Env):
     With ``sensor_noise=True`` Gaussian noise is added (std 0.05 mm, 0.005 m/s, 0.02 m/s^2, 0.02 m/s^2,
     0.01 bar, 0.01 bar, 0.02 m/s^2).
 
+    With ``history_steps=K`` (memory of the past, for a policy without one of its own) the readings above (d of
+    them: 6, or 7) are followed by the K readings before them, newest first (d each, the same units, noise and
+    bounds: slots d .. (K + 1) d - 1), and by the last K actions, newest first (the action space's [-1, 1],
+    clipped as applied): ``Box`` of d (K + 1) + K. At reset the past readings are the first one repeated (the
+    seat stood still before the episode) and the past actions 0.
+
     ## Rewards
     ``r = -mean(a_w^2) / a_ref^2 - end_stop_penalty * f_contact`` over the control step, with a_w the
     ISO 2631-1 Wk-weighted seat acceleration (streaming filter at 1 kHz), a_ref = ``reward_reference_m_s2``
@@ -141,6 +147,7 @@ class NSSSeatEnv(gym.Env):
     | | | | needs reward_baseline="passive" [-] |
     | sensor_noise | bool | False | add sensor noise to the observation |
     | weighted_obs | bool | False | append the Wk-weighted acceleration to the observation |
+    | history_steps | int | 0 | past control steps the observation carries (readings and actions), 0-100 [steps] |
     | plant | str or PlantParams | "nominal" | "nominal": the calibrated plant; "ensemble": each episode on a member |
     | | | | of the plausible-plant ensemble (:mod:`nss_gym.ensemble`: the seat's damping, guide friction and |
     | | | | PLA seal friction as refits on other roads give them), drawn at reset or chosen with the |
@@ -156,7 +163,8 @@ class NSSSeatEnv(gym.Env):
       on the conventional seat too), and the ``plant="ensemble"`` and ``road_scale`` arguments added; then
       ``valve_jitter`` and the ``valve_time_constant_s`` reset option, and ``peak_penalty`` charged on the
       episode's peak instead of every step's (the reward with ``peak_penalty > 0`` changed); then no registered
-      ``max_episode_steps`` (it cut ``gym.make(..., episode_s=60)`` to 1000 steps).
+      ``max_episode_steps`` (it cut ``gym.make(..., episode_s=60)`` to 1000 steps); then ``history_steps``
+      (default 0: the observation as before).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
