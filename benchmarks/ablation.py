@@ -1,0 +1,140 @@
+"""The agents' ablation (issue 29, item 2): each row a change to agents/hyperparams/ppo.yml, trained from scratch
+with several seeds by train.py itself, and the table of their held-out change against passive-optimum.
+
+    python benchmarks/ablation.py --rows shipped,lr6e-4,history4 --seeds 3 --timesteps 1000000 --out runs/ablation
+
+Each (row, seed) is ``python train.py --algo ppo --hyperparams-file OUT/ROW/hyperparams.yml --seed S`` in its
+own process, ``--jobs`` at a time (one torch thread each); a run whose ``final_model.zip`` exists is not run again,
+so the same command after an interruption goes on where it stopped, and no finished run is touched. The judged
+figure is train.py's held-out judge at the run's end (``heldout.csv``'s last row: Table 2's 12 cells on the
+validation seeds (8608, class, mass), 20 s each, as deployed; the Wk rms against passive-optimum on the same
+road, mean over the cells, %). Per row: every seed's figure, their interquartile mean with a 95 % bootstrap
+interval (agents.sweeping's, as sweep.py reports), the best during the run, the steps to -5/-10/-15 % and the
+rate. The table is printed and written to OUT/table.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from agents import sweeping, zoo  # noqa: E402
+from nss_gym import io  # noqa: E402
+
+#: each row: hyperparameters of the env id's section replaced, env_kwargs entries set, deploy_env_kwargs set
+ROWS = {
+    "shipped": ({}, {}, {}),
+    "lr6e-4": ({"learning_rate": "lin_6e-4"}, {}, {}),
+    "lr6e-4-gamma0.97": ({"learning_rate": "lin_6e-4", "gamma": 0.97}, {}, {}),
+    "history4": ({"learning_rate": "lin_6e-4"}, {"history_steps": 4}, {}),
+    "history10": ({"learning_rate": "lin_6e-4"}, {"history_steps": 10}, {}),
+    "history4-lr1e-3": ({"learning_rate": "lin_1e-3"}, {"history_steps": 4}, {}),
+    "history4-gamma0.97": ({"learning_rate": "lin_6e-4", "gamma": 0.97}, {"history_steps": 4}, {}),
+}
+MILESTONES_PCT = (-5.0, -10.0, -15.0)
+
+
+def row_file(name: str, base: Path, out: Path) -> Path:
+    """The row's hyperparameter file: ``base`` with the row's changes, in rl-zoo3's format."""
+    hp_changes, env_changes, deploy_changes = ROWS[name]
+    doc = yaml.safe_load(base.read_text())
+    section = doc[zoo.ENV_ID]
+    section.update(hp_changes)
+    section["env_kwargs"] = {**section.get("env_kwargs", {}), **env_changes}
+    own = doc.setdefault(zoo.OWN_SECTION, {}).setdefault(zoo.ENV_ID, {})
+    own["deploy_env_kwargs"] = {**own.get("deploy_env_kwargs", {}), **deploy_changes}
+    path = out / name / "hyperparams.yml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = f"# ablation row {name!r}: {base.name} with {ROWS[name]}\n" + yaml.safe_dump(doc, sort_keys=False)
+    if path.is_file() and path.read_text() != text:
+        raise SystemExit(f"{path} holds another row's file: use another --out")
+    io.write_text(path, text)
+    return path
+
+
+def run_one(name: str, seed: int, args) -> Path:
+    run = args.out / name / f"seed{seed}"
+    if (run / "final_model.zip").is_file():
+        return run
+    hp = row_file(name, args.base, args.out)
+    cmd = [sys.executable, str(ROOT / "train.py"), "--algo", "ppo", "--hyperparams-file", str(hp), "--seed",
+           str(seed), "--out", str(run), "--timesteps", str(args.timesteps), "--no-progress"]  # fmt: skip
+    if run.exists():  # an interrupted run: train.py refuses the folder; start it again from nothing
+        cmd.append("--overwrite")
+    with open(args.out / name / f"seed{seed}.log", "w") as log:
+        subprocess.run(cmd, check=True, stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
+    return run
+
+
+def read_curve(run: Path) -> dict:
+    with open(run / "heldout.csv") as f:
+        rows = list(csv.DictReader(f))
+    steps = np.array([float(r["timesteps"]) for r in rows])
+    wall = np.array([float(r["wall_s"]) for r in rows])
+    change = np.array([float(r["mean_change_pct"]) for r in rows])
+    reach = {}
+    for m in MILESTONES_PCT:
+        hit = np.flatnonzero(change <= m)
+        reach[m] = (int(steps[hit[0]]), float(wall[hit[0]])) if hit.size else None
+    return {"last": float(change[-1]), "best": float(change.min()), "steps": int(steps[-1]),
+            "wall_s": float(wall[-1]), "reach": reach}  # fmt: skip
+
+
+def table(names: list[str], seeds: list[int], args) -> str:
+    head = "| row | seeds' last held-out change | IQM [95 % CI] | best during run | steps to -5/-10/-15 % | wall |"
+    lines = [head, "|---|---|---|---|---|---|"]
+    for name in names:
+        curves = [read_curve(args.out / name / f"seed{s}") for s in seeds]
+        last = [c["last"] for c in curves]
+        lo, hi = sweeping.bootstrap_iqm(last)
+        reach = "; ".join(
+            "/".join("--" if c["reach"][m] is None else f"{c['reach'][m][0] / 1e6:.2f}M" for m in MILESTONES_PCT)
+            for c in curves
+        )
+        best = ", ".join(f"{c['best']:+.2f}" for c in curves)
+        wall = ", ".join(f"{c['wall_s'] / 60:.1f}" for c in curves)
+        lines.append(
+            f"| {name} | {', '.join(f'{x:+.2f}' for x in last)} % | {sweeping.iqm(last):+.2f} [{lo:+.2f}, {hi:+.2f}] % "
+            f"| {best} % | {reach} | {wall} min |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--rows", default=",".join(ROWS), help=f"comma-separated rows, of {', '.join(ROWS)}")
+    ap.add_argument("--seeds", type=int, default=3, help="training seeds per row, 0 .. K-1 (default 3)")
+    ap.add_argument("--timesteps", type=int, default=1_000_000, help="env steps of each run (default 1,000,000)")
+    ap.add_argument("--jobs", type=int, default=2, help="runs at a time (default 2: this machine's cores)")
+    ap.add_argument("--base", type=Path, default=zoo.hyperparams_file("ppo"), help="the file the rows change")
+    ap.add_argument("--out", type=Path, default=Path("runs/ablation"), help="the ablation's folder")
+    args = ap.parse_args(argv)
+    names = [r for r in args.rows.split(",") if r]
+    unknown = sorted(set(names) - set(ROWS))
+    if unknown or not 1 <= args.seeds <= 20 or not 1 <= args.jobs <= 16 or args.timesteps < 1:
+        ap.error(f"--rows of {', '.join(ROWS)} (unknown: {unknown}), --seeds 1-20, --jobs 1-16, --timesteps >= 1")
+    args.out = args.out.resolve()
+    seeds = list(range(args.seeds))
+    t0 = time.perf_counter()
+    with ThreadPoolExecutor(args.jobs) as pool:
+        for f in [pool.submit(run_one, n, s, args) for n in names for s in seeds]:
+            f.result()
+    text = table(names, seeds, args)
+    io.write_text(args.out / "table.md", text)
+    print(text + f"({time.perf_counter() - t0:.0f} s; {args.out / 'table.md'})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
