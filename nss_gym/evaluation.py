@@ -431,6 +431,24 @@ def per_seed_rows(r_pol: dict, r_passive: dict) -> list[dict]:
     return rows
 
 
+def add_worst_roads(vs: dict) -> None:
+    """Beside each cell's mean (``vs["road"]``): its worst single road realisation, the change of the policy's Wk rms
+    against passive-optimum's on that road [%] and its seed; and ``vs["worst_road"]``, the evaluation's worst.
+    A cell's mean is of the rms over its roads; one road made worse can hide in it."""
+    per: dict = {}
+    for r in vs["per_seed"]:
+        change = 100.0 * (r["policy_rms"] / r["passive_optimum_rms"] - 1.0)
+        per.setdefault((r["road_class"], r["mass_kg"]), []).append((change, r["seed"]))
+    worst = None
+    for row in vs["road"]:
+        change, seed = max(per[(row["road_class"], float(row["mass_kg"]))])
+        row["worst_road_change_vs_passive_optimum_pct"], row["worst_road_seed"] = float(change), int(seed)
+        if worst is None or change > worst["change_vs_passive_optimum_pct"]:
+            worst = {"change_vs_passive_optimum_pct": float(change), "road_class": row["road_class"],
+                     "mass_kg": float(row["mass_kg"]), "seed": int(seed)}  # fmt: skip
+    vs["worst_road"] = worst
+
+
 #: What a bound's run and an agent's must share for their gains to be on the same roads.
 SAME_ROADS = ("seed_base", "duration_s", "discard_s", "road_scale", "fs_hz")
 
@@ -524,13 +542,15 @@ def print_comparison(policy: str, vs: dict, seeds: int) -> None:
     print(f"\nWk rms [m/s^2] of '{policy}' beside the baselines on the same roads (mean of {plural(seeds, 'seed')})")
     print(
         f"{'road':>4} {'kg':>4} {'conv':>7} {'passive':>8} {'zero-k':>7} {'agent':>7} "
-        f"{'vs passive %':>12} {'hits':>5} {'passive hits':>12}"
+        f"{'vs passive %':>12} {'worst road %':>12} {'hits':>5} {'passive hits':>12}"
     )
     for r in vs["road"]:
+        worst = r.get("worst_road_change_vs_passive_optimum_pct")
         print(
             f"{r['road_class']:>4} {r['mass_kg']:4.0f} {r['conventional_rms']:7.3f} {r['passive_optimum_rms']:8.3f} "
             f"{r['zero_stiffness_rms']:7.3f} {r['policy_rms']:7.3f} {r['change_vs_passive_optimum_pct']:+12.2f} "
-            f"{r['end_stop_hits']:5d} {r['passive_optimum_end_stop_hits']:12d}"
+            + (f"{worst:+12.2f}" if worst is not None else f"{'-':>12}")
+            + f" {r['end_stop_hits']:5d} {r['passive_optimum_end_stop_hits']:12d}"
         )
     print(f"\n{'km/h':>5} {'kg':>4} {'passive peak':>12} {'agent peak':>10} {'vs passive %':>12}")
     for r in vs["bump"]:
@@ -543,6 +563,12 @@ def print_comparison(policy: str, vs: dict, seeds: int) -> None:
         f"end-stop contacts {vs['end_stop_hits']} (passive {vs['passive_optimum_end_stop_hits']}); "
         f"worst bump peak {vs['max_bump_change_vs_passive_optimum_pct']:+.2f} %"
     )
+    w = vs.get("worst_road")
+    if w is not None:
+        print(
+            f"worst single road: {w['change_vs_passive_optimum_pct']:+.2f} % against passive-optimum on it "
+            f"({w['road_class']}, {w['mass_kg']:g} kg, seed {w['seed']})"
+        )
     print(ZERO_STIFFNESS_NOTE)
 
 
@@ -927,6 +953,9 @@ def report(args, g: dict, member_grids: list, members: list, held, cfg, config: 
     road, bump, others, vs = g["road"], g["bump"], g["others"], g["vs"]
     print_tables(args.policy, road, bump, cfg.seeds, cfg.base_seed)
     if vs is not None:
+        if g["r_pol"] is not None:
+            vs["per_seed"] = per_seed_rows(g["r_pol"], others["passive-optimum"]["r"])
+            add_worst_roads(vs)
         print_comparison(args.policy, vs, cfg.seeds)
     summary = ensemble_summary(member_grids, [b for b, _, _ in members]) if members else None
     if summary is not None:
@@ -934,8 +963,7 @@ def report(args, g: dict, member_grids: list, members: list, held, cfg, config: 
     if held is not None:
         print_held_out(held, args.policy)
     vs_bound = None
-    if vs is not None:
-        vs["per_seed"] = per_seed_rows(g["r_pol"], others["passive-optimum"]["r"])
+    if vs is not None and "per_seed" in vs:
         if bound is not None:
             try:
                 vs_bound = against_bound(bound, vs["per_seed"])

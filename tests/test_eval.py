@@ -155,6 +155,12 @@ def test_eval_runs_a_trained_agent_beside_the_baselines(tmp_path):
     assert (out / "agent_pressure.png").read_bytes()[:4] == b"\x89PNG"
     assert "bound" not in vs  # no shipped bound ran --quick's roads
     assert (out / "table2_vs_passive.csv").is_file()
+    # --quick has one road per cell: its worst road is the cell; the evaluation's worst is the worst cell's
+    for r in vs["road"]:
+        worst_road = r["worst_road_change_vs_passive_optimum_pct"]
+        assert math.isclose(worst_road, r["change_vs_passive_optimum_pct"], rel_tol=1e-9)
+    worst = max(vs["road"], key=lambda r: r["change_vs_passive_optimum_pct"])
+    assert (vs["worst_road"]["road_class"], vs["worst_road"]["seed"]) == (worst["road_class"], worst["worst_road_seed"])
     # the held-out conditions, each against passive-optimum on the same roads
     held = {r["condition"]: r for r in data["held_out"]}
     assert list(held) == [name for name, _ in nss_eval.HELD_OUT]
@@ -305,3 +311,21 @@ def test_a_grid_split_by_road_class_gives_the_whole_grids_tables():
     assert parts["road"] == whole["road"] and parts["bump"] == whole["bump"] and parts["vs"] == whole["vs"]
     for key in ("rms", "aw", "end_stop_hits"):
         assert np.array_equal(parts["r_pol"][key], whole["r_pol"][key])
+
+
+def test_worst_road_is_the_single_road_made_most_worse_not_the_cell_mean():
+    """Two roads of a cell, one made 10 % better and one 4 % worse: the cell's mean hides what the worst shows."""
+
+    def road(c, m, seed, pol, pas):
+        return {"road_class": c, "mass_kg": m, "seed": seed, "policy_rms": pol, "passive_optimum_rms": pas}
+
+    vs = {
+        "road": [{"road_class": "A", "mass_kg": 60.0}, {"road_class": "B", "mass_kg": 60.0}],
+        "per_seed": [road("A", 60.0, 7, 0.9, 1.0), road("A", 60.0, 8, 1.04, 1.0), road("B", 60.0, 7, 0.5, 0.5)],
+    }
+    nss_eval.add_worst_roads(vs)
+    a, b = vs["road"]
+    assert math.isclose(a["worst_road_change_vs_passive_optimum_pct"], 4.0) and a["worst_road_seed"] == 8
+    assert math.isclose(b["worst_road_change_vs_passive_optimum_pct"], 0.0, abs_tol=1e-12)
+    assert vs["worst_road"] == {"change_vs_passive_optimum_pct": a["worst_road_change_vs_passive_optimum_pct"],
+                                "road_class": "A", "mass_kg": 60.0, "seed": 8}  # fmt: skip
