@@ -233,33 +233,56 @@ def solve_optimum_pa(
 ) -> tuple[float, float, int]:
     """Newton-Raphson on Eq 14 {k_r = 0, dk_r/dz_s = 0} from the Eq 15 seed (P0_seed, z_s = 0).
 
-    Returns (P0 [Pa], z_s [m], iterations); raises :class:`OptimumNotConverged`.
-    Exact Jacobian: d/dz_s from the jets, d/dP0 from the affinity of Eq 4 in P0.
+    Returns (P0 [Pa], z_s [m], iterations); raises :class:`OptimumNotConverged`. :func:`solve_optima_pa` for
+    one levelled pressure (the same arithmetic, so the same numbers as in a batch).
     """
-    p0 = seed_pressure_pa(ps0_pa, params)
-    z = 0.0
+    tols = {"max_iter": max_iter, "tol_p_pa": tol_p_pa, "tol_z_m": tol_z_m}
+    p0, z, it = solve_optima_pa(np.array([float(ps0_pa)]), params, **tols)
+    return float(p0[0]), float(z[0]), int(it[0])
+
+
+def solve_optima_pa(
+    ps0_pa: np.ndarray, params: IsolatorParams, *, max_iter: int = 50, tol_p_pa: float = 1e-6, tol_z_m: float = 1e-12
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`solve_optimum_pa` for an array of levelled pressures at once (a batch of passengers: an env's
+    resets), each element stopped as it converges, with its own steps: elementwise, what one alone would give.
+
+    Exact Jacobian: d/dz_s from the jets, d/dP0 from the affinity of Eq 4 in P0; the 2 x 2 Newton step by
+    Cramer's rule. Returns (P0 [Pa], z_s [m], iterations), arrays; raises :class:`OptimumNotConverged` naming the
+    first element that failed.
+    """
+    ps0 = np.asarray(ps0_pa, dtype=float).reshape(-1)
+    p0 = np.array([seed_pressure_pa(float(v), params) for v in ps0])
+    z = np.zeros_like(ps0)
+    iters = np.zeros(ps0.size, dtype=int)
+    todo = np.ones(ps0.size, dtype=bool)
     zlim = params.end_stop.travel_limit_m
-    r = np.array([np.nan, np.nan])
+    r = np.full((2, ps0.size), np.nan)
     for it in range(1, max_iter + 1):
-        k, dk, d2k = (float(v) for v in stiffness_derivatives(z, p0, ps0_pa, params, order=2))
-        gk, gdk = (float(v) for v in stiffness_per_pascal(z, 1, params))
-        r = np.array([k, dk])
-        jac = np.array([[gk, dk], [gdk, d2k]])
-        try:
-            step = np.linalg.solve(jac, -r)
-        except np.linalg.LinAlgError:
+        i = np.flatnonzero(todo)
+        k, dk, d2k = stiffness_derivatives(z[i], p0[i], ps0[i], params, order=2)
+        gk, gdk = stiffness_per_pascal(z[i], 1, params)
+        r[:, i] = k, dk
+        det = gk * d2k - dk * gdk  # of the Jacobian [[gk, dk], [gdk, d2k]]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step_p, step_z = (dk * dk - k * d2k) / det, (gdk * k - gk * dk) / det
+        p0[i] += step_p
+        z[i] += step_z
+        ok = np.isfinite(p0[i]) & np.isfinite(z[i]) & (np.abs(z[i]) <= zlim) & (p0[i] > params.ambient_pressure_pa)
+        if not ok.all():
+            it_failed, bad = it, i[~ok][0]
             break
-        p0 += step[0]
-        z += step[1]
-        if not (np.isfinite(p0) and np.isfinite(z) and abs(z) <= zlim and p0 > params.ambient_pressure_pa):
-            break
-        if abs(step[0]) <= tol_p_pa and abs(step[1]) <= tol_z_m:
-            k, dk = (float(v) for v in stiffness_derivatives(z, p0, ps0_pa, params, order=1))
-            return p0, z, it
+        done = (np.abs(step_p) <= tol_p_pa) & (np.abs(step_z) <= tol_z_m)
+        iters[i[done]] = it
+        todo[i[done]] = False
+        if not todo.any():
+            return p0, z, iters
+    else:
+        it_failed, bad = max_iter, np.flatnonzero(todo)[0]
     raise OptimumNotConverged(
-        f"Newton-Raphson on Eq 14 did not converge from the Eq 15 seed (P_s0 = {ps0_pa / BAR:.4f} bar abs): "
-        f"last P0 = {p0 / BAR:.6g} bar abs, z_s = {z * 1e3:.6g} mm, residuals k_r = {r[0]:.3g} N/m, "
-        f"dk_r/dz_s = {r[1]:.3g} N/m^2 after {it} iterations"
+        f"Newton-Raphson on Eq 14 did not converge from the Eq 15 seed (P_s0 = {ps0[bad] / BAR:.4f} bar abs): "
+        f"last P0 = {p0[bad] / BAR:.6g} bar abs, z_s = {z[bad] * 1e3:.6g} mm, residuals k_r = {r[0, bad]:.3g} N/m, "
+        f"dk_r/dz_s = {r[1, bad]:.3g} N/m^2 after {it_failed} iterations"
     )
 
 
@@ -300,6 +323,21 @@ def optimum_pressure(mass_kg: float, params: IsolatorParams | None = None) -> Op
 def optimum_pressure_pa(mass_kg: float, params: IsolatorParams | None = None) -> float:
     """:func:`optimum_pressure` [Pa abs] alone, cached per (mass, params): for controllers and env resets."""
     return optimum_pressure(float(mass_kg), params).p0_pa
+
+
+def optimum_pressures_pa(masses_kg, params: IsolatorParams | None = None) -> np.ndarray:
+    """:func:`optimum_pressure_pa` [Pa abs] for an array of passenger masses [kg] in one batched Newton solve
+    (:func:`solve_optima_pa`; each element as the single solve gives it): for an env's resets."""
+    p = _params(params)
+    ms = [check_mass(m, p) for m in np.asarray(masses_kg, dtype=object).reshape(-1)]
+    p0 = solve_optima_pa(np.array([levelling_pressure_pa(m, p) for m in ms]), p)[0]
+    over = np.flatnonzero(p0 > p.max_pla_pressure_pa)
+    if over.size:
+        raise ValueError(
+            f"the optimum PLA pressure for {ms[over[0]]:g} kg is {p0[over[0]] / BAR:.3f} bar abs, above the rated "
+            f"{p.max_pla_pressure_pa / BAR:g} bar abs: narrow mass_range_kg or raise max_pla_pressure_pa"
+        )
+    return p0
 
 
 # --- calibration of the air-spring curve to the paper's optimum --------------------

@@ -258,3 +258,23 @@ def test_bad_travel_raises():
 def test_wrong_params_type_raises():
     with pytest.raises(TypeError):
         nss_gym.optimum_pressure(75.0, params={"mass": 1})
+
+
+def test_batched_optimum_is_each_single_solve_bit_for_bit(params):
+    """An env's resets solve Eq 14 for all their passengers at once (solve_optima_pa): each element stops on its
+    own convergence, so it is exactly the single solve (iterations included), whatever the batch around it."""
+    masses = np.linspace(40.0, 150.0, 12)
+    ps0 = np.array([iso.levelling_pressure_pa(m, params) for m in masses])
+    for tols in ({}, {"tol_p_pa": 0.1, "tol_z_m": 1e-6}):  # the second: they stop apart, after 4 or 5 steps
+        p0, z, it = iso.solve_optima_pa(ps0, params, **tols)
+        single = [iso.solve_optimum_pa(v, params, **tols) for v in ps0]
+        assert p0.tolist() == [s[0] for s in single] and z.tolist() == [s[1] for s in single]
+        assert it.tolist() == [s[2] for s in single]
+    assert sorted(set(it.tolist())) == [4, 5]
+    p0 = iso.solve_optima_pa(ps0, params)[0]
+    assert iso.optimum_pressures_pa(masses[::-1], params).tolist() == p0[::-1].tolist()
+    assert iso.optimum_pressures_pa([75.0], params)[0] == iso.optimum_pressure_pa(75.0, params)
+    with pytest.raises(ValueError, match=r"mass_kg must be within \[40, 150\] kg"):
+        iso.optimum_pressures_pa([75.0, 151.0], params)
+    with pytest.raises(iso.OptimumNotConverged, match=f"P_s0 = {ps0[3] / 1e5:.4f} bar abs"):
+        iso.solve_optima_pa(ps0[3:5], params, max_iter=1)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import comfort, kernel, members, road
-from ..isolator import levelling_pressure_pa, optimum_pressure_pa
+from ..isolator import levelling_pressure_pa, optimum_pressure_pa, optimum_pressures_pa
 from ..params import BAR, seat_values
 from ..sim import Batch, Plant, derivatives, seat_travel, sensor_observation, static_state
 from ..vehicle import build_car
@@ -197,9 +197,9 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
     @property
     def p_opt(self) -> np.ndarray:
         """The passive optimum PLA pressure for each plant's passenger (Eqs 14-15) [Pa abs]."""
-        if self._p_opt_stale.any():
-            for i in np.flatnonzero(self._p_opt_stale):
-                self._p_opt[i] = optimum_pressure_pa(float(self.mass[i]), self.cfg.plant.isolator)
+        if self._p_opt_stale.any():  # one batched Newton solve for the plants reset since (isolator.solve_optima_pa)
+            stale = np.flatnonzero(self._p_opt_stale)
+            self._p_opt[stale] = optimum_pressures_pa(self.mass[stale], self.cfg.plant.isolator)
             self._p_opt_stale[:] = False
         return self._p_opt
 
@@ -235,10 +235,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         self.mass[i] = sc["mass_kg"]
         self.valve_alpha[i] = valve_alpha(sc["valve_time_constant_s"], self.cfg.plant.dt_s)
         self.ps0[i] = levelling_pressure_pa(sc["mass_kg"], iso)
-        if self._eager_optimum:
-            self._p_opt[i] = optimum_pressure_pa(sc["mass_kg"], iso)
-        else:
-            self._p_opt_stale[i] = True
+        self._p_opt_stale[i] = True  # solved for all the plants reset together (p_opt), now or when first asked
         if self.cfg.reward_per_road:
             self.a_ref[i] = ROAD_REFERENCE_M_S2[sc["road_class"]]
         self.road_base[i] = 0.0
@@ -258,6 +255,8 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
     def _started(self, idx: np.ndarray) -> None:
         """After :meth:`_start` of plants ``idx``: their Wk filters at rest and their first observation."""
         mask = np.isin(self._rows, idx)
+        if self._eager_optimum:
+            self.p_opt  # noqa: B018 (solves the optimum of the plants just reset)
         self.filter.reset(mask)
         zs, zs_dot, acc, floor = self._readings()
         obs = self._observation(zs, zs_dot, acc, floor, self._draw_noise(mask))
