@@ -602,3 +602,28 @@ def test_peak_penalty_sums_to_the_episode_peaks_excess_over_the_passive_twin():
     assert peak > peak_passive  # the case the penalty is for
     a_ref = env.config.reward_reference_m_s2
     assert charged == pytest.approx(2.0 * (peak - peak_passive) / a_ref, rel=1e-9)
+
+
+def test_sensor_noise_is_the_episode_s_own_stream_with_the_stated_spread():
+    """Each episode's noise comes from a generator of its own, drawn NOISE_CHUNK steps at a time: the plant's
+    generator gives it one number, so the next episode's scenario is the same however long this one ran; each
+    reading's noise has the std ``NOISE_STD`` says, and no row of a block is given twice."""
+    from nss_gym.envs.core import NOISE_CHUNK, NOISE_STD, EnvConfig, SeatCore
+
+    scenarios = []
+    for episode_s in (6.0, 7.3):
+        core = SeatCore(1, EnvConfig(sensor_noise=True, episode_s=episode_s))
+        core.rngs[0] = np.random.default_rng(4)
+        core.reset_plants([0])
+        for _ in range(core.cfg.max_episode_steps):
+            core.step(np.zeros(1))
+        core.reset_plants([0])
+        scenarios.append(dict(core.scenario[0]))
+    assert scenarios[0] == scenarios[1]
+    core = SeatCore(2, EnvConfig(sensor_noise=True, weighted_obs=True))
+    core.rngs = [np.random.default_rng(4), np.random.default_rng(5)]
+    core.reset_plants([0, 1])
+    draws = np.array([core._draw_noise(np.array([True, True])) for _ in range(20 * NOISE_CHUNK)])  # (steps, 2, 7)
+    np.testing.assert_allclose(draws.std(axis=0), np.tile((*NOISE_STD, 0.02), (2, 1)), rtol=0.1)
+    assert len(np.unique(draws[:, 0, 0])) == draws.shape[0]  # fresh numbers every step, blocks included
+    assert not np.array_equal(draws[:, 0], draws[:, 1])

@@ -76,6 +76,9 @@ class StateCopies:
             self.scenario[r] = dict(src.scenario[i])
             if generators:
                 self.rngs[r] = None if src.rngs[i] is None else copy.deepcopy(src.rngs[i])
+                if self.cfg.sensor_noise and src.cfg.sensor_noise:  # and the noise it has still to give
+                    self._noise_rngs[r] = copy.deepcopy(src._noise_rngs[i])
+                    self._noise_block[r], self._noise_next[r] = src._noise_block[i], src._noise_next[i]
         if self.twin is not None:
             self.twin.clone_from(src.twin, i, rows, steps_ahead=steps_ahead, generators=generators, _road=False)
 

@@ -56,6 +56,11 @@ __all__ = [
 ]  # fmt: skip
 
 
+#: Control steps of sensor noise drawn at a time per plant (chosen: 1 s at 50 Hz, 2.8 kB a plant; a draw per
+#: plant per step cost a third of the compiled step's time).
+NOISE_CHUNK = 50
+
+
 class SeatCore(Scenarios, StateCopies, ReferenceStep):
     """N NSS seats, each with its own scenario, road, valve and Wk filter.
 
@@ -118,6 +123,12 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         self._all = np.ones(self.n, dtype=bool)
         self._sensors = np.zeros((self.n, cfg.sensor_dim), dtype=np.float32)  # the sensors' last readings
         self._no_noise = np.zeros((self.n, cfg.sensor_dim))
+        #: ``sensor_noise``: each plant's episode has a noise generator of its own (seeded from the plant's at its
+        #: reset), drawn NOISE_CHUNK steps at a time into ``_noise_block``; ``_noise_next`` is the next row to use
+        self._noise_rngs: list[np.random.Generator | None] = [None] * self.n
+        self._noise_std = np.array(NOISE_STD + ((0.02,) if cfg.weighted_obs else ()))
+        self._noise_block = np.zeros((self.n, NOISE_CHUNK, cfg.sensor_dim) if cfg.sensor_noise else (self.n, 0, 0))
+        self._noise_next = np.full(self.n, NOISE_CHUNK)
         #: ``history_steps`` K: each plant's K readings before its last and its last K actions, newest first
         self._past = np.zeros((self.n, cfg.obs_dim - cfg.sensor_dim), dtype=np.float32)
         self._no_twin = np.zeros((2, self.n))
@@ -213,6 +224,9 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
             if rng is None:
                 raise RuntimeError("seed the plant's generator before resetting it")
             sc = self.draw_scenario(rng, opts)
+            if self.cfg.sensor_noise:  # the episode's noise: one draw of the plant's generator, whatever its length
+                self._noise_rngs[i] = np.random.default_rng(int(rng.integers(2**63)))
+                self._noise_next[i] = NOISE_CHUNK
             self._start(i, sc, self.road_stream(sc))
         self._started(idx)
         if self.twin is not None:  # the passive twin starts the same episode on the same road
@@ -396,13 +410,17 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
             raise RuntimeError("a plant past the end of its episode was stepped; reset it first")
 
     def _draw_noise(self, rows: np.ndarray) -> np.ndarray:
-        """Sensor noise (N x d) for the plants ``rows`` (bool), from their own generators; zeros if it is off."""
+        """Sensor noise (N x d) for the plants ``rows`` (bool), the next row of each one's block of its episode's
+        noise (drawn anew every NOISE_CHUNK steps); zeros if it is off."""
         if not self.cfg.sensor_noise:
             return self._no_noise
-        std = np.array(NOISE_STD + ((0.02,) if self.cfg.weighted_obs else ()))
+        i = np.flatnonzero(rows)
+        for j in i[self._noise_next[i] >= NOISE_CHUNK]:
+            self._noise_block[j] = self._noise_rngs[j].normal(0.0, self._noise_std, self._noise_block.shape[1:])
+            self._noise_next[j] = 0
         noise = np.zeros_like(self._no_noise)
-        for i in np.flatnonzero(rows):
-            noise[i] = self.rngs[i].normal(0.0, std)
+        noise[i] = self._noise_block[i, self._noise_next[i]]
+        self._noise_next[i] += 1
         return noise
 
     def _readings(self):
