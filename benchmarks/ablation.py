@@ -41,6 +41,24 @@ ROWS = {
     "history10": ({"learning_rate": "lin_6e-4"}, {"history_steps": 10}, {}),
     "history4-lr1e-3": ({"learning_rate": "lin_1e-3"}, {"history_steps": 4}, {}),
     "history4-gamma0.97": ({"learning_rate": "lin_6e-4", "gamma": 0.97}, {"history_steps": 4}, {}),
+    # the unknowns left out (the nominal plant and valve, clean sensors, the grid's masses): what they cost
+    "lr6e-4-nominal": (
+        {"learning_rate": "lin_6e-4"},
+        {"plant": "nominal", "valve_jitter": 0.0, "sensor_noise": False, "mass_range_kg": [60.0, 90.0]},
+        {},
+    ),
+    # exploration: a narrower Gaussian, or SB3's state-dependent (gSDE) noise, smooth over steps
+    "lr6e-4-std0.08": (
+        {
+            "learning_rate": "lin_6e-4",
+            "policy_kwargs": "dict(net_arch=[64, 64], log_std_init=-2.5, activation_fn=nn.Tanh)",
+        },
+        {},
+        {},
+    ),
+    "lr6e-4-sde": ({"learning_rate": "lin_6e-4", "use_sde": True, "sde_sample_freq": 8}, {}, {}),
+    # more gradient steps per sample: 10 epochs of 512-sample batches (80 a rollout; the yml: 20)
+    "lr6e-4-epochs10": ({"learning_rate": "lin_6e-4", "n_epochs": 10, "batch_size": 512}, {}, {}),
 }
 MILESTONES_PCT = (-5.0, -10.0, -15.0)
 
