@@ -59,6 +59,20 @@ ROWS = {
     "lr6e-4-sde": ({"learning_rate": "lin_6e-4", "use_sde": True, "sde_sample_freq": 8}, {}, {}),
     # more gradient steps per sample: 10 epochs of 512-sample batches (80 a rollout; the yml: 20)
     "lr6e-4-epochs10": ({"learning_rate": "lin_6e-4", "n_epochs": 10, "batch_size": 512}, {}, {}),
+    # built on it: wider exploration noise (std 0.61 against 0.22), memory, smaller batches, a faster rate
+    "e10-std0.6": (
+        {
+            "learning_rate": "lin_6e-4",
+            "n_epochs": 10,
+            "batch_size": 512,
+            "policy_kwargs": "dict(net_arch=[64, 64], log_std_init=-0.5, activation_fn=nn.Tanh)",
+        },
+        {},
+        {},
+    ),
+    "e10-history10": ({"learning_rate": "lin_6e-4", "n_epochs": 10, "batch_size": 512}, {"history_steps": 10}, {}),
+    "e10-b256": ({"learning_rate": "lin_6e-4", "n_epochs": 10, "batch_size": 256}, {}, {}),
+    "e10-lr1e-3": ({"learning_rate": "lin_1e-3", "n_epochs": 10, "batch_size": 512}, {}, {}),
 }
 MILESTONES_PCT = (-5.0, -10.0, -15.0)
 
