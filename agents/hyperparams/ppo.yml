@@ -19,7 +19,7 @@
 #     class's, masses 50-110 kg (beyond the 60-90 kg grid) and noisy sensors.
 NSSSeat-v0:
   n_envs: 32
-  n_timesteps: 4000000
+  n_timesteps: 3000000
   policy: MlpPolicy
   normalize: {norm_obs: true, norm_reward: true}
   env_kwargs:
@@ -37,16 +37,20 @@ NSSSeat-v0:
     valve_jitter: 0.5
     speed_jitter: 0.2
     sensor_noise: true
+  # Why these (benchmarks/ablation.py, 1M steps from scratch, docs/training.md): 10 epochs of 256-sample batches
+  # (320 gradient steps a rollout, the earlier 5 x 2048 gave 20), a faster rate and a wider exploration noise
+  # (std 0.61, log_std_init -0.5) each learned faster; a narrower noise (0.08), gSDE and a window of past
+  # observations (history_steps 4 or 10) did not.
   n_steps: 256
-  batch_size: 2048
-  n_epochs: 5
+  batch_size: 256
+  n_epochs: 10
   gamma: 0.9
   gae_lambda: 0.95
-  learning_rate: lin_2e-4
+  learning_rate: lin_6e-4
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.5, activation_fn=nn.Tanh)"
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-0.5, activation_fn=nn.Tanh)"
 
 # Read by train.py alone (rl-zoo3 reads only the env id's section): what changes when the agent is judged and
 # deployed. train.py's held-out evaluation, eval.py and the shipped agents run with env_kwargs updated by
