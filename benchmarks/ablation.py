@@ -1,9 +1,10 @@
 """The agents' ablation (issue 29, item 2): each row a change to agents/hyperparams/ppo.yml, trained from scratch
 with several seeds by train.py itself, and the table of their held-out change against passive-optimum.
 
-    python benchmarks/ablation.py --rows shipped,lr6e-4,history4 --seeds 3 --timesteps 1000000 --out runs/ablation
+    python benchmarks/ablation.py --rows before,lr6e-4,history4 --seeds 3 --timesteps 1000000 --out runs/ablation
+    python benchmarks/ablation.py --table-only --out runs/ablation      # the table of what has run
 
-Each (row, seed) is ``python train.py --algo ppo --hyperparams-file OUT/ROW/hyperparams.yml --seed S`` in its
+Each row is a change to ppo.yml as it stood before the ablation (:data:`BEFORE`). Each (row, seed) is ``python train.py --algo ppo --hyperparams-file OUT/ROW/hyperparams.yml --seed S`` in its
 own process, ``--jobs`` at a time (one torch thread each); a run whose ``final_model.zip`` exists is not run again,
 so the same command after an interruption goes on where it stopped, and no finished run is touched. The judged
 figure is train.py's held-out judge at the run's end (``heldout.csv``'s last row: Table 2's 12 cells on the
@@ -32,9 +33,18 @@ sys.path.insert(0, str(ROOT))
 from agents import sweeping, zoo  # noqa: E402
 from nss_gym import io  # noqa: E402
 
-#: each row: hyperparameters of the env id's section replaced, env_kwargs entries set, deploy_env_kwargs set
+#: The hyperparameters every row starts from, put over --base's: ppo.yml's before this ablation (the rows are
+#: changes to it, whatever ppo.yml holds now)
+BEFORE = {
+    "batch_size": 2048,
+    "n_epochs": 5,
+    "learning_rate": "lin_2e-4",
+    "policy_kwargs": "dict(net_arch=[64, 64], log_std_init=-1.5, activation_fn=nn.Tanh)",
+}
+#: each row: hyperparameters of the env id's section replaced (over BEFORE), env_kwargs entries set,
+#: deploy_env_kwargs set
 ROWS = {
-    "shipped": ({}, {}, {}),
+    "before": ({}, {}, {}),
     "lr6e-4": ({"learning_rate": "lin_6e-4"}, {}, {}),
     "lr6e-4-gamma0.97": ({"learning_rate": "lin_6e-4", "gamma": 0.97}, {}, {}),
     "history4": ({"learning_rate": "lin_6e-4"}, {"history_steps": 4}, {}),
@@ -73,26 +83,45 @@ ROWS = {
     "e10-history10": ({"learning_rate": "lin_6e-4", "n_epochs": 10, "batch_size": 512}, {"history_steps": 10}, {}),
     "e10-b256": ({"learning_rate": "lin_6e-4", "n_epochs": 10, "batch_size": 256}, {}, {}),
     "e10-lr1e-3": ({"learning_rate": "lin_1e-3", "n_epochs": 10, "batch_size": 512}, {}, {}),
+    # ppo.yml now: the three that helped most, together
+    "e10-b256-std0.6": (
+        {
+            "learning_rate": "lin_6e-4",
+            "n_epochs": 10,
+            "batch_size": 256,
+            "policy_kwargs": "dict(net_arch=[64, 64], log_std_init=-0.5, activation_fn=nn.Tanh)",
+        },
+        {},
+        {},
+    ),
 }
 MILESTONES_PCT = (-5.0, -10.0, -15.0)
 
 
 def row_file(name: str, base: Path, out: Path) -> Path:
-    """The row's hyperparameter file: ``base`` with the row's changes, in rl-zoo3's format."""
+    """The row's hyperparameter file: ``base`` with :data:`BEFORE` and the row's changes, in rl-zoo3's format.
+    A row's folder from before keeps its file while it asks for the same training (``n_timesteps`` aside)."""
     hp_changes, env_changes, deploy_changes = ROWS[name]
     doc = yaml.safe_load(base.read_text())
     section = doc[zoo.ENV_ID]
-    section.update(hp_changes)
+    section.update({**BEFORE, **hp_changes})
     section["env_kwargs"] = {**section.get("env_kwargs", {}), **env_changes}
     own = doc.setdefault(zoo.OWN_SECTION, {}).setdefault(zoo.ENV_ID, {})
     own["deploy_env_kwargs"] = {**own.get("deploy_env_kwargs", {}), **deploy_changes}
     path = out / name / "hyperparams.yml"
     path.parent.mkdir(parents=True, exist_ok=True)
     text = f"# ablation row {name!r}: {base.name} with {ROWS[name]}\n" + yaml.safe_dump(doc, sort_keys=False)
-    if path.is_file() and path.read_text() != text:
-        raise SystemExit(f"{path} holds another row's file: use another --out")
+    if path.is_file():
+        if training_of(yaml.safe_load(path.read_text())) != training_of(doc):
+            raise SystemExit(f"{path} holds another row's file: use another --out")
+        return path
     io.write_text(path, text)
     return path
+
+
+def training_of(doc: dict) -> dict:
+    section = {k: v for k, v in doc[zoo.ENV_ID].items() if k != "n_timesteps"}
+    return {"section": section, "own": doc.get(zoo.OWN_SECTION)}
 
 
 def run_one(name: str, seed: int, args) -> Path:
@@ -123,11 +152,19 @@ def read_curve(run: Path) -> dict:
             "wall_s": float(wall[-1]), "reach": reach}  # fmt: skip
 
 
+def finished(name: str, seeds: list[int], args) -> list[int]:
+    return [s for s in seeds if (args.out / name / f"seed{s}" / "final_model.zip").is_file()]
+
+
 def table(names: list[str], seeds: list[int], args) -> str:
-    head = "| row | seeds' last held-out change | IQM [95 % CI] | best during run | steps to -5/-10/-15 % | wall |"
+    """The rows' table, each over its finished seeds among ``seeds`` (a row with none is left out)."""
+    head = "| row | each seed's last held-out change | IQM [95 % CI] | best during run | steps to -5/-10/-15 % | wall |"
     lines = [head, "|---|---|---|---|---|---|"]
     for name in names:
-        curves = [read_curve(args.out / name / f"seed{s}") for s in seeds]
+        done = finished(name, seeds, args)
+        if not done:
+            continue
+        curves = [read_curve(args.out / name / f"seed{s}") for s in done]
         last = [c["last"] for c in curves]
         lo, hi = sweeping.bootstrap_iqm(last)
         reach = "; ".join(
@@ -151,6 +188,7 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2, help="runs at a time (default 2: this machine's cores)")
     ap.add_argument("--base", type=Path, default=zoo.hyperparams_file("ppo"), help="the file the rows change")
     ap.add_argument("--out", type=Path, default=Path("runs/ablation"), help="the ablation's folder")
+    ap.add_argument("--table-only", action="store_true", help="train nothing: the table of the finished runs")
     args = ap.parse_args(argv)
     names = [r for r in args.rows.split(",") if r]
     unknown = sorted(set(names) - set(ROWS))
@@ -160,7 +198,7 @@ def main(argv=None) -> int:
     seeds = list(range(args.seeds))
     t0 = time.perf_counter()
     with ThreadPoolExecutor(args.jobs) as pool:
-        for f in [pool.submit(run_one, n, s, args) for n in names for s in seeds]:
+        for f in [pool.submit(run_one, n, s, args) for n in names for s in seeds if not args.table_only]:
             f.result()
     text = table(names, seeds, args)
     io.write_text(args.out / "table.md", text)
