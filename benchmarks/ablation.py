@@ -4,14 +4,15 @@ with several seeds by train.py itself, and the table of their held-out change ag
     python benchmarks/ablation.py --rows before,lr6e-4,history4 --seeds 3 --timesteps 1000000 --out runs/ablation
     python benchmarks/ablation.py --table-only --out runs/ablation      # the table of what has run
 
-Each row is a change to ppo.yml as it stood before the ablation (:data:`BEFORE`). Each (row, seed) is ``python train.py --algo ppo --hyperparams-file OUT/ROW/hyperparams.yml --seed S`` in its
-own process, ``--jobs`` at a time (one torch thread each); a run whose ``final_model.zip`` exists is not run again,
-so the same command after an interruption goes on where it stopped, and no finished run is touched. The judged
-figure is train.py's held-out judge at the run's end (``heldout.csv``'s last row: Table 2's 12 cells on the
-validation seeds (8608, class, mass), 20 s each, as deployed; the Wk rms against passive-optimum on the same
-road, mean over the cells, %). Per row: every seed's figure, their interquartile mean with a 95 % bootstrap
-interval (agents.sweeping's, as sweep.py reports), the best during the run, the steps to -5/-10/-15 % and the
-rate. The table is printed and written to OUT/table.md.
+Each row is a change to ppo.yml as it stood before the ablation (:data:`BEFORE`). Each (row, seed) is
+``python train.py --algo ppo --hyperparams-file OUT/ROW/hyperparams.yml --seed S`` in its own process, ``--jobs``
+at a time (one torch thread each); a run whose ``final_model.zip`` exists is not run again, so the same command
+after an interruption goes on where it stopped, and no finished run is touched. The judged figure is train.py's
+held-out judge at the run's end (``heldout.csv``'s last row: Table 2's 12 cells on the validation seeds (8608,
+class, mass), 20 s each, as deployed; the Wk rms against passive-optimum on the same road, mean over the cells,
+%). Per row: every seed's figure, their interquartile mean with a 95 % bootstrap interval (agents.sweeping's, as
+sweep.py reports), the best during the run, the steps to -5/-10/-15 % and the wall time. The table is printed
+and written to OUT/table.md.
 """
 
 from __future__ import annotations
