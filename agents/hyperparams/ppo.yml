@@ -19,7 +19,7 @@
 #     class's, masses 50-110 kg (beyond the 60-90 kg grid) and noisy sensors.
 NSSSeat-v0:
   n_envs: 32
-  n_timesteps: 3000000
+  n_timesteps: 1000000
   policy: MlpPolicy
   normalize: {norm_obs: true, norm_reward: true}
   env_kwargs:
@@ -41,6 +41,8 @@ NSSSeat-v0:
   # (320 gradient steps a rollout, the earlier 5 x 2048 gave 20), a faster rate and a wider exploration noise
   # (std 0.61, log_std_init -0.5) each learned faster; a narrower noise (0.08), gSDE and a window of past
   # observations (history_steps 4 or 10) did not.
+  # 1M steps: at 3M (two seeds) the held-out judge peaked at 0.5-0.7M (-15.7, -13.2 %) and fell after (-13.2,
+  # -10.0 % at 1.5M); over 1M the rate decays to 0 there.
   n_steps: 256
   batch_size: 256
   n_epochs: 10
