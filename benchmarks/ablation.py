@@ -42,6 +42,13 @@ BEFORE = {
     "learning_rate": "lin_2e-4",
     "policy_kwargs": "dict(net_arch=[64, 64], log_std_init=-1.5, activation_fn=nn.Tanh)",
 }
+#: ppo.yml's hyperparameters since this ablation (its row "e10-b256-std0.6")
+YML = {
+    "learning_rate": "lin_6e-4",
+    "n_epochs": 10,
+    "batch_size": 256,
+    "policy_kwargs": "dict(net_arch=[64, 64], log_std_init=-0.5, activation_fn=nn.Tanh)",
+}
 #: each row: hyperparameters of the env id's section replaced (over BEFORE), env_kwargs entries set,
 #: deploy_env_kwargs set
 ROWS = {
@@ -84,17 +91,10 @@ ROWS = {
     "e10-history10": ({"learning_rate": "lin_6e-4", "n_epochs": 10, "batch_size": 512}, {"history_steps": 10}, {}),
     "e10-b256": ({"learning_rate": "lin_6e-4", "n_epochs": 10, "batch_size": 256}, {}, {}),
     "e10-lr1e-3": ({"learning_rate": "lin_1e-3", "n_epochs": 10, "batch_size": 512}, {}, {}),
-    # ppo.yml now: the three that helped most, together
-    "e10-b256-std0.6": (
-        {
-            "learning_rate": "lin_6e-4",
-            "n_epochs": 10,
-            "batch_size": 256,
-            "policy_kwargs": "dict(net_arch=[64, 64], log_std_init=-0.5, activation_fn=nn.Tanh)",
-        },
-        {},
-        {},
-    ),
+    # ppo.yml now: the three that helped most, together; and on it, memory and a longer discount horizon
+    "e10-b256-std0.6": (YML, {}, {}),
+    "yml-history4": (YML, {"history_steps": 4}, {}),
+    "yml-gamma0.97": ({**YML, "gamma": 0.97}, {}, {}),
 }
 MILESTONES_PCT = (-5.0, -10.0, -15.0)
 

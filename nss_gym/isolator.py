@@ -199,10 +199,12 @@ def restoring_stiffness(zs_m, p0_bar: float, mass_kg: float, params: IsolatorPar
 
 
 # --- the optimum (Eqs 14-15) -------------------------------------------------------
-def seed_pressure_pa(ps0_pa: float, params: IsolatorParams) -> float:
-    """Eq 15: P0_seed = k_s(0) L0 / (2 A) + P_a [Pa abs], the Newton seed at z_s = 0."""
-    k_s0 = float(air_spring_stiffness(0.0, ps0_pa, params))
-    return k_s0 * params.geometry.joint_distance_m / (2.0 * params.pla.piston_area_m2) + params.ambient_pressure_pa
+def seed_pressure_pa(ps0_pa, params: IsolatorParams):
+    """Eq 15: P0_seed = k_s(0) L0 / (2 A) + P_a [Pa abs], the Newton seed at z_s = 0 (a float for a float P_s0,
+    an array for an array)."""
+    k_s0 = air_spring_stiffness(np.zeros_like(np.asarray(ps0_pa, dtype=float)), ps0_pa, params)
+    seed = k_s0 * params.geometry.joint_distance_m / (2.0 * params.pla.piston_area_m2) + params.ambient_pressure_pa
+    return float(seed) if np.ndim(seed) == 0 else seed
 
 
 @dataclass(frozen=True)
@@ -252,7 +254,7 @@ def solve_optima_pa(
     first element that failed.
     """
     ps0 = np.asarray(ps0_pa, dtype=float).reshape(-1)
-    p0 = np.array([seed_pressure_pa(float(v), params) for v in ps0])
+    p0 = seed_pressure_pa(ps0, params)  # Eq 15, elementwise
     z = np.zeros_like(ps0)
     iters = np.zeros(ps0.size, dtype=int)
     todo = np.ones(ps0.size, dtype=bool)

@@ -237,6 +237,8 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         idx = np.atleast_1d(idx)
         for i in idx:
             self._start(i, other.scenario[i], None)  # the road windows are other's (shared), which it moves
+        self._p_opt[idx] = other.p_opt[idx]  # the same passengers on the same isolator: not solved twice
+        self._p_opt_stale[idx] = False
         self._started(idx)
 
     def _start(self, i: int, sc: dict, stream: road.RoadStream | None) -> None:
