@@ -41,12 +41,14 @@ NSSSeat-v0:
   # (320 gradient steps a rollout, the earlier 5 x 2048 gave 20), a faster rate and a wider exploration noise
   # (std 0.61, log_std_init -0.5) each learned faster; a narrower noise (0.08), gSDE and a window of past
   # observations (history_steps 4 or 10) did not.
+  # gamma 0.97 (a 0.67 s horizon; 0.9's was 0.2 s): on these hyperparameters the held-out judge gave -16.6, -14.7
+  # and -15.2 % over 3 seeds against 0.9's -15.4, -12.9, -10.9 %, and seed base 2020 -18.1 against -15.9 % (IQM).
   # 1M steps: at 3M (two seeds) the held-out judge peaked at 0.5-0.7M (-15.7, -13.2 %) and fell after (-13.2,
   # -10.0 % at 1.5M); over 1M the rate decays to 0 there.
   n_steps: 256
   batch_size: 256
   n_epochs: 10
-  gamma: 0.9
+  gamma: 0.97
   gae_lambda: 0.95
   learning_rate: lin_6e-4
   clip_range: 0.2

@@ -1,6 +1,6 @@
 env_id: NSSSeat-v0
 algo: ppo
-seed: 0
+seed: 1
 n_envs: 32
 total_timesteps: 1000000
 env_kwargs:
@@ -54,7 +54,7 @@ hyperparams:
   n_steps: 256
   batch_size: 256
   n_epochs: 10
-  gamma: 0.9
+  gamma: 0.97
   gae_lambda: 0.95
   learning_rate: lin_6e-4
   clip_range: 0.2
@@ -79,10 +79,10 @@ versions:
 result:
   steps: 1007616
   steps_this_segment: 1007616
-  wall_s: 193.5
-  steps_per_s: 5206.5
+  wall_s: 305.9
+  steps_per_s: 3294.1
   interrupted: false
-  saved: /tmp/runs/final/ppo-s0/final_model.zip
+  saved: /tmp/runs/ablation/yml-gamma0.97/seed1/final_model.zip
   passive_return: -4.750018549202629
-  best_return: 264.1711730957031
-  best_at_steps: 999680
+  best_return: 282.2029724121094
+  best_at_steps: 699776
