@@ -37,12 +37,13 @@ from nss_gym import io  # noqa: E402
 #: The hyperparameters every row starts from, put over --base's: ppo.yml's before this ablation (the rows are
 #: changes to it, whatever ppo.yml holds now)
 BEFORE = {
+    "gamma": 0.9,
     "batch_size": 2048,
     "n_epochs": 5,
     "learning_rate": "lin_2e-4",
     "policy_kwargs": "dict(net_arch=[64, 64], log_std_init=-1.5, activation_fn=nn.Tanh)",
 }
-#: ppo.yml's hyperparameters since this ablation (its row "e10-b256-std0.6")
+#: ppo.yml's hyperparameters since this ablation but gamma (row "e10-b256-std0.6"; "yml-gamma0.97" is ppo.yml)
 YML = {
     "learning_rate": "lin_6e-4",
     "n_epochs": 10,
