@@ -301,11 +301,7 @@ def optimum_pressure(mass_kg: float, params: IsolatorParams | None = None) -> Op
     m = check_mass(mass_kg, p)
     ps0 = levelling_pressure_pa(m, p)
     p0, z, it = solve_optimum_pa(ps0, p)
-    if p0 > p.max_pla_pressure_pa:
-        raise ValueError(
-            f"the optimum PLA pressure for {m:g} kg is {p0 / BAR:.3f} bar abs, above the rated "
-            f"{p.max_pla_pressure_pa / BAR:g} bar abs: narrow mass_range_kg or raise max_pla_pressure_pa"
-        )
+    check_rated(m, p0, p)
     k, dk = (float(v) for v in stiffness_derivatives(z, p0, ps0, p, order=1))
     k_s0 = float(air_spring_stiffness(0.0, ps0, p))
     return OptimumResult(
@@ -333,13 +329,18 @@ def optimum_pressures_pa(masses_kg, params: IsolatorParams | None = None) -> np.
     p = _params(params)
     ms = [check_mass(m, p) for m in np.asarray(masses_kg, dtype=object).reshape(-1)]
     p0 = solve_optima_pa(np.array([levelling_pressure_pa(m, p) for m in ms]), p)[0]
-    over = np.flatnonzero(p0 > p.max_pla_pressure_pa)
-    if over.size:
-        raise ValueError(
-            f"the optimum PLA pressure for {ms[over[0]]:g} kg is {p0[over[0]] / BAR:.3f} bar abs, above the rated "
-            f"{p.max_pla_pressure_pa / BAR:g} bar abs: narrow mass_range_kg or raise max_pla_pressure_pa"
-        )
+    for m, p0_m in zip(ms, p0, strict=True):
+        check_rated(m, float(p0_m), p)
     return p0
+
+
+def check_rated(mass_kg: float, p0_pa: float, params: IsolatorParams) -> None:
+    """ValueError if the optimum PLA pressure ``p0_pa`` [Pa abs] for ``mass_kg`` is above the PLAs' rating."""
+    if p0_pa > params.max_pla_pressure_pa:
+        raise ValueError(
+            f"the optimum PLA pressure for {mass_kg:g} kg is {p0_pa / BAR:.3f} bar abs, above the rated "
+            f"{params.max_pla_pressure_pa / BAR:g} bar abs: narrow mass_range_kg or raise max_pla_pressure_pa"
+        )
 
 
 # --- calibration of the air-spring curve to the paper's optimum --------------------

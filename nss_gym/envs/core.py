@@ -208,11 +208,16 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
     @property
     def p_opt(self) -> np.ndarray:
         """The passive optimum PLA pressure for each plant's passenger (Eqs 14-15) [Pa abs]."""
-        if self._p_opt_stale.any():  # one batched Newton solve for the plants reset since (isolator.solve_optima_pa)
+        self._solve_stale_optima()
+        return self._p_opt
+
+    def _solve_stale_optima(self) -> None:
+        """The optimum of the plants reset since it was last solved, in one batched Newton solve
+        (isolator.solve_optima_pa)."""
+        if self._p_opt_stale.any():
             stale = np.flatnonzero(self._p_opt_stale)
             self._p_opt[stale] = optimum_pressures_pa(self.mass[stale], self.cfg.plant.isolator)
             self._p_opt_stale[:] = False
-        return self._p_opt
 
     def reset_plants(self, idx, options: dict | None = None) -> None:
         """Reset plants ``idx`` (array of indices), drawing from their own generators, and take their first
@@ -272,7 +277,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         """After :meth:`_start` of plants ``idx``: their Wk filters at rest and their first observation."""
         mask = np.isin(self._rows, idx)
         if self._eager_optimum:
-            self.p_opt  # noqa: B018 (solves the optimum of the plants just reset)
+            self._solve_stale_optima()
         self.filter.reset(mask)
         zs, zs_dot, acc, floor = self._readings()
         obs = self._observation(zs, zs_dot, acc, floor, self._draw_noise(mask))

@@ -52,11 +52,7 @@ class NSSSeatSB3VecEnv(VecEnv):
         for i, s in enumerate(seeds):
             if s is not None or self.core.rngs[i] is None:
                 self.core.rngs[i] = seeding.np_random(s)[0]
-        if self.scenarios is None and not any(self._options):  # all at once: the same plants as one by one
-            self.core.reset_plants(np.arange(self.num_envs))
-        else:
-            for i in range(self.num_envs):
-                self.core.reset_plants([i], self._pinned(i, self._options[i]))
+        self._reset_rows(range(self.num_envs), self._options)
         self._reset_seeds()
         self._reset_options()
         self._scenario_info = [scenario_info(s) for s in self.core.scenario]
@@ -86,16 +82,23 @@ class NSSSeatSB3VecEnv(VecEnv):
         idx = np.flatnonzero(done)
         for i in idx:
             infos[i]["terminal_observation"] = obs[i].copy()
-        if idx.size and self.scenarios is None:  # all at once: each draws from its own generator, as one by one
-            self.core.reset_plants(idx)
-        else:
-            for i in idx:
-                self.core.reset_plants([i], self._pinned(i, None))
+        self._reset_rows(idx, [None] * idx.size)
         for i in idx:
             self._scenario_info[i] = scenario_info(self.core.scenario[i])
         if idx.size:
             obs = self.core.observe()
         return obs, reward, done, infos
+
+    def _reset_rows(self, rows, options: list) -> None:
+        """Reset sub-envs ``rows``, each with its options (pinned by ``scenarios``): those with none in one call
+        (each draws from its own generator, so the same plants as one by one), the others one at a time."""
+        opts = [self._pinned(int(i), o) for i, o in zip(rows, options, strict=True)]
+        plain = [int(i) for i, o in zip(rows, opts, strict=True) if not o]
+        if plain:
+            self.core.reset_plants(np.array(plain))
+        for i, o in zip(rows, opts, strict=True):
+            if o:
+                self.core.reset_plants([int(i)], o)
 
     def _pinned(self, i: int, options: dict | None) -> dict | None:
         if self.scenarios is None:
