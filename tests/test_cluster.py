@@ -331,8 +331,14 @@ def test_a_sweep_is_killed_resumes_and_writes_its_table(tmp_path):
         time.sleep(2.0)  # let Tune save its experiment state with the trial's checkpoint in it
         # and kill once that state lists every trial that has a run folder: a trial started in the last moment,
         # before Tune recorded it, is not resumed but replaced by a new one (its folder stays), which this test
-        # does not count on (it made the test fail now and then: 5 run folders)
-        while not tune_recorded_every_run(folder) and proc.poll() is None and time.monotonic() < deadline:
+        # does not count on (it made the test fail now and then: 5 run folders). The check runs with the driver
+        # and its Ray stopped (SIGSTOP), so that no trial can start between the check and the kill (without it
+        # the test still failed once on a loaded machine, 5 run folders)
+        while proc.poll() is None and time.monotonic() < deadline:
+            os.killpg(proc.pid, signal.SIGSTOP)
+            if tune_recorded_every_run(folder):
+                break
+            os.killpg(proc.pid, signal.SIGCONT)
             time.sleep(0.05)
         assert proc.poll() is None, "the sweep ended before it could be killed"
         os.killpg(proc.pid, signal.SIGKILL)  # the driver and the local Ray it started, as a crash would
