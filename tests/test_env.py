@@ -468,20 +468,24 @@ def test_travel_and_peak_penalties_cost_only_what_they_name():
     assert any(peak.step(np.ones(1))[4]["end_stop_cost"] > 0.0 for _ in range(100))  # +2 bar: a softer seat
 
 
-def test_guard_overrides_only_where_it_says():
-    """guard=True: P_opt - guard_stiffen_bar when the seat heads for an end stop, P_opt on a shock, else the
-    agent's own command."""
-    env = gym.make("NSSSeat-v0", action_mode="residual", guard=True)
+@pytest.mark.parametrize("shock_rule", [True, False])
+def test_guard_overrides_only_where_it_says(shock_rule):
+    """guard=True: P_opt - guard_stiffen_bar when the seat heads for an end stop, P_opt on a shock (unless
+    guard_shock=False: then a shock is like any other step), else the agent's own command."""
+    env = gym.make("NSSSeat-v0", action_mode="residual", guard=True, guard_shock=shock_rule)
     env.reset(seed=0, options={"road_class": "D", "mass_kg": 90.0})
     core = env.unwrapped._core
     cfg = core.cfg
     seen = {"travel": 0, "shock": 0, "free": 0}
+    shocks_let_through = 0
     for _ in range(1000):
         s = core._sensors[0].astype(float)
         *_, info = env.step(np.ones(1))  # always ask for the softest seat
         ahead = s[0] + 1e3 * s[1] * cfg.guard_horizon_s
         travel = abs(ahead) > cfg.guard_travel_mm and s[0] * s[1] > 0
         shock = abs(s[3]) > cfg.guard_shock_m_s2
+        shocks_let_through += shock and not shock_rule
+        shock = shock and shock_rule
         cmd = info["pla_command_bar"]
         if shock:
             assert cmd == pytest.approx(core.p_opt[0] / 1e5)
@@ -493,7 +497,8 @@ def test_guard_overrides_only_where_it_says():
             assert cmd == pytest.approx(min(core.p_opt[0] / 1e5 + cfg.residual_range_bar, cfg.max_pressure_bar))
             seen["free"] += 1
         assert info["guard_active"] == (travel or shock)
-    assert all(v > 0 for v in seen.values()), seen
+    assert all(v > 0 for k, v in seen.items() if shock_rule or k != "shock"), seen
+    assert shocks_let_through > 0 or shock_rule  # without the rule, shocks were met and left to the agent
     with pytest.raises(ValueError, match="guard=True needs action_mode='residual'"):
         gym.make("NSSSeat-v0", guard=True)
 

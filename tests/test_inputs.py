@@ -37,7 +37,7 @@ OUT_OF_RANGE = {
 }
 NOT_NUMBERS = ["1", None, NAN, INF, -INF, True, 1 + 0j]
 NUMERIC_CASES = [(k, v) for k in OUT_OF_RANGE for v in [*NOT_NUMBERS, OUT_OF_RANGE[k]]]
-BOOL_CASES = [(k, v) for k in ("reward_per_road", "sensor_noise", "weighted_obs", "guard") for v in
+BOOL_CASES = [(k, v) for k in ("reward_per_road", "sensor_noise", "weighted_obs", "guard", "guard_shock") for v in
               ("yes", "False", 1, 0, None, 1.0)]  # fmt: skip
 CHOICE_CASES = [(k, v) for k in ("action_mode", "reward_baseline", "backend") for v in (1, None, "bogus", b"none")]
 OTHER_CASES = [

@@ -85,6 +85,10 @@ OPTION_SETS = {
         dict(action_mode="residual", guard=True, guard_travel_mm=8.0, guard_shock_m_s2=1.0),
         "guard_active",
     ),
+    "guard, travel rule alone": (
+        dict(action_mode="residual", guard=True, guard_travel_mm=8.0, guard_shock_m_s2=1.0, guard_shock=False),
+        "guard_active",
+    ),
     # the plants start in their end stops (see IN_THE_STOPS), so that the contact term is reached, not only the
     # soft travel penalty (both land in end_stop_cost)
     "passive twin, penalties, per-road scale, end stops": (

@@ -113,6 +113,8 @@ class EnvConfig:
     guard_horizon_s: float = 0.1
     guard_stiffen_bar: float = 2.0
     guard_shock_m_s2: float = 2.0
+    #: the guard's shock rule on (False: bumps are left to the policy, the travel rule alone guards)
+    guard_shock: bool = True
     #: "nominal", "ensemble" (see :data:`PLANT_SETS`), or a PlantParams (then "nominal" with those parameters)
     plant: PlantParams | str = "nominal"
     backend: str = "auto"
@@ -203,7 +205,7 @@ class EnvConfig:
         choice("reward_baseline", self.reward_baseline, REWARD_BASELINES)
         if self.peak_penalty > 0 and self.reward_baseline != "passive":
             raise ValueError("peak_penalty > 0 needs reward_baseline='passive' (it penalises peaks above the twin's)")
-        for name in ("reward_per_road", "sensor_noise", "weighted_obs", "guard"):
+        for name in ("reward_per_road", "sensor_noise", "weighted_obs", "guard", "guard_shock"):
             set_(self, name, flag(name, getattr(self, name)))
         k = self.history_steps
         if not (isinstance(k, int | np.integer) and not isinstance(k, bool) and 0 <= k <= MAX_HISTORY_STEPS):
@@ -233,6 +235,12 @@ class EnvConfig:
             raise ValueError(
                 f"the env integrates one RK4 step per plant sample: plant.substeps must be 1, got {self.plant.substeps}"
             )
+
+    @property
+    def guard_shock_threshold_m_s2(self) -> float:
+        """The floor acceleration above which the guard commands the optimum [m/s^2]: ``guard_shock_m_s2``,
+        or infinity (never) with ``guard_shock=False``."""
+        return self.guard_shock_m_s2 if self.guard_shock else float("inf")
 
     @property
     def _travel_limit_mm(self) -> float:

@@ -164,7 +164,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
             "residual": cfg.action_mode == "residual", "pa": self.pa, "pmax": self.pmax,
             "residual_range_pa": self.residual_range_pa, "guard": cfg.guard, "guard_travel_mm": cfg.guard_travel_mm,
             "guard_horizon_s": cfg.guard_horizon_s, "guard_stiffen_pa": cfg.guard_stiffen_bar * BAR,
-            "guard_shock_m_s2": cfg.guard_shock_m_s2, "end_stop_penalty": cfg.end_stop_penalty,
+            "guard_shock_m_s2": cfg.guard_shock_threshold_m_s2, "end_stop_penalty": cfg.end_stop_penalty,
             "travel_penalty": cfg.travel_penalty, "soft_limit_m": 1e-3 * cfg.travel_soft_limit_mm, "limit_m": lim,
             "peak_penalty": cfg.peak_penalty, "twin": self.twin is not None,
             "max_steps": cfg.max_episode_steps, "failure_reward": FAILURE_REWARD,
@@ -315,8 +315,8 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         * travel: where z_s + z_s' * ``guard_horizon_s`` lies beyond +-``guard_travel_mm`` and the seat moves
           outward, the command is at most P_opt - ``guard_stiffen_bar`` (a stiffer seat, pulled back before the
           end stop, which the 50 ms valve could not do in time once there);
-        * shock: where the floor acceleration exceeds ``guard_shock_m_s2`` (a bump), the command is P_opt,
-          the paper's seat, whose bump peaks the agent must not exceed.
+        * shock (unless ``guard_shock=False``): where the floor acceleration exceeds ``guard_shock_m_s2`` (a
+          bump), the command is P_opt, the paper's seat, whose bump peaks the agent must not exceed.
 
         Returns the guarded command [Pa abs] and where the guard acted.
         """
@@ -325,7 +325,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         ahead = zs_mm + 1e3 * zs_dot * cfg.guard_horizon_s
         outward = (np.abs(ahead) > cfg.guard_travel_mm) & (zs_mm * zs_dot > 0)
         p = np.where(outward, np.minimum(p, self.p_opt - cfg.guard_stiffen_bar * BAR), p)
-        shock = np.abs(floor) > cfg.guard_shock_m_s2
+        shock = np.abs(floor) > cfg.guard_shock_threshold_m_s2
         return np.where(shock, self.p_opt, p), outward | shock
 
     def action_from_pressure(self, pressure_pa) -> np.ndarray:

@@ -51,10 +51,11 @@ class NSSSeatEnv(gym.Env):
     is the passive-optimum baseline. With ``guard=True`` a fixed rule has the last word on the sensors the
     action answers: if z_s + z_s' ``guard_horizon_s`` lies beyond ``guard_travel_mm`` with the seat moving
     outward the command is at most P_opt - ``guard_stiffen_bar`` (stiffer, pulled back in time for the 50 ms
-    valve), and if the floor acceleration exceeds ``guard_shock_m_s2`` (a bump) it is P_opt; ``info["guard_active"]``
-    says when. The pressure follows the command through a proportional valve,
-    a first-order lag of ``valve_time_constant_s``, so it stays within [P_a, P_max]. The fixed optimum for a
-    75 kg passenger, 5.93 bar abs, is a = 0.41 with the default P_max = 8 bar abs.
+    valve), and if the floor acceleration exceeds ``guard_shock_m_s2`` (a bump) it is P_opt, unless
+    ``guard_shock=False`` (then bumps are the policy's own); ``info["guard_active"]`` says when. The pressure
+    follows the command through a proportional valve, a first-order lag of ``valve_time_constant_s``, so it
+    stays within [P_a, P_max]. The fixed optimum for a 75 kg passenger, 5.93 bar abs, is a = 0.41 with the
+    default P_max = 8 bar abs.
 
     ## Observation Space
     ``Box(low, high, (6,), float32)`` (7 with ``weighted_obs=True``); the bounds lie far beyond what the
@@ -137,6 +138,7 @@ class NSSSeatEnv(gym.Env):
     | guard_horizon_s | float | 0.1 | look-ahead of the predicted travel z_s + z_s' t [s] |
     | guard_stiffen_bar | float | 2.0 | how far below the optimum the guard holds the command then [bar] |
     | guard_shock_m_s2 | float | 2.0 | floor acceleration above which the guard commands the optimum [m/s^2] |
+    | guard_shock | bool | True | the guard's shock rule on; False: the travel rule alone (bumps left to the policy) |
     | reward_reference_m_s2 | float | 0.315 | a_ref of the reward [m/s^2] |
     | reward_per_road | bool | False | a_ref per road class instead: the passive optimum's Wk rms on it [m/s^2] |
     | reward_baseline | str | "none" | "passive": the comfort term against a passive twin on the same road |
@@ -164,7 +166,7 @@ class NSSSeatEnv(gym.Env):
       ``valve_jitter`` and the ``valve_time_constant_s`` reset option, and ``peak_penalty`` charged on the
       episode's peak instead of every step's (the reward with ``peak_penalty > 0`` changed); then no registered
       ``max_episode_steps`` (it cut ``gym.make(..., episode_s=60)`` to 1000 steps); then ``history_steps``
-      (default 0: the observation as before).
+      (default 0: the observation as before); then ``guard_shock`` (default True: the guard as before).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
