@@ -96,6 +96,11 @@ ROWS = {
     "e10-b256-std0.6": (YML, {}, {}),
     "yml-history4": (YML, {"history_steps": 4}, {}),
     "yml-gamma0.97": ({**YML, "gamma": 0.97}, {}, {}),
+    # the discount's horizon further (0.99: 2 s, the period of the Wk band's 0.5 Hz edge)
+    "yml-gamma0.99": ({**YML, "gamma": 0.99}, {}, {}),
+    # deployed with the guard's travel rule alone (bumps left to the policy): the judge, and so best_model.zip,
+    # runs that way, so its figures are not the full guard's rows'
+    "g0.99-shock-off": ({**YML, "gamma": 0.99}, {}, {"guard_shock": False}),
 }
 MILESTONES_PCT = (-5.0, -10.0, -15.0)
 
