@@ -101,6 +101,20 @@ ROWS = {
     # deployed with the guard's travel rule alone (bumps left to the policy): the judge, and so best_model.zip,
     # runs that way, so its figures are not the full guard's rows'
     "g0.99-shock-off": ({**YML, "gamma": 0.99}, {}, {"guard_shock": False}),
+    # the end stops learned, not guarded: the contact and soft-travel penalties 100 (30 in ppo.yml), deployed and
+    # judged with no guard at all
+    "g0.99-stops100-noguard": (
+        {**YML, "gamma": 0.99},
+        {"end_stop_penalty": 100.0, "travel_penalty": 100.0},
+        {"guard": False},
+    ),
+    # fewer, larger gradient steps (the learner sets training's rate): 1,024-sample batches, 80 a rollout; as
+    # g0.99-shock-off otherwise
+    "g0.99-b1024-lr1e-3": (
+        {**YML, "gamma": 0.99, "batch_size": 1024, "learning_rate": "lin_1e-3"},
+        {},
+        {"guard_shock": False},
+    ),
 }
 MILESTONES_PCT = (-5.0, -10.0, -15.0)
 
