@@ -1,0 +1,76 @@
+"""benchmarks/targets.py: each target of the agents' issue is read off eval.py's results.json as it says."""
+
+import copy
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+spec = importlib.util.spec_from_file_location("targets", ROOT / "benchmarks" / "targets.py")
+targets = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(targets)
+
+
+def cell(cls, mass, change, hits=0, passive_hits=0):
+    return {"road_class": cls, "mass_kg": mass, "change_vs_passive_optimum_pct": change, "end_stop_hits": hits,
+            "passive_optimum_end_stop_hits": passive_hits}  # fmt: skip
+
+
+#: results.json of an agent that meets every target, with each figure just inside its bound
+PASSING = {
+    "vs_passive_optimum": {
+        "road": [cell("A", 60.0, -30.0), cell("D", 90.0, -3.0, hits=2, passive_hits=2)],
+        "bump": [{"change_vs_passive_optimum_pct": 0.0}, {"change_vs_passive_optimum_pct": -2.0}],
+        "mean_change_vs_passive_optimum_pct": -16.5,
+        "end_stop_hits": 2,
+        "passive_optimum_end_stop_hits": 2,
+        "worst_road": {"change_vs_passive_optimum_pct": 1.0, "road_class": "D", "mass_kg": 90.0, "seed": 1},
+    },
+    "held_out": [
+        {
+            "condition": "mass 105 kg",
+            "change_vs_passive_optimum_pct": -0.01,
+            "worst_cell_change_vs_passive_optimum_pct": 3.0,
+        }
+    ],
+}
+
+#: one figure moved just past its bound, and the target that must then be missed
+MISSES = {
+    "mean": (("vs_passive_optimum", "mean_change_vs_passive_optimum_pct"), -16.49, "12-cell mean"),
+    "cell": (("vs_passive_optimum", "road", 1, "change_vs_passive_optimum_pct"), -2.99, "every cell"),
+    "road": (("vs_passive_optimum", "worst_road", "change_vs_passive_optimum_pct"), 1.01, "every road"),
+    "contacts": (("vs_passive_optimum", "road", 1, "end_stop_hits"), 3, "end-stop contacts"),
+    "bump": (("vs_passive_optimum", "bump", 0, "change_vs_passive_optimum_pct"), 0.01, "bump peaks"),
+    "held-out mean": (("held_out", 0, "change_vs_passive_optimum_pct"), 0.0, "held out mass 105 kg"),
+    "held-out cell": (("held_out", 0, "worst_cell_change_vs_passive_optimum_pct"), 3.01, "held out mass 105 kg"),
+}
+
+
+def test_an_agent_at_every_bound_meets_every_target(tmp_path, capsys):
+    assert all(met for _, met, _ in targets.checks(PASSING))
+    (tmp_path / "r.json").write_text(json.dumps(PASSING))
+    assert targets.main([str(tmp_path / "r.json")]) == 0
+    assert "every target met" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("which", list(MISSES))
+def test_one_figure_past_its_bound_misses_that_target_alone(which, tmp_path):
+    path, value, target = MISSES[which]
+    doc = copy.deepcopy(PASSING)
+    node = doc
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    missed = [t for t, met, _ in targets.checks(doc) if not met]
+    assert len(missed) == 1 and missed[0].startswith(target), missed
+    (tmp_path / "r.json").write_text(json.dumps(doc))
+    assert targets.main([str(tmp_path / "r.json")]) == 1
+
+
+def test_results_of_a_baseline_are_refused(tmp_path):
+    (tmp_path / "r.json").write_text(json.dumps({"road": []}))
+    with pytest.raises(SystemExit):
+        targets.main([str(tmp_path / "r.json")])
