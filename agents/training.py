@@ -789,7 +789,8 @@ def learn(args, plan: SimpleNamespace, s: SimpleNamespace, model, callbacks: lis
 
 
 def run_summary(out: Path, model, start_steps: int, saved: Path, interrupted: bool, wall: float, reference) -> dict:
-    """The result of a run (or of this segment of a resumed one) for run.yml and the caller."""
+    """The result of a run (or of this segment of a resumed one) for run.yml and the caller. ``saved`` is the
+    model's path within the run folder, so that a run folder moved or shipped still says which file it is."""
     segment = int(model.num_timesteps) - start_steps
     summary = {
         "steps": int(model.num_timesteps),
@@ -797,7 +798,7 @@ def run_summary(out: Path, model, start_steps: int, saved: Path, interrupted: bo
         "wall_s": round(wall, 1),
         "steps_per_s": round(segment / wall, 1) if wall > 0 else None,  # this segment's (a resumed run's own)
         "interrupted": interrupted,
-        "saved": str(saved),
+        "saved": saved.relative_to(out).as_posix() if saved.is_relative_to(out) else str(saved),
         "passive_return": reference,
     }
     evaluations = out / "evaluations.npz"

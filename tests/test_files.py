@@ -275,7 +275,8 @@ def test_ctrl_c_twice_during_an_evaluation_still_saves_everything(tmp_path, monk
     assert res["interrupted"] and res["steps"] < 4096
     rows = np.atleast_1d(np.genfromtxt(out / "heldout.csv", delimiter=",", names=True))
     assert len(rows) == len(np.load(out / "evaluations.npz")["timesteps"]) == 1
-    trained.load_agent(Path(res["saved"]))
+    assert not Path(res["saved"]).is_absolute()  # within the run folder, which may move
+    trained.load_agent(out / res["saved"])
     assert signal.getsignal(signal.SIGINT) == before  # the handler is given back
 
 
