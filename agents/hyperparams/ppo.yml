@@ -41,14 +41,16 @@ NSSSeat-v0:
   # (320 gradient steps a rollout, the earlier 5 x 2048 gave 20), a faster rate and a wider exploration noise
   # (std 0.61, log_std_init -0.5) each learned faster; a narrower noise (0.08), gSDE and a window of past
   # observations (history_steps 4 or 10) did not.
-  # gamma 0.97 (a 0.67 s horizon; 0.9's was 0.2 s): on these hyperparameters the held-out judge gave -16.6, -14.7
-  # and -15.2 % over 3 seeds against 0.9's -15.4, -12.9, -10.9 %, and seed base 2020 -18.1 against -15.9 % (IQM).
+  # gamma 0.99 (a 2 s horizon, the period of the Wk band's 0.5 Hz edge; 0.9's was 0.2 s): on these
+  # hyperparameters the held-out judge gave -16.3, -17.3, -14.3 % over 3 seeds against 0.97's -16.6, -14.7,
+  # -15.2 % and 0.9's -15.4, -12.9, -10.9 %; on seed base 2020 seeds 0 and 1 gave -18.5 and -19.2 % against
+  # 0.97's -17.9 and -18.8 %.
   # 1M steps: at 3M (two seeds) the held-out judge peaked at 0.5-0.7M (-15.7, -13.2 %) and fell after (-13.2,
   # -10.0 % at 1.5M); over 1M the rate decays to 0 there.
   n_steps: 256
   batch_size: 256
   n_epochs: 10
-  gamma: 0.97
+  gamma: 0.99
   gae_lambda: 0.95
   learning_rate: lin_6e-4
   clip_range: 0.2
@@ -58,9 +60,12 @@ NSSSeat-v0:
 
 # Read by train.py alone (rl-zoo3 reads only the env id's section): what changes when the agent is judged and
 # deployed. train.py's held-out evaluation, eval.py and the shipped agents run with env_kwargs updated by
-# deploy_env_kwargs: the guard on (it keeps end-stop contacts and bump peaks at or below the passive seat's;
-# training with it on learned far slower, -6 % against -19 % at 1.6M steps) and the training-only penalties off.
-# With rl-zoo3, pass the same as --eval-env-kwargs guard:True travel_penalty:0.0 peak_penalty:0.0.
+# deploy_env_kwargs: the guard's travel rule on (it keeps end-stop contacts at or below the passive seat's;
+# training with the guard on learned far slower, -6 % against -19 % at 1.6M steps) and the training-only
+# penalties off. Its shock rule is off (guard_shock: false): the policy keeps its own bump peaks below the
+# passive seat's (the peak penalty's work), and the rule, which took over 16-19 % of class D's steps, cost
+# comfort (docs/training.md). With rl-zoo3, pass the same as --eval-env-kwargs $(python -m agents.zoo
+# eval-env-kwargs ppo).
 nss-gym:
   NSSSeat-v0:
-    deploy_env_kwargs: {guard: true, travel_penalty: 0.0, peak_penalty: 0.0}
+    deploy_env_kwargs: {guard: true, guard_shock: false, travel_penalty: 0.0, peak_penalty: 0.0}

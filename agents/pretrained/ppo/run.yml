@@ -24,6 +24,7 @@ deploy_env_kwargs:
   guard: true
   travel_penalty: 0.0
   peak_penalty: 0.0
+  guard_shock: false
 normalize:
   norm_obs: true
   norm_reward: true
@@ -54,7 +55,7 @@ hyperparams:
   n_steps: 256
   batch_size: 256
   n_epochs: 10
-  gamma: 0.97
+  gamma: 0.99
   gae_lambda: 0.95
   learning_rate: lin_6e-4
   clip_range: 0.2
@@ -65,6 +66,7 @@ hyperparams:
     guard: true
     travel_penalty: 0.0
     peak_penalty: 0.0
+    guard_shock: false
 init_from: null
 validation:
   seed: 8608
@@ -79,10 +81,10 @@ versions:
 result:
   steps: 1007616
   steps_this_segment: 1007616
-  wall_s: 305.9
-  steps_per_s: 3294.1
+  wall_s: 564.5
+  steps_per_s: 1785.1
   interrupted: false
-  saved: /tmp/runs/ablation/yml-gamma0.97/seed1/final_model.zip
+  saved: final_model.zip
   passive_return: -4.750018549202629
-  best_return: 282.2029724121094
-  best_at_steps: 699776
+  best_return: 314.8240051269531
+  best_at_steps: 949696
