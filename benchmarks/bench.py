@@ -107,18 +107,19 @@ def ppo(total: int, n_envs: int) -> dict:
     return out
 
 
-def training_rate(algo: str, total: int) -> dict:
+def training_rate(algo: str, total: int, hyperparams: tuple[str, ...] = ()) -> dict:
     """train.py's rate against its own envs' (issue: training throughput). The yml's env arguments and n_envs;
     the batched env alone (uniform random actions, its own resets as training meets them: 20 s episodes, so the
     full run's PPO steps reach two per env and --quick's none) and train.py's model on the same envs (VecMonitor
     and VecNormalize as train.py wraps them, one torch thread), timed over ``total`` env steps after a warm-up
     (one rollout for PPO, learning_starts for SAC: the learner's steady rate). train.py's callbacks (held-out
-    evaluations, checkpoints) are left out: they run every 50k/100k steps."""
+    evaluations, checkpoints) are left out: they run every 50k/100k steps. ``hyperparams``: train.py's
+    ``--hyperparams`` words over the yml's (``("batch_size:1024",)``, say), to time another setting."""
     with tempfile.TemporaryDirectory() as tmp:  # the run's folder (only TensorBoard writes there), removed after
-        return _training_rate(algo, total, Path(tmp) / "run")
+        return _training_rate(algo, total, Path(tmp) / "run", hyperparams)
 
 
-def _training_rate(algo: str, total: int, out: Path) -> dict:
+def _training_rate(algo: str, total: int, out: Path, hyperparams: tuple[str, ...] = ()) -> dict:
     import stable_baselines3 as sb3
     import torch
 
@@ -126,7 +127,9 @@ def _training_rate(algo: str, total: int, out: Path) -> dict:
     from nss_gym.envs import NSSSeatSB3VecEnv
 
     torch.set_num_threads(1)
-    args = training.parse_args(["--algo", algo, "--out", str(out), "--no-progress"])
+    args = training.parse_args(
+        ["--algo", algo, "--out", str(out), "--no-progress", *(["--hyperparams", *hyperparams] if hyperparams else [])]
+    )
     plan = training.plan_run(args)
     algo_cls = getattr(sb3, algo.upper())
     s = training.run_settings(args, plan, algo_cls)
