@@ -54,7 +54,7 @@ NSSSeat-v0:
 # deployed. train.py's held-out evaluation, eval.py and the shipped agents run with env_kwargs updated by
 # deploy_env_kwargs: the guard on (it keeps end-stop contacts and bump peaks at or below the passive seat's;
 # training with it on learned far slower, -6 % against -19 % at 1.6M steps) and the training-only penalties off.
-# With rl-zoo3, pass the same as --eval-env-kwargs guard:True travel_penalty:0.0 peak_penalty:0.0.
+# With rl-zoo3, pass the same as --eval-env-kwargs $(python -m agents.zoo eval-env-kwargs sac).
 nss-gym:
   NSSSeat-v0:
     deploy_env_kwargs: {guard: true, travel_penalty: 0.0, peak_penalty: 0.0}
