@@ -19,7 +19,7 @@
 #     class's, masses 50-110 kg (beyond the 60-90 kg grid) and noisy sensors.
 NSSSeat-v0:
   n_envs: 16
-  n_timesteps: 1000000
+  n_timesteps: 2000000
   policy: MlpPolicy
   normalize: {norm_obs: true, norm_reward: true}
   env_kwargs:
@@ -37,12 +37,10 @@ NSSSeat-v0:
     valve_jitter: 0.5
     speed_jitter: 0.2
     sensor_noise: true
-  # gamma 0.99 and 1M steps: PPO's discount finding (docs/training.md: a 2 s horizon, the Wk band's 0.5 Hz edge,
-  # better than 0.97 and 0.9), and a run of ~25 min on one core (the learner holds SAC to ~700 env-steps/s)
   learning_rate: 3.0e-4
   buffer_size: 1000000
   batch_size: 256
-  gamma: 0.99
+  gamma: 0.9
   tau: 0.01
   train_freq: 1
   gradient_steps: 2
