@@ -167,11 +167,9 @@ def read_space(path: Path, algo: str) -> dict:
 def check_space(space: dict, base: dict, algo: str, space_path: Path) -> None:
     """Every name of the space is a hyperparameter of ``algo`` (train.py's own check, on the base file's section
     with each searched name set to one of its values); UsageError in one line before any trial starts."""
-    import stable_baselines3 as sb3
-
     sample = {k: v if kind == "fixed" else v[0] for k, (kind, v) in space.items()}  # a value each, to name-check
     try:
-        train.resolve({**base, **sample}, getattr(sb3, algo.upper()))
+        train.resolve({**base, **sample}, trained.algo_class(algo))
     except UsageError as e:
         raise UsageError(f"--space {space_path}: {e}") from None
 

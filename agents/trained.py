@@ -37,7 +37,7 @@ import numpy as np
 from nss_gym.io import atomic_path, write_bytes
 
 from .base import Policy
-from .conventions import ALGOS, ENV_ID, JUDGED_ON  # noqa: F401  (re-exported: the scripts read them here)
+from .conventions import ALGO_CLASSES, ALGOS, ENV_ID, JUDGED_ON, SHIPPED  # noqa: F401  (re-exported: the scripts read them here)
 
 RUN_FILE = "run.yml"
 #: the zip entry with what nss-gym saves beside SB3's: VecNormalize statistics, env arguments, step count
@@ -45,7 +45,7 @@ META = "nss_gym.json"
 META_FORMAT = 1
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 #: ``eval.py --policy NAME`` for the agents shipped in ``agents/pretrained/NAME-without-suffix``.
-PRETRAINED = {f"{a}-pretrained": PRETRAINED_DIR / a / "model.zip" for a in ALGOS}
+PRETRAINED = {f"{a}-pretrained": PRETRAINED_DIR / a / "model.zip" for a in SHIPPED}
 ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu")
 #: entries of a model zip SB3 pickles that loading does without (None: SB3 rebuilds them on the next learn())
 NOT_NEEDED = (
@@ -164,14 +164,70 @@ def model_meta(model_path: Path) -> dict | None:
     return meta
 
 
+#: the module of each algorithm's policy class, as SB3 writes it in a zip's readable ``policy_class`` entry
+POLICY_MODULES = {
+    "stable_baselines3.common.policies": "ppo",  # ActorCriticPolicy: PPO's (A2C's too, told apart below)
+    "stable_baselines3.sac.policies": "sac",
+    "sb3_contrib.tqc.policies": "tqc",
+    "sb3_contrib.crossq.policies": "crossq",
+    "sb3_contrib.common.recurrent.policies": "ppo_lstm",
+}
+
+
 def model_algo(model_path: Path) -> str:
-    """'ppo' or 'sac', read off the saved zip's metadata without unpickling anything; ValueError otherwise."""
+    """The algorithm of a saved zip (one of :data:`ALGOS`), read off its readable metadata -- the policy class's
+    module, and for PPO its own hyperparameters -- without unpickling anything; ValueError otherwise."""
     data = model_data(model_path)
-    if "n_epochs" in data and "gae_lambda" in data:
-        return "ppo"
-    if "tau" in data and "target_entropy" in data:
-        return "sac"
-    raise ValueError(f"{model_path} is an SB3 model of an algorithm other than {ALGOS}")
+    pc = data.get("policy_class")
+    algo = POLICY_MODULES.get(pc.get("__module__")) if isinstance(pc, dict) else None
+    if algo is None:  # a zip whose policy class is not described: SB3's own keys of PPO and SAC
+        if "n_epochs" in data and "gae_lambda" in data:
+            algo = "ppo"
+        elif "tau" in data and "target_entropy" in data and "top_quantiles_to_drop_per_net" not in data:
+            algo = "sac"
+    if algo in ("ppo", "ppo_lstm") and not ("n_epochs" in data and "gae_lambda" in data):
+        algo = None  # A2C's policy is PPO's class
+    if algo is None:
+        raise ValueError(f"{model_path} is an SB3 model of an algorithm other than {ALGOS}")
+    return algo
+
+
+def algo_class(algo: str):
+    """The class of algorithm ``algo`` (one of :data:`ALGOS`): SB3's, or sb3-contrib's."""
+    import importlib
+
+    if algo not in ALGO_CLASSES:
+        raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
+    package, name = ALGO_CLASSES[algo]
+    return getattr(importlib.import_module(package), name)
+
+
+def is_recurrent(model) -> bool:
+    """Whether ``model`` keeps a state between steps (RecurrentPPO's LSTM): its predict takes and returns it."""
+    return hasattr(model.policy, "lstm_actor")
+
+
+class Actor:
+    """``model.predict`` over a batch of plants, deterministic, carrying a recurrent model's state from step to
+    step (a memoryless one has none); :meth:`reset` starts every plant's episode again."""
+
+    def __init__(self, model):
+        self.model = model
+        self.recurrent = is_recurrent(model)
+        self.reset()
+
+    def reset(self) -> None:
+        self.state, self.starts = None, None
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        if not self.recurrent:
+            return self.model.predict(obs, deterministic=True)[0]
+        n = len(obs)
+        if self.starts is None or len(self.starts) != n:
+            self.state, self.starts = None, np.ones(n, dtype=bool)
+        action, self.state = self.model.predict(obs, state=self.state, episode_start=self.starts, deterministic=True)
+        self.starts = np.zeros(n, dtype=bool)
+        return action
 
 
 def schedule(value, name: str):
@@ -315,6 +371,10 @@ def custom_objects(model_path: Path, data: dict, run: dict, algo_cls) -> dict:
             out[key] = schedule(hp.get(key, defaults[key].default), key)
         elif key in ("observation_space", "action_space"):
             out[key] = box_from_description(item, where)
+        elif key == "target_entropy" and key in defaults:  # TQC pickles it, a numpy float: -dim(action) if "auto"
+            te = hp.get("target_entropy", defaults["target_entropy"].default)
+            shape = box_from_description(data["action_space"], f"{model_path} (action_space)").shape
+            out[key] = np.float32(-np.prod(shape) if te == "auto" else te)
         elif key == "train_freq" and key in defaults:
             tf = hp.get("train_freq", defaults["train_freq"].default)
             out[key] = tuple(tf) if isinstance(tf, list) else tf
@@ -326,11 +386,9 @@ def custom_objects(model_path: Path, data: dict, run: dict, algo_cls) -> dict:
 def load_model(model_path: Path, run: dict, env=None, **kwargs):
     """An SB3 model from a zip, with nothing in the zip unpickled (:func:`custom_objects`); the weights are read
     with ``torch.load(weights_only=True)``. ValueError, in one line, for anything SB3 cannot load."""
-    import stable_baselines3 as sb3
-
     model_path = Path(model_path)
     algo = model_algo(model_path)
-    algo_cls = getattr(sb3, algo.upper())
+    algo_cls = algo_class(algo)
     objects = custom_objects(model_path, model_data(model_path), run, algo_cls)
     try:
         return algo_cls.load(model_path, env=env, device="cpu", custom_objects=objects, **kwargs)
@@ -551,6 +609,10 @@ class TrainedPolicy(Policy):
         self.name = name or str(self.path)
         self.env_kwargs = {**self.run.get("env_kwargs", {}), **(self.run.get("deploy_env_kwargs") or {})}
         self.core = None  # set by bind(): the env core whose action mapping turns actions into pressures
+        self.actor = Actor(self.model)  # a recurrent agent's memory, emptied at every run's start (reset)
+
+    def reset(self) -> None:
+        self.actor.reset()
 
     def bind(self, core, row_ids=None) -> None:
         """Use ``core``'s action mapping (its per-plant optimum in residual mode) for the pressures. ``row_ids``
@@ -562,7 +624,7 @@ class TrainedPolicy(Policy):
             raise RuntimeError("TrainedPolicy.act needs bind(core) first: the action mapping is the env's")
         obs = np.asarray(obs, dtype=np.float32)
         x = self.vecnorm.normalize_obs(obs) if self.vecnorm is not None else obs
-        action, _ = self.model.predict(x, deterministic=True)
+        action = self.actor(x)
         return self.core.command_pa(np.clip(action, -1.0, 1.0))
 
 

@@ -1,4 +1,5 @@
-"""Train a PPO or SAC agent on NSSSeat-v0 (stable-baselines3), over the batched core with no subprocesses.
+"""Train an agent on NSSSeat-v0 -- PPO or SAC (stable-baselines3), TQC, CrossQ or RecurrentPPO (``ppo_lstm``,
+sb3-contrib) -- over the batched core with no subprocesses.
 
     python train.py --algo sac --out runs/sac                 # the defaults of agents/hyperparams/sac.yml
     python train.py --algo ppo --timesteps 200000 --n-envs 16 --seed 1 --out runs/ppo-short
@@ -56,7 +57,11 @@ class UsageError(ValueError):
 
 def parse_args(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--algo", choices=("ppo", "sac"), help="the algorithm (required unless --resume)")
+    ap.add_argument(
+        "--algo",
+        choices=trained.ALGOS,
+        help="the algorithm, by rl-zoo3's name (ppo_lstm: sb3-contrib's RecurrentPPO); required unless --resume",
+    )
     ap.add_argument("--timesteps", type=int, help="total env steps of the run (default: n_timesteps in the yml)")
     ap.add_argument("--n-envs", type=int, help="plants stepped together, 1-4096 (default: n_envs in the yml)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the env's generators and the networks (>= 0)")
@@ -304,9 +309,10 @@ class HeldOutComfort:
         return np.sqrt(sq / (core.cfg.max_episode_steps - k0)), float(ret.mean())
 
     def change_pct(self, model, vecnorm) -> np.ndarray:
+        actor = trained.Actor(model)  # a recurrent model's memory starts empty, as every plant's episode does
+
         def act(obs):
-            x = vecnorm.normalize_obs(obs) if vecnorm is not None else obs
-            return model.predict(x, deterministic=True)[0]
+            return actor(vecnorm.normalize_obs(obs) if vecnorm is not None else obs)
 
         return 100.0 * (self.run(act)[0] / self.passive - 1.0)
 
@@ -496,8 +502,8 @@ def stop_callback(interrupt: Interrupt):
 
 
 def checkpoint_callback(save_freq: int, folder: Path, env_kwargs: dict, replay_buffer: bool):
-    """SB3's CheckpointCallback's files (``rl_model_N_steps.zip``, SAC's buffer beside), written atomically with
-    the statistics in the zip (agents.trained.save_model)."""
+    """SB3's CheckpointCallback's files (``rl_model_N_steps.zip``, an off-policy learner's buffer beside),
+    written atomically with the statistics in the zip (agents.trained.save_model)."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     class Checkpoint(BaseCallback):
@@ -627,7 +633,7 @@ def run_settings(args, plan: SimpleNamespace, algo_cls) -> SimpleNamespace:
     for key in ("learning_rate", "clip_range"):
         if key in algo_kw:
             algo_kw[key] = schedule(algo_kw[key], key)
-    learning_starts = inspect.signature(algo_cls.__init__).parameters.get("learning_starts")  # SAC's, not PPO's
+    learning_starts = inspect.signature(algo_cls.__init__).parameters.get("learning_starts")  # off-policy learners'
     starts = algo_kw.get("learning_starts", learning_starts.default if learning_starts is not None else None)
     if isinstance(starts, int | float) and total <= starts:
         print(
@@ -677,6 +683,7 @@ def build_model(args, plan: SimpleNamespace, s: SimpleNamespace, algo_cls, venv)
 def start_folder(args, plan: SimpleNamespace, s: SimpleNamespace, reference: float) -> dict:
     """The run folder, once every check has passed (--overwrite's old run deleted only now, a killed write's
     temporary files removed), and its run.yml; returns the run record."""
+    import sb3_contrib
     import stable_baselines3 as sb3
     import torch
 
@@ -700,7 +707,11 @@ def start_folder(args, plan: SimpleNamespace, s: SimpleNamespace, reference: flo
         "init_from": str(args.init_from) if args.init_from is not None else None,
         "validation": {"seed": VALIDATION_SEED, "episode_s": args.eval_episode_s, "passive_return": reference},
         "freqs": {"eval_freq": s.eval_freq, "checkpoint_freq": s.checkpoint_freq},
-        "versions": {"stable_baselines3": str(sb3.__version__), "torch": str(torch.__version__)},
+        "versions": {
+            "stable_baselines3": str(sb3.__version__),
+            "sb3_contrib": str(sb3_contrib.__version__),
+            "torch": str(torch.__version__),
+        },
     }
     write_run(out, run)
     return run
@@ -815,13 +826,12 @@ def train(args, extra_callbacks=(), on_evaluation=None) -> dict:
     callback list; ``on_evaluation(model, change_pct)`` is called after every held-out evaluation, with the
     held-out Wk change per cell against passive-optimum [%], once that evaluation's files are written
     (``sweep.py`` reports it to Ray Tune and checkpoints the run there)."""
-    import stable_baselines3 as sb3
     import torch
     import yaml
 
     torch.set_num_threads(args.threads)
     plan = plan_run(args)
-    algo_cls = getattr(sb3, plan.algo.upper())
+    algo_cls = trained.algo_class(plan.algo)
     s = run_settings(args, plan, algo_cls)
     venv, eval_env = make_envs(s.n_envs, s.env_kwargs, s.normalize, plan.seed, s.gamma, args.eval_episode_s, s.deploy)
     judge = HeldOutComfort({**s.env_kwargs, **s.deploy}, args.eval_episode_s)

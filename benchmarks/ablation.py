@@ -1,11 +1,12 @@
-"""The agents' ablation (issue 29, item 2): each row a change to agents/hyperparams/ppo.yml, trained from scratch
-with several seeds by train.py itself, and the table of their held-out change against passive-optimum.
+"""The agents' ablation (issue 29, item 2): each row a change to agents/hyperparams/ppo.yml (or another algorithm's
+shipped yml: :data:`ALGO_ROWS`), trained from scratch with several seeds by train.py itself, and the table of
+their held-out change against passive-optimum.
 
     python benchmarks/ablation.py --rows before,lr6e-4,history4 --seeds 3 --timesteps 1000000 --out runs/ablation
     python benchmarks/ablation.py --table-only --out runs/ablation      # the table of what has run
 
 Each row is a change to ppo.yml as it stood before the ablation (:data:`BEFORE`). Each (row, seed) is
-``python train.py --algo ppo --hyperparams-file OUT/ROW/hyperparams.yml --seed S`` in its own process, ``--jobs``
+``python train.py --algo ALGO --hyperparams-file OUT/ROW/hyperparams.yml --seed S`` in its own process, ``--jobs``
 at a time (one torch thread each); a run whose ``final_model.zip`` exists is not run again, so the same command
 after an interruption goes on where it stopped, and no finished run is touched. The judged figure is train.py's
 held-out judge at the run's end (``heldout.csv``'s last row: Table 2's 12 cells on the validation seeds (8608,
@@ -51,7 +52,7 @@ YML = {
     "policy_kwargs": "dict(net_arch=[64, 64], log_std_init=-0.5, activation_fn=nn.Tanh)",
 }
 #: each row: hyperparameters of the env id's section replaced (over BEFORE), env_kwargs entries set,
-#: deploy_env_kwargs set
+#: deploy_env_kwargs set; a row of :data:`ALGO_ROWS` is another algorithm's
 ROWS = {
     "before": ({}, {}, {}),
     "lr6e-4": ({"learning_rate": "lin_6e-4"}, {}, {}),
@@ -116,16 +117,31 @@ ROWS = {
         {"guard_shock": False},
     ),
 }
+#: rows of another algorithm than PPO: that algorithm's own shipped yml (agents/hyperparams/ALGO.yml, not --base
+#: nor BEFORE) with the row's changes
+ALGO_ROWS = {
+    # memory of the past: sb3-contrib's RecurrentPPO, ppo.yml's settings with an LSTM of 64 cells
+    "ppo_lstm-yml": "ppo_lstm",
+    "tqc-yml": "tqc",
+    "crossq-yml": "crossq",
+}
+ROWS.update({name: ({}, {}, {}) for name in ALGO_ROWS})
 MILESTONES_PCT = (-5.0, -10.0, -15.0)
+
+
+def row_algo(name: str) -> str:
+    return ALGO_ROWS.get(name, "ppo")
 
 
 def row_file(name: str, base: Path, out: Path) -> Path:
     """The row's hyperparameter file: ``base`` with :data:`BEFORE` and the row's changes, in rl-zoo3's format.
     A row's folder from before keeps its file while it asks for the same training (``n_timesteps`` aside)."""
     hp_changes, env_changes, deploy_changes = ROWS[name]
+    if name in ALGO_ROWS:
+        base = zoo.hyperparams_file(ALGO_ROWS[name])
     doc = yaml.safe_load(base.read_text())
     section = doc[zoo.ENV_ID]
-    section.update({**BEFORE, **hp_changes})
+    section.update({**({} if name in ALGO_ROWS else BEFORE), **hp_changes})
     section["env_kwargs"] = {**section.get("env_kwargs", {}), **env_changes}
     own = doc.setdefault(zoo.OWN_SECTION, {}).setdefault(zoo.ENV_ID, {})
     own["deploy_env_kwargs"] = {**own.get("deploy_env_kwargs", {}), **deploy_changes}
@@ -150,7 +166,7 @@ def run_one(name: str, seed: int, args) -> Path:
     if (run / "final_model.zip").is_file():
         return run
     hp = row_file(name, args.base, args.out)
-    cmd = [sys.executable, str(ROOT / "train.py"), "--algo", "ppo", "--hyperparams-file", str(hp), "--seed",
+    cmd = [sys.executable, str(ROOT / "train.py"), "--algo", row_algo(name), "--hyperparams-file", str(hp), "--seed",
            str(seed), "--out", str(run), "--timesteps", str(args.timesteps), "--no-progress"]  # fmt: skip
     if run.exists():  # an interrupted run: train.py refuses the folder; start it again from nothing
         cmd.append("--overwrite")

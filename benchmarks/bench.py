@@ -120,10 +120,9 @@ def training_rate(algo: str, total: int, hyperparams: tuple[str, ...] = ()) -> d
 
 
 def _training_rate(algo: str, total: int, out: Path, hyperparams: tuple[str, ...] = ()) -> dict:
-    import stable_baselines3 as sb3
     import torch
 
-    from agents import training
+    from agents import trained, training
     from nss_gym.envs import NSSSeatSB3VecEnv
 
     torch.set_num_threads(1)
@@ -131,7 +130,7 @@ def _training_rate(algo: str, total: int, out: Path, hyperparams: tuple[str, ...
         ["--algo", algo, "--out", str(out), "--no-progress", *(["--hyperparams", *hyperparams] if hyperparams else [])]
     )
     plan = training.plan_run(args)
-    algo_cls = getattr(sb3, algo.upper())
+    algo_cls = trained.algo_class(algo)
     s = training.run_settings(args, plan, algo_cls)
     env = NSSSeatSB3VecEnv(s.n_envs, **s.env_kwargs)
     env.seed(0)
@@ -147,7 +146,9 @@ def _training_rate(algo: str, total: int, out: Path, hyperparams: tuple[str, ...
     alone = n_calls * s.n_envs / (time.perf_counter() - t0)
     venv, _ = training.make_envs(s.n_envs, s.env_kwargs, s.normalize, 0, s.gamma, 6.0, s.deploy)
     model, venv = training.build_model(args, plan, s, algo_cls, venv)
-    warm = int(s.algo_kw.get("learning_starts", 0)) + s.n_envs if algo == "sac" else s.n_envs * s.algo_kw["n_steps"]
+    on_policy = "n_steps" in s.algo_kw or algo in ("ppo", "ppo_lstm")
+    warm = s.n_envs * int(s.algo_kw.get("n_steps", 2048)) if on_policy else int(s.algo_kw.get("learning_starts", 100))
+    warm += 0 if on_policy else s.n_envs
     model.learn(total_timesteps=warm)
     start, t0 = model.num_timesteps, time.perf_counter()
     model.learn(total_timesteps=total, reset_num_timesteps=False)
