@@ -15,7 +15,8 @@ SHORT_ENV = ["env_kwargs:{action_mode: residual, weighted_obs: true, episode_s: 
 
 
 def tiny(algo, out, steps=2048, extra=(), hp=None):
-    hp = hp or (["n_steps:256", "batch_size:256"] if algo == "ppo" else ["learning_starts:300", "batch_size:64"])
+    on_policy = algo in ("ppo", "ppo_lstm")
+    hp = hp or (["n_steps:256", "batch_size:256"] if on_policy else ["learning_starts:300", "batch_size:64"])
     argv = ["--algo", algo, "--timesteps", str(steps), "--out", str(out), *TINY, "--hyperparams", *hp, *SHORT_ENV]
     return train.parse_args([*argv, *extra])
 
@@ -305,3 +306,70 @@ def test_the_held_out_judge_fixes_what_training_randomises():
     for algo in ("ppo", "sac"):  # the yml trains over the unknowns by default
         env_kwargs = yaml.safe_load(train.HYPERPARAMS[algo].read_text())[trained.ENV_ID]["env_kwargs"]
         assert env_kwargs["plant"] == "ensemble" and env_kwargs["valve_jitter"] == 0.5 and env_kwargs["sensor_noise"]
+
+
+#: sb3-contrib's algorithms (TQC and CrossQ off-policy, RecurrentPPO with an LSTM): train.py trains each
+CONTRIB = ("tqc", "crossq", "ppo_lstm")
+
+
+@pytest.fixture(scope="module", params=CONTRIB)
+def contrib_run(request, tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / request.param
+    steps = 2048 if request.param == "ppo_lstm" else 600  # one PPO rollout of 4 x 256 twice; 300 learning steps
+    summary = train.train(tiny(request.param, out, steps=steps, extra=["--checkpoint-freq", "300"]))
+    return request.param, out, summary
+
+
+def test_contrib_algorithms_train_load_and_resume(contrib_run, tmp_path):
+    """Each sb3-contrib algorithm trains, is read back as itself with nothing unpickled, acts as a Policy, and
+    resumes from a checkpoint (an off-policy learner with its replay buffer)."""
+    from nss_gym.envs.core import EnvConfig, SeatCore
+
+    algo, out, summary = contrib_run
+    assert not summary["interrupted"] and summary["steps"] >= 600
+    for name in ("best_model.zip", "final_model.zip"):
+        assert trained.model_algo(out / name) == algo
+    pol = trained.trained_policy(str(out))
+    assert type(pol.model).__name__ == trained.ALGO_CLASSES[algo][1]
+    core = SeatCore(2, EnvConfig(**pol.env_kwargs))
+    for i in range(2):
+        core.rngs[i] = np.random.default_rng(i)
+    core.reset_plants([0, 1])
+    pol.bind(core)
+    pol.reset()
+    p = pol.act(core.observe())
+    assert p.shape == (2,) and np.all((p >= core.pa) & (p <= core.pmax))
+    run = tmp_path / "resumed"
+    shutil.copytree(out, run)
+    ckpt = sorted((run / "checkpoints").glob("rl_model_*_steps.zip"), key=lambda c: int(c.stem.split("_")[2]))[-1]
+    if algo != "ppo_lstm":
+        assert trained.replay_buffer_path(ckpt).is_file()
+    res = train.train(train.parse_args(["--resume", str(ckpt), "--timesteps", str(summary["steps"] + 256), *TINY]))
+    assert res["steps"] >= summary["steps"] + 256 and res["steps_this_segment"] > 0
+
+
+@pytest.mark.parametrize("contrib_run", ["ppo_lstm"], indirect=True)
+def test_a_recurrent_agent_remembers_within_a_run_and_forgets_between_runs(contrib_run):
+    """RecurrentPPO's action depends on what it saw before (its LSTM state is carried step to step), and every
+    run starts from an empty memory (TrainedPolicy.reset), so the same run gives the same commands twice."""
+    from nss_gym.envs.core import EnvConfig, SeatCore
+
+    _, out, _ = contrib_run
+    pol = trained.trained_policy(str(out / "final_model.zip"))
+    assert pol.actor.recurrent
+    core = SeatCore(1, EnvConfig(**pol.env_kwargs))
+    core.rngs[0] = np.random.default_rng(0)
+    core.reset_plants([0])
+    pol.bind(core)
+    rng = np.random.default_rng(1)
+    obs = np.repeat(core.observe(), 40, axis=0) * rng.uniform(0.5, 1.5, (40, core.observe().shape[1]))
+
+    def run():
+        pol.reset()
+        return np.array([pol.act(o[None])[0] for o in obs])
+
+    first, again = run(), run()
+    np.testing.assert_array_equal(first, again)  # a fresh memory each run
+    pol.reset()
+    alone = np.array([(pol.reset(), pol.act(o[None])[0])[1] for o in obs])  # each step with an empty memory
+    assert alone[0] == first[0] and np.abs(alone[1:] - first[1:]).max() > 0.0  # the past changed the action
