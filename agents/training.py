@@ -339,6 +339,9 @@ def comfort_callback(judge: HeldOutComfort, out: Path):
 
 
 T0 = [time.perf_counter()]
+#: issue 29's nominal target (eval.py's 12-cell mean): 0.9 of what the MPC that knows the plant's state but not the
+#: road ahead gains (-18.35 %, docs/bound.md); the held-out judge's curve is drawn against it
+TARGET_PCT = -16.5
 
 
 def learning_curve(out: Path, reference: float | None) -> Path | None:
@@ -372,7 +375,7 @@ def learning_curve(out: Path, reference: float | None) -> Path | None:
         h = np.atleast_1d(h)
         axes[1].plot(h["timesteps"], h["mean_change_pct"], "o-", color="C1")
         axes[1].axhline(0.0, color="k", ls="--", label="passive optimum")
-        axes[1].axhline(-15.0, color="g", ls=":", label="target -15 %")
+        axes[1].axhline(TARGET_PCT, color="g", ls=":", label=f"{TARGET_PCT:g} %: 0.9 of the MPC without look-ahead")
         axes[1].set(xlabel="env steps", ylabel="Wk rms vs passive [%]", title="held-out Table 2 cells, mean")
         axes[1].grid(alpha=0.3)
         axes[1].legend()
@@ -818,7 +821,45 @@ def run_summary(out: Path, model, start_steps: int, saved: Path, interrupted: bo
         best = int(np.argmax(d["results"].mean(axis=1)))
         summary["best_return"] = float(d["results"].mean(axis=1)[best])
         summary["best_at_steps"] = int(d["timesteps"][best])
+    summary.update(judged_change(out))
     return summary
+
+
+def judged_change(out: Path) -> dict:
+    """What the held-out judge said (heldout.csv): the Wk change against passive-optimum, mean over the held-out
+    cells [%], at the run's last evaluation and at best_model.zip's (the best return); {} without evaluations."""
+    f = out / "heldout.csv"
+    if not f.is_file():
+        return {}
+    h = np.atleast_1d(np.genfromtxt(f, delimiter=",", names=True))
+    if not h.size:
+        return {}
+    found = {"judged_change_pct": round(float(h["mean_change_pct"][-1]), 2)}
+    evaluations = out / "evaluations.npz"
+    if evaluations.is_file():
+        d = np.load(evaluations)
+        at = int(d["timesteps"][int(np.argmax(d["results"].mean(axis=1)))])
+        rows = np.flatnonzero(h["timesteps"] == at)
+        if rows.size:
+            found["best_model_judged_change_pct"] = round(float(h["mean_change_pct"][rows[-1]]), 2)
+    return found
+
+
+def steps_it_will_run(model, total: int) -> int:
+    """The env steps SB3 ends a run asked for ``total`` at: it stops only between whole collections (PPO's
+    rollouts of n_envs x n_steps, an off-policy learner's n_envs x train_freq steps), so at ``total`` rounded up
+    to one."""
+    n = model.get_env().num_envs if model.get_env() is not None else 1
+    if hasattr(model, "n_steps") and hasattr(model, "rollout_buffer"):
+        chunk = n * int(model.n_steps)
+    else:
+        freq = getattr(model, "train_freq", None)
+        unit = getattr(getattr(freq, "unit", None), "value", "step")
+        if freq is None or unit != "step":
+            return total  # collections of whole episodes: not known ahead
+        chunk = n * int(freq.frequency)
+    start = int(model.num_timesteps)
+    return start + math.ceil(max(total - start, 0) / chunk) * chunk
 
 
 def train(args, extra_callbacks=(), on_evaluation=None) -> dict:
@@ -837,6 +878,13 @@ def train(args, extra_callbacks=(), on_evaluation=None) -> dict:
     judge = HeldOutComfort({**s.env_kwargs, **s.deploy}, args.eval_episode_s)
     reference = judge.passive_return  # the line the agent's held-out return must pass
     model, venv = build_model(args, plan, s, algo_cls, venv)
+    ends_at = steps_it_will_run(model, s.total)
+    if ends_at != s.total:
+        print(
+            f"train.py: {plan.algo.upper()} stops only between whole collections of env steps: asked for "
+            f"{s.total:,}, it runs to {ends_at:,}",
+            file=sys.stderr,
+        )
     run = start_folder(args, plan, s, reference)
     evaluator = held_out_evaluator(args, plan.out, s, eval_env, judge, on_evaluation)
     interrupt = Interrupt()
@@ -846,7 +894,7 @@ def train(args, extra_callbacks=(), on_evaluation=None) -> dict:
     )
     callbacks = [checkpoints, evaluator, *extra_callbacks, stop_callback(interrupt)]
     if not args.no_progress:
-        callbacks.append(progress_callback(s.total))
+        callbacks.append(progress_callback(ends_at))
     start_steps = int(model.num_timesteps)
     previous = {}
     if threading.current_thread() is threading.main_thread():  # a Ray Tune trial runs in a thread of its own

@@ -123,13 +123,18 @@ def test_resume_keeps_the_runs_frequencies_and_counts_its_own_segment(ppo_run, t
     assert max(int(c.stem.split("_")[2]) for c in (run / "checkpoints").glob("rl_model_*.zip")) == every[-1]
 
 
-def test_a_run_shorter_than_the_evaluation_interval_still_ends_judged(tmp_path):
+def test_a_run_shorter_than_the_evaluation_interval_still_ends_judged(tmp_path, capsys):
     out = tmp_path / "short"
     res = train.train(tiny("ppo", out, steps=512, extra=["--eval-freq", "50000"]))
     assert res["steps"] < 50000 and res["best_at_steps"] == res["steps"]  # one rollout, then judged
     assert (out / "best_model.zip").is_file() and (out / "learning_curve.png").is_file()
     h = np.atleast_1d(np.genfromtxt(out / "heldout.csv", delimiter=",", names=True))
     assert list(h["timesteps"]) == [res["steps"]]
+    # the summary gives the judged figure, not only returns; and the steps past --timesteps are announced
+    assert res["judged_change_pct"] == res["best_model_judged_change_pct"] == round(h["mean_change_pct"][0], 2)
+    printed = capsys.readouterr()
+    assert "judged_change_pct" in printed.out
+    assert f"asked for 512, it runs to {res['steps']:,}" in printed.err and res["steps"] == 1024  # 4 envs x 256
 
 
 def test_help_shows_the_evaluation_and_checkpoint_defaults(capsys):
