@@ -318,6 +318,28 @@ def test_non_finite_action_raises():
         env.step(np.array([np.nan], dtype=np.float32))
 
 
+@pytest.mark.parametrize("baseline", ["none", "passive"])
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_a_refused_step_leaves_the_episode_as_if_it_had_not_been_asked_for(backend, baseline):
+    """A non-finite action is refused before anything moves: the sensor-noise generator, the road windows and the
+    passive twin, so the episode after it is the one without it, observation for observation and reward too."""
+    kw = {"backend": backend, "sensor_noise": True, "reward_baseline": baseline, "episode_s": 6.0}
+
+    def episode(refuse: bool):
+        env = NSSSeatVectorEnv(num_envs=2, **kw)
+        env.reset(seed=3)
+        seen = []
+        for k in range(6):
+            if refuse and k == 2:
+                with pytest.raises(ValueError, match="finite"):
+                    env.step(np.array([[np.nan], [0.0]], dtype=np.float32))
+            obs, r, *_ = env.step(np.full((2, 1), 0.2, dtype=np.float32))
+            seen.append(np.concatenate([obs.ravel(), r]))
+        return np.array(seen)
+
+    np.testing.assert_array_equal(episode(True), episode(False))
+
+
 def test_fuzz_random_and_extreme_actions_stay_finite():
     venv = NSSSeatVectorEnv(
         num_envs=8, episode_s=6.0, road_classes="ABCDEFGH", mass_range_kg=(40.0, 150.0), bump_probability=0.5

@@ -372,9 +372,11 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         except (TypeError, ValueError) as e:
             raise ValueError(f"action must hold {self.n} number(s), one per plant in [-1, 1], got {action!r}") from e
         act = self._all if active is None else np.asarray(active, dtype=bool)
+        # checked before anything moves (road windows, the twin, the sensor-noise generator): a refused step
+        # leaves the episode as if it had not been asked for
+        self._check_step(a, act)
         self._move_windows()  # for the twin too: it rides on this core's windows
-        if self.twin is not None:  # checked before the twin steps, so a refused step leaves both untouched
-            self._check_step(a, act)
+        if self.twin is not None:
             twin_out = self.twin._advance(self.twin.action_from_pressure(self.twin.p_opt), active)[1]
             twin = np.stack([twin_out[:, kernel.OUT_SQ], self.twin.episode_peak])  # sum a_w^2, episode peak |z_p''|
         else:
@@ -386,9 +388,8 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
             out = np.empty(self._out_shape)
             fn, fixed = self._kernel_call
             if kernel.call(fn, a, act, noise, twin, self._trace_pos, self.record, obs, out, *fixed):
-                self._check_step(a, act)  # raises the error the kernel found, before anything moved
+                raise RuntimeError("the compiled step refused an action _check_step passed: a kernel bug")
         else:
-            self._check_step(a, act)
             obs, out = self._advance_numpy(a, act, noise, twin)
         self._trace_pos = (self._trace_pos + 1) % 250
         if before is not None:
