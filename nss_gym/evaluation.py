@@ -188,6 +188,8 @@ def check_arguments(ap: argparse.ArgumentParser, args) -> None:
         ap.error(f"--seeds must be within [1, 100], got {args.seeds}")
     if not (math.isfinite(args.duration) and 10.0 <= args.duration <= 3600.0):
         ap.error(f"--duration must be within [10, 3600] s, got {args.duration}")
+    if abs(args.duration * 50.0 - round(args.duration * 50.0)) > 1e-6:  # the env's 50 Hz control steps
+        ap.error(f"--duration must be a whole number of 0.02 s control steps, got {args.duration} s")
     if args.seed_base < 0:
         ap.error(f"--seed-base must be an integer >= 0, got {args.seed_base}")
     if args.ray is not None:

@@ -85,6 +85,7 @@ def test_csv_and_figures_are_written(quick_run):
         (["--policy", "no-nss", "--bound", "x.json"], "--bound is for a trained agent"),
         (["--policy", "no-nss", "--seeds", "0"], "--seeds must be within"),
         (["--policy", "no-nss", "--duration", "nan"], "--duration must be within"),
+        (["--policy", "no-nss", "--duration", "60.01"], "--duration must be a whole number of 0.02 s control steps"),
     ],
 )
 def test_bad_arguments_are_usage_errors(argv, msg, capsys):

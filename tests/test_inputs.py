@@ -43,7 +43,9 @@ CHOICE_CASES = [(k, v) for k in ("action_mode", "reward_baseline", "backend") fo
 OTHER_CASES = [
     *[("road_classes", v) for v in ("", "a", "AZ", 1, None, ["A"])],
     *[("mass_range_kg", v) for v in ((90.0, 60.0), (60.0,), "60-90", (60.0, "90"), (60.0, INF), None, (True, 90.0))],
-    *[("road_scale", v) for v in ({"Z": 1.0}, {"A": 5.0}, {"A": "1"}, {"A": True}, [1.0], {"AB": 1.0})],
+    *[("road_scale", v) for v in ({"Z": 1.0}, {"A": 5.0}, {"A": "1"}, {"A": True}, [1.0], {"AB": 1.0}, {1: 1.0})],
+    # not a whole number of 0.02 s control steps (6.01 s was 300 steps and 6.03 s 302: round half to even)
+    *[("episode_s", v) for v in (6.01, 6.03, 20.005)],
     *[("plant", v) for v in ("bogus", 1, None)],
 ]
 
@@ -53,6 +55,11 @@ def test_a_bad_constructor_argument_is_a_value_error_naming_it(name, value):
     with pytest.raises(ValueError, match=rf"^{name}\b") as e:
         NSSSeatEnv(**{name: value})
     assert "\n" not in str(e.value)
+
+
+def test_an_episode_of_whole_control_steps_is_that_many_steps():
+    assert EnvConfig(episode_s=6.02).max_episode_steps == 301
+    assert EnvConfig(episode_s=0.1 * 3 * 20).max_episode_steps == 300  # 5.999...9 s: a whole number, to rounding
 
 
 def test_numpy_scalars_are_accepted_and_stored_as_floats():

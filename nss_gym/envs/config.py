@@ -144,7 +144,8 @@ class EnvConfig:
         if self.road_scale is not None:
             rs = self.road_scale
             if not isinstance(rs, dict) or not all(
-                c in road.CLASSES
+                isinstance(c, str)
+                and c in road.CLASSES
                 and len(c) == 1
                 and isinstance(v, int | float | np.floating)
                 and not isinstance(v, bool)
@@ -167,7 +168,7 @@ class EnvConfig:
         hi = real("mass_range_kg[1]", mr[1], lo, mhi, unit="kg")
         set_(self, "mass_range_kg", (lo, hi))
         set_(self, "bump_probability", real("bump_probability", self.bump_probability, 0.0, 1.0))
-        set_(self, "episode_s", real("episode_s", self.episode_s, 6.0, 600.0, unit="s"))
+        episode_s = real("episode_s", self.episode_s, 6.0, 600.0, unit="s")
         hz = real("control_hz", self.control_hz, 1.0, 500.0, unit="Hz")
         ratio = self.plant.fs_hz / hz
         if not (1.0 <= ratio and abs(ratio - round(ratio)) < 1e-9):
@@ -175,6 +176,13 @@ class EnvConfig:
                 f"control_hz must be within [1, 500] Hz and divide the plant rate {self.plant.fs_hz:g} Hz, "
                 f"got {self.control_hz}"
             )
+        steps = episode_s * hz
+        if abs(steps - round(steps)) > 1e-6:  # not rounded either way: 6.01 s at 50 Hz is 300.5 steps
+            raise ValueError(
+                f"episode_s must be a whole number of control steps (1/control_hz = {1.0 / hz:g} s) within "
+                f"[6, 600] s, got {self.episode_s!r} s ({steps:.2f} steps)"
+            )
+        set_(self, "episode_s", episode_s)
         set_(self, "control_hz", hz)
         tau = check_valve_time_constant(self.valve_time_constant_s)
         set_(self, "valve_time_constant_s", tau)

@@ -125,7 +125,7 @@ class NSSSeatEnv(gym.Env):
     | speed_jitter | float | 0.1 | relative spread of the speed around the class speed [-] |
     | mass_range_kg | (float, float) | (60, 90) | passenger mass range [kg], within 40-150 |
     | bump_probability | float | 0.0 | chance of an Eq 17 speed bump in an episode [-] |
-    | episode_s | float | 20.0 | episode length [s] |
+    | episode_s | float | 20.0 | episode length [s], within [6, 600], a whole number of control steps |
     | control_hz | float | 50.0 | control rate [Hz]; divides the 1 kHz plant rate |
     | valve_time_constant_s | float | 0.05 | PLA valve lag [s] (proportional valves: 50-100 ms), within (0, 2] |
     | valve_jitter | float | 0.0 | each episode's valve lag drawn uniformly within +-this fraction of nominal [-] |
@@ -166,7 +166,9 @@ class NSSSeatEnv(gym.Env):
       ``valve_jitter`` and the ``valve_time_constant_s`` reset option, and ``peak_penalty`` charged on the
       episode's peak instead of every step's (the reward with ``peak_penalty > 0`` changed); then no registered
       ``max_episode_steps`` (it cut ``gym.make(..., episode_s=60)`` to 1000 steps); then ``history_steps``
-      (default 0: the observation as before); then ``guard_shock`` (default True: the guard as before).
+      (default 0: the observation as before); then ``guard_shock`` (default True: the guard as before); then
+      an ``episode_s`` that is not a whole number of control steps refused (it was rounded half to even), and a
+      refused step no longer draws the sensor noise (the episode after it is the one without it).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
