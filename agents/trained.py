@@ -658,14 +658,19 @@ def trained_policy(name: str, *, allow_pickle: bool = False) -> TrainedPolicy:
     return TrainedPolicy(path, name=name, allow_pickle=allow_pickle)
 
 
-def export(model_path: Path, dest: Path, *, allow_pickle: bool = False) -> list[Path]:
+def export(model_path: Path, dest: Path, *, allow_pickle: bool = False, overwrite: bool = False) -> list[Path]:
     """Write a trained agent into ``dest`` as ``model.zip`` (the model's own bytes, with its VecNormalize
     statistics and env arguments inside, see :func:`save_model`) and ``run.yml``: the layout of
     ``agents/pretrained/<algo>/``. With ``allow_pickle`` it converts an older model whose statistics are a
-    pickle beside it; the result loads without one."""
-    model_path = Path(model_path)
+    pickle beside it; the result loads without one. An agent already in ``dest`` is replaced only with
+    ``overwrite``; ``dest`` must be a folder (or not exist yet). Both are checked before anything is read."""
+    model_path, dest = Path(model_path), Path(dest)
+    if dest.exists() and not dest.is_dir():
+        raise ValueError(f"{dest} is a file: the destination is a folder, to hold model.zip and {RUN_FILE}")
+    there = [dest / n for n in ("model.zip", RUN_FILE) if (dest / n).exists()]
+    if there and not overwrite:
+        raise ValueError(f"{' and '.join(map(str, there))} already exist: give --overwrite to replace them")
     model, vn, run = load_agent(model_path, allow_pickle=allow_pickle)  # refuse to export what would not load
-    dest = Path(dest)
     meta = {
         "format": META_FORMAT,
         "num_timesteps": int(model.num_timesteps),
@@ -699,9 +704,10 @@ def main(argv=None) -> int:
         action="store_true",
         help="read an older model's X_vecnormalize.pkl (a pickle runs code: only for files you trust)",
     )
+    ap.add_argument("--overwrite", action="store_true", help="replace an agent already in DEST_DIR")
     args = ap.parse_args(argv)
     try:
-        for p in export(args.model, args.dest, allow_pickle=args.allow_pickle):
+        for p in export(args.model, args.dest, allow_pickle=args.allow_pickle, overwrite=args.overwrite):
             print(f"wrote {p}")
     except ValueError as e:
         print(f"agents.trained: error: {e}", file=sys.stderr)

@@ -378,3 +378,19 @@ def test_a_recurrent_agent_remembers_within_a_run_and_forgets_between_runs(contr
     pol.reset()
     alone = np.array([(pol.reset(), pol.act(o[None])[0])[1] for o in obs])  # each step with an empty memory
     assert alone[0] == first[0] and np.abs(alone[1:] - first[1:]).max() > 0.0  # the past changed the action
+
+
+def test_an_export_replaces_an_agent_only_when_asked_and_refuses_a_file_as_its_folder(ppo_run, tmp_path, capsys):
+    out, _ = ppo_run
+    dest = tmp_path / "shipped"
+    assert trained.main([str(out / "best_model.zip"), str(dest)]) == 0
+    before = (dest / "model.zip").read_bytes()
+    assert trained.main([str(out / "final_model.zip"), str(dest)]) == 2  # another model, same folder: refused
+    assert "already exist: give --overwrite" in capsys.readouterr().err
+    assert (dest / "model.zip").read_bytes() == before
+    assert trained.main([str(out / "final_model.zip"), str(dest), "--overwrite"]) == 0
+    assert (dest / "model.zip").read_bytes() != before
+    a_file = tmp_path / "model.zip"
+    a_file.write_bytes(b"mine")
+    assert trained.main([str(out / "best_model.zip"), str(a_file)]) == 2
+    assert "is a file" in capsys.readouterr().err and a_file.read_bytes() == b"mine"
