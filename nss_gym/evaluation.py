@@ -61,7 +61,7 @@ def parse_args(argv):
     args = ap.parse_args(argv)
     check_arguments(ap, args)
     if args.out is None:
-        args.out = default_out(args.policy, args.quick)
+        args.out = default_out(args.policy, args.quick, args.seed_base)
     try:
         check_writable(args.out, args.json)
     except ValueError as e:
@@ -81,8 +81,8 @@ def add_study_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument(
         "--out",
         type=Path,
-        help="folder for CSV, JSON and figures (default results/POLICY/, results/POLICY-quick/ with --quick; a model "
-        "zip's POLICY is its run folder and file name)",
+        help="folder for CSV, JSON and figures (default results/POLICY/, results/POLICY-quick/ with --quick, "
+        "results/POLICY-baseB/ with another --seed-base B; a model zip's POLICY is its run folder and file name)",
     )
     ap.add_argument("--json", type=Path, help="also write the JSON to this path (default: OUT/results.json)")
     ap.add_argument(
@@ -201,13 +201,16 @@ def check_arguments(ap: argparse.ArgumentParser, args) -> None:
             ap.error(str(e).replace("--address", "--ray"))
 
 
-def default_out(policy: str, quick: bool) -> Path:
-    """results/POLICY/ (POLICY-quick with --quick, so a smoke run leaves the main job's tables alone); for a model
+def default_out(policy: str, quick: bool, seed_base: int = EVAL_SEED_BASE) -> Path:
+    """results/POLICY/ (POLICY-quick with --quick, so a smoke run leaves the main job's tables alone; POLICY-baseB
+    on another seed base than the default, so that one base's results do not replace another's); for a model
     zip, its run folder's name and the zip's stem (runs/ppo/best_model.zip -> results/ppo-best_model/)."""
     name = policy
     if is_model_path(policy) and policy not in PRETRAINED:
         p = Path(policy)
         name = f"{p.parent.name}-{p.stem}" if p.parent.name else p.stem
+    if seed_base != EVAL_SEED_BASE:
+        name = f"{name}-base{seed_base}"
     return Path("results") / (f"{name}-quick" if quick else name)
 
 

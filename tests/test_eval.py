@@ -2,6 +2,7 @@
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 
@@ -330,3 +331,11 @@ def test_worst_road_is_the_single_road_made_most_worse_not_the_cell_mean():
     assert math.isclose(b["worst_road_change_vs_passive_optimum_pct"], 0.0, abs_tol=1e-12)
     assert vs["worst_road"] == {"change_vs_passive_optimum_pct": a["worst_road_change_vs_passive_optimum_pct"],
                                 "road_class": "A", "mass_kg": 60.0, "seed": 8}  # fmt: skip
+
+
+def test_each_seed_base_gets_its_own_default_folder():
+    """Results on another seed base than the default do not land in (and replace) the default base's folder."""
+    base = nss_eval.parse_args(["--policy", "passive-optimum"]).out
+    other = nss_eval.parse_args(["--policy", "passive-optimum", "--seed-base", "2021"]).out
+    assert base == Path("results/passive-optimum") and other == Path("results/passive-optimum-base2021")
+    assert nss_eval.parse_args(["--policy", "no-nss", "--quick", "--seed-base", "7"]).out.name == "no-nss-base7-quick"
