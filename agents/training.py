@@ -180,6 +180,84 @@ def resolve(hp: dict, algo_cls) -> dict:
         raise UsageError(str(e)) from None
 
 
+#: What each numeric hyperparameter means, as the range it must lie in: (low, high, low open, high open, whole).
+#: SB3 takes most of these unchecked and fails mid-run (gamma 2.5 or nan: NaN actions after the first rollout;
+#: n_epochs 0: an UnboundLocalError) or trains nonsense (clip_range -1); train.py refuses them first.
+MEANINGS = {
+    "gamma": (0.0, 1.0, True, False, False),
+    "gae_lambda": (0.0, 1.0, False, False, False),
+    "tau": (0.0, 1.0, True, False, False),
+    "learning_rate": (0.0, 1.0, True, False, False),
+    "clip_range": (0.0, 1.0, True, False, False),
+    "clip_range_vf": (0.0, math.inf, True, True, False),
+    "vf_coef": (0.0, 1e3, False, False, False),
+    "max_grad_norm": (0.0, 1e6, True, False, False),
+    "target_kl": (0.0, 10.0, True, False, False),
+    "n_steps": (1, 10**7, False, False, True),
+    "n_epochs": (1, 10**4, False, False, True),
+    "batch_size": (2, 10**7, False, False, True),
+    "buffer_size": (1, 10**9, False, False, True),
+    "learning_starts": (0, 10**10, False, False, True),
+    "train_freq": (1, 10**7, False, False, True),
+    "target_update_interval": (1, 10**7, False, False, True),
+    "policy_delay": (1, 10**4, False, False, True),
+    "top_quantiles_to_drop_per_net": (0, 10**3, False, False, True),
+    "sde_sample_freq": (-1, 10**7, False, False, True),
+}
+
+
+def check_meanings(hp: dict) -> None:
+    """Every hyperparameter of :data:`MEANINGS` within its range (``lin_X``'s X for a schedule), the entropy
+    coefficient a number >= 0 (or SAC's ``auto``/``auto_X``) and gradient_steps >= 1 or -1; UsageError naming the
+    first that is not, before any env, model or folder is made."""
+
+    def bad(name, value, why):
+        raise UsageError(f"hyperparameter {name} must be {why}, got {value!r}")
+
+    for name, (lo, hi, lo_open, hi_open, whole) in MEANINGS.items():
+        if name not in hp or (hp[name] is None and name in ("clip_range_vf", "target_kl")):
+            continue
+        value = hp[name]
+        x = value
+        if isinstance(value, str) and value.startswith("lin_") and name in ("learning_rate", "clip_range"):
+            x = value[4:]
+        try:
+            v = float(x) if not isinstance(x, bool) else math.nan
+        except (TypeError, ValueError):
+            v = math.nan
+        left, right = "(" if lo_open else "[", ")" if hi_open else "]"
+        why = f"{'a whole number' if whole else 'a number'} within {left}{lo:g}, {hi:g}{right}"
+        if name == "train_freq" and isinstance(value, list | tuple) and len(value) == 2:
+            v = float(value[0]) if isinstance(value[0], int) and not isinstance(value[0], bool) else math.nan
+        if not (math.isfinite(v) and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)):
+            bad(name, value, why)
+        if whole and v != int(v):
+            bad(name, value, why)
+    if "ent_coef" in hp:
+        e = hp["ent_coef"]
+        auto = isinstance(e, str) and (e == "auto" or (e.startswith("auto_") and _positive(e[5:])))
+        if not (auto or (not isinstance(e, bool | str) and _nonnegative(e))):
+            bad("ent_coef", e, "a number >= 0 (or auto / auto_X for an off-policy learner)")
+    if "gradient_steps" in hp:
+        g = hp["gradient_steps"]
+        if isinstance(g, bool) or not isinstance(g, int) or not (g >= 1 or g == -1):
+            bad("gradient_steps", g, "a whole number >= 1, or -1 (as many as env steps collected)")
+
+
+def _positive(x) -> bool:
+    try:
+        return math.isfinite(float(x)) and float(x) > 0
+    except (TypeError, ValueError):
+        return False
+
+
+def _nonnegative(x) -> bool:
+    try:
+        return math.isfinite(float(x)) and float(x) >= 0
+    except (TypeError, ValueError):
+        return False
+
+
 def count(value, name: str, most: int) -> int:
     """A positive whole number from the yml or --hyperparams (``2e6`` is read as 2000000); UsageError otherwise."""
     try:
@@ -632,6 +710,7 @@ def run_settings(args, plan: SimpleNamespace, algo_cls) -> SimpleNamespace:
     n_envs = args.n_envs or count(hp.get("n_envs", 8), "n_envs", 4096)
     total = args.timesteps or count(hp.get("n_timesteps", 100_000), "n_timesteps", 10**10)
     algo_kw = {k: v for k, v in hp.items() if k not in OWN_KEYS}
+    check_meanings(algo_kw)
     algo_kw["policy_kwargs"] = policy_kwargs(algo_kw.get("policy_kwargs"))
     for key in ("learning_rate", "clip_range"):
         if key in algo_kw:

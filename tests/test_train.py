@@ -276,6 +276,34 @@ def test_bad_hyperparameters_give_clear_errors(argv, message, tmp_path, capsys):
     assert message in capsys.readouterr().err
 
 
+#: values SB3 takes and then fails on mid-run (NaN actions, an UnboundLocalError) or trains nonsense with
+MEANINGLESS = [
+    ("ppo", "gamma:2.5", "gamma"), ("ppo", "gamma:.nan", "gamma"), ("ppo", "gamma:0", "gamma"),
+    ("ppo", "clip_range:-1", "clip_range"), ("ppo", "clip_range:lin_-0.2", "clip_range"),
+    ("ppo", "n_epochs:0", "n_epochs"), ("ppo", "n_steps:2.5", "n_steps"), ("ppo", "gae_lambda:1.5", "gae_lambda"),
+    ("ppo", "ent_coef:-1", "ent_coef"), ("ppo", "learning_rate:lin_x", "learning_rate"),
+    ("sac", "tau:.nan", "tau"), ("sac", "buffer_size:0", "buffer_size"), ("sac", "ent_coef:auto_-1", "ent_coef"),
+    ("sac", "gradient_steps:0", "gradient_steps"), ("tqc", "top_quantiles_to_drop_per_net:-1", "top_quantiles"),
+    ("crossq", "policy_delay:0", "policy_delay"), ("ppo_lstm", "gamma:1.01", "gamma"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("algo", "word", "name"), MEANINGLESS)
+def test_a_meaningless_hyperparameter_is_refused_before_anything_is_made(algo, word, name, tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["--algo", algo, "--hyperparams", word, "--out", str(out), "--timesteps", "300", *TINY]
+    assert train.main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"hyperparameter {name}" in err and err.count("\n") == 1
+    assert not out.exists()  # no half-made run folder
+
+
+@pytest.mark.parametrize("algo", trained.ALGOS)
+def test_every_shipped_yml_means_what_it_says(algo):
+    hp = train.load_hyperparams(train.HYPERPARAMS[algo], algo, trained.ENV_ID)
+    train.check_meanings({k: v for k, v in hp.items() if k not in train.OWN_KEYS})
+
+
 @pytest.mark.parametrize(
     "argv", [["--timesteps", "0"], ["--n-envs", "0"], ["--seed", "-1"], ["--eval-episode-s", "1"], []]
 )
