@@ -111,9 +111,17 @@ def read_run_file(f: Path) -> dict:
         raise ValueError(f"{f} is a run on env {run.get('env_id')!r}, not {ENV_ID}")
     if run.get("algo") not in ALGOS:
         raise ValueError(f"{f}: algo must be one of {ALGOS}, got {run.get('algo')!r}")
-    for key in ("hyperparams", "env_kwargs"):
-        if not isinstance(run.get(key, {}), dict):
+    for key in ("hyperparams", "env_kwargs", "deploy_env_kwargs", "freqs", "validation"):
+        if not isinstance(run.get(key) if run.get(key) is not None else {}, dict):
             raise ValueError(f"{f}: {key} must be a mapping, got {type(run[key]).__name__}")
+    for key in ("seed", "n_envs", "total_timesteps"):
+        v = run.get(key)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < (0 if key == "seed" else 1)):
+            raise ValueError(f"{f}: {key} must be a whole number >= {0 if key == 'seed' else 1}, got {v!r}")
+    if "normalize" in run:
+        from . import zoo
+
+        zoo.normalize_setting(run["normalize"], str(f))
     return run
 
 

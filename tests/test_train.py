@@ -422,3 +422,30 @@ def test_an_export_replaces_an_agent_only_when_asked_and_refuses_a_file_as_its_f
     a_file.write_bytes(b"mine")
     assert trained.main([str(out / "best_model.zip"), str(a_file)]) == 2
     assert "is a file" in capsys.readouterr().err and a_file.read_bytes() == b"mine"
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("freqs", "x", "freqs must be a mapping"),
+        ("seed", "abc", "seed must be a whole number"),
+        ("seed", -1, "seed must be a whole number"),
+        ("deploy_env_kwargs", [2], "deploy_env_kwargs must be a mapping"),
+        ("normalize", "maybe", "normalize 'maybe' is not a literal"),
+        ("normalize", 3, "normalize must be true, false or a mapping"),
+        ("total_timesteps", "lots", "total_timesteps must be a whole number"),
+        ("n_envs", 0, "n_envs must be a whole number"),
+        ("validation", 5, "validation must be a mapping"),
+    ],
+)
+def test_a_malformed_run_file_is_a_one_line_error_naming_the_field(ppo_run, tmp_path, key, value, message):
+    """run.yml's fields are checked when it is read (a resumed run's freqs were an AttributeError, its seed a
+    TypeError mid-setup, a nonsense normalize was accepted)."""
+    out, _ = ppo_run
+    run = yaml.safe_load((out / "run.yml").read_text())
+    run[key] = value
+    f = tmp_path / "run.yml"
+    f.write_text(yaml.safe_dump(run))
+    with pytest.raises(ValueError, match=message) as e:
+        trained.read_run_file(f)
+    assert str(f) in str(e.value) and "\n" not in str(e.value)
