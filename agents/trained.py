@@ -651,6 +651,12 @@ def is_model_path(name: str) -> bool:
 def trained_policy(name: str, *, allow_pickle: bool = False) -> TrainedPolicy:
     """``sac-pretrained`` / ``ppo-pretrained`` (shipped in agents/pretrained/), a path to a model zip, a train.py
     run folder or an rl-zoo3 run folder (its ``best_model.zip``, else its final model)."""
+    return TrainedPolicy(model_file(name), name=name, allow_pickle=allow_pickle)
+
+
+def model_file(name: str) -> Path:
+    """The model zip ``name`` stands for: a shipped agent's, the zip itself, or the one a train.py run folder
+    (its ``best_model.zip``, else its final model) or an rl-zoo3 run folder is evaluated by."""
     from . import zoo
 
     path = PRETRAINED.get(name, Path(name))
@@ -660,10 +666,10 @@ def trained_policy(name: str, *, allow_pickle: bool = False) -> TrainedPolicy:
         found = [path / m for m in RUN_MODELS if (path / m).is_file()]
         if not found:
             raise ValueError(f"{path} is a train.py run without a model: none of {RUN_MODELS}")
-        path = found[0]
-    elif path.is_dir():
-        path = zoo.model_in(path)
-    return TrainedPolicy(path, name=name, allow_pickle=allow_pickle)
+        return found[0]
+    if path.is_dir():
+        return zoo.model_in(path)
+    return path
 
 
 def export(model_path: Path, dest: Path, *, allow_pickle: bool = False, overwrite: bool = False) -> list[Path]:

@@ -35,7 +35,7 @@ import numpy as np
 
 import agents
 from agents import POLICIES, PreviewMPC, controller_factory, get_policy
-from agents.trained import PRETRAINED, is_model_path, trained_policy
+from agents.trained import PRETRAINED, is_model_path, model_file, trained_policy
 from nss_gym import ensemble, rollout, study
 from nss_gym.calibrate import CALIBRATION_SEED_BASE
 from nss_gym.io import write_json, write_text
@@ -74,7 +74,8 @@ def add_study_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument(
         "--policy",
         required=True,
-        help=f"PLA pressure policy: one of {', '.join(sorted(POLICIES) + sorted(PRETRAINED))}, or a model .zip",
+        help=f"PLA pressure policy: one of {', '.join(sorted(POLICIES) + sorted(PRETRAINED))}, a model .zip, or a "
+        "train.py or rl-zoo3 run folder (its best_model.zip, else its final model)",
     )
     ap.add_argument("--seeds", type=int, default=3, help="road realisations per cell, 1-100 (mean +- sd reported)")
     ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds per road cell, 10-3600 [s]")
@@ -207,7 +208,10 @@ def default_out(policy: str, quick: bool, seed_base: int = EVAL_SEED_BASE) -> Pa
     zip, its run folder's name and the zip's stem (runs/ppo/best_model.zip -> results/ppo-best_model/)."""
     name = policy
     if is_model_path(policy) and policy not in PRETRAINED:
-        p = Path(policy)
+        try:  # a run folder is named by the model it is evaluated by, as that model's zip would be
+            p = model_file(policy)
+        except ValueError:
+            p = Path(policy)  # (the policy's own error comes when it is loaded)
         name = f"{p.parent.name}-{p.stem}" if p.parent.name else p.stem
     if seed_base != EVAL_SEED_BASE:
         name = f"{name}-base{seed_base}"

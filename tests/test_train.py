@@ -2,6 +2,7 @@
 
 import shutil
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -80,6 +81,9 @@ def test_eval_takes_a_run_folder_for_its_best_model(ppo_run, tmp_path):
     with pytest.raises(ValueError, match="without a model"):
         trained.trained_policy(str(empty))
     assert evaluate.parse_args(["--policy", str(out), "--quick"]).policy == str(out)
+    # one run, one results folder: the run folder and its best model's zip are named alike
+    by_folder = evaluate.default_out(str(out), False)
+    assert by_folder == evaluate.default_out(str(out / "best_model.zip"), False) == Path("results/ppo-best_model")
 
 
 def test_resume_continues_the_run(ppo_run, tmp_path):
