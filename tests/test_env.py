@@ -267,6 +267,19 @@ def test_valve_lag_and_action_mapping():
     assert obs[4] == pytest.approx(8.0, rel=1e-3)
 
 
+def test_the_vector_env_renders_one_frame_per_sub_env():
+    """As Gymnasium's vector envs: a tuple of num_envs frames, each of its own plant (two plants on other roads
+    draw other pictures)."""
+    venv = NSSSeatVectorEnv(num_envs=2, render_mode="rgb_array", episode_s=6.0, road_classes="D")
+    venv.reset(seed=0)
+    for _ in range(30):
+        venv.step(np.array([[1.0], [-1.0]], dtype=np.float32))
+    frames = venv.render()
+    assert isinstance(frames, tuple) and len(frames) == 2 and all(f.shape == (360, 640, 3) for f in frames)
+    assert not np.array_equal(frames[0], frames[1])
+    venv.close()
+
+
 def test_rendering_returns_frames_and_record_video_works(tmp_path):
     env = gym.make("NSSSeat-v0", render_mode="rgb_array", episode_s=6.0, max_episode_steps=300)
     env.reset(seed=0)

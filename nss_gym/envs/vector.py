@@ -93,13 +93,15 @@ class NSSSeatVectorEnv(VectorEnv):
         return {"scenario": list(self._scenarios), "aw_m_s2": self.core.aw.copy()}
 
     def render(self):
+        """One RGB frame per sub-env (a tuple of ``num_envs`` arrays, as Gymnasium's SyncVectorEnv returns),
+        or None without ``render_mode="rgb_array"``. Each frame is drawn apart: a large batch draws slowly."""
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
             from .render import SeatRenderer
 
             self._renderer = SeatRenderer(self.config)
-        return self._renderer.draw(self.core, 0)
+        return tuple(self._renderer.draw(self.core, i) for i in range(self.num_envs))
 
     def close_extras(self, **kwargs):
         self._ready = False
