@@ -810,10 +810,18 @@ def print_ensemble(summary: dict, policy: str) -> None:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    args.written = []  # what write_outputs has put in place, for the message if interrupted
     try:
         return run(args)
     except KeyboardInterrupt:
-        print("eval.py: interrupted: the files of this run were not written", file=sys.stderr)
+        if args.written:
+            print(
+                "eval.py: interrupted while writing: written are " + ", ".join(map(str, args.written)) + "; "
+                "the rest of this run's files were not",
+                file=sys.stderr,
+            )
+        else:
+            print("eval.py: interrupted: no file of this run was written", file=sys.stderr)
         return 130
     except OSError as e:  # a disk that filled, a folder that went away: one line, not a traceback
         print(f"eval.py: error: {e.strerror or e}: {e.filename or ''}", file=sys.stderr)
@@ -883,19 +891,28 @@ def simulate_grids(args, policy, plants: list, masses, compare, held_out: bool, 
     return grids, (assemble_held_out(list(results)) if held_out else None)
 
 
-def write_outputs(args, result: dict, g: dict, params: PlantParams, cfg: study.StudyConfig) -> list[Path]:
-    """results.json (and --json), the CSVs and the figures, each to a temporary name renamed into place."""
+def write_outputs(
+    args, result: dict, g: dict, params: PlantParams, cfg: study.StudyConfig, written: list | None = None
+) -> list[Path]:
+    """results.json (and --json), the CSVs and the figures, each to a temporary name renamed into place; each
+    path goes into ``written`` once it is in place (so that an interruption can say what was written). A killed
+    run's temporary files in --out are removed first."""
+    from nss_gym.io import TMP_SUFFIX
+
+    written = [] if written is None else written
     args.out.mkdir(parents=True, exist_ok=True)
+    for stale in args.out.glob(f".*{TMP_SUFFIX}*"):  # writes a kill cut short: never a result
+        stale.unlink()
     vs = result.get("vs_passive_optimum")
     json_paths = [args.out / "results.json"] + ([args.json] if args.json else [])
     for p in json_paths:
         write_json(p, result)
-    write_csv(args.out / "table2.csv", result["road"])
-    write_csv(args.out / "table3.csv", result["bump"])
-    written = [*json_paths, args.out / "table2.csv", args.out / "table3.csv"]
-    if vs is not None:
-        write_csv(args.out / "table2_vs_passive.csv", vs["road"])
-        written.append(args.out / "table2_vs_passive.csv")
+        written.append(p)
+    for name, rows in [("table2.csv", result["road"]), ("table3.csv", result["bump"])] + (
+        [("table2_vs_passive.csv", vs["road"])] if vs is not None else []
+    ):
+        write_csv(args.out / name, rows)
+        written.append(args.out / name)
     if not args.no_figures:
         from nss_gym.figures import pressure_figure, study_figures
 
@@ -950,7 +967,7 @@ def run(args) -> int:
     grids, held = simulate_grids(args, policy, plants, masses, compare, held_out, ray)
     g = grids[0]
     result = report(args, g, grids[1:], members, held, cfg, config, bound, bound_path)
-    written = write_outputs(args, result, g, params, cfg)
+    written = write_outputs(args, result, g, params, cfg, getattr(args, "written", None))
     print("\nwrote " + ", ".join(str(p) for p in written))
     print(f"done in {time.perf_counter() - t0:.1f} s")
     return 0

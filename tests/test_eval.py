@@ -339,3 +339,28 @@ def test_each_seed_base_gets_its_own_default_folder():
     other = nss_eval.parse_args(["--policy", "passive-optimum", "--seed-base", "2021"]).out
     assert base == Path("results/passive-optimum") and other == Path("results/passive-optimum-base2021")
     assert nss_eval.parse_args(["--policy", "no-nss", "--quick", "--seed-base", "7"]).out.name == "no-nss-base7-quick"
+
+
+@pytest.mark.parametrize("after", [0, 1])
+def test_an_interrupted_eval_says_which_files_it_wrote(after, tmp_path, monkeypatch, capsys):
+    """Ctrl-C while the files are written: the message names the ones in place (it said none were); a killed
+    run's temporary file in --out is removed by the next run."""
+    from nss_gym import evaluation
+
+    out = tmp_path / "out"
+    out.mkdir()
+    stale = out / ".results.json.abc.tmp"
+    stale.write_text("half")
+    real, calls = evaluation.write_csv, []
+
+    def csv_then_stop(path, rows):
+        if len(calls) == after:
+            raise KeyboardInterrupt
+        calls.append(path)
+        real(path, rows)
+
+    monkeypatch.setattr(evaluation, "write_csv", csv_then_stop)
+    assert nss_eval.main(["--policy", "passive-optimum", "--quick", "--no-figures", "--out", str(out)]) == 130
+    err = capsys.readouterr().err
+    assert f"written are {out / 'results.json'}" in err and ("table2.csv" in err) == (after == 1)
+    assert "table3.csv" not in err and not stale.exists()
