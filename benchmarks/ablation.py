@@ -109,6 +109,12 @@ ROWS = {
         {"end_stop_penalty": 100.0, "travel_penalty": 100.0},
         {"guard": False},
     ),
+    # between the two: the penalties 60, no guard
+    "g0.99-stops60-noguard": (
+        {**YML, "gamma": 0.99},
+        {"end_stop_penalty": 60.0, "travel_penalty": 60.0},
+        {"guard": False},
+    ),
     # fewer, larger gradient steps (the learner sets training's rate): 1,024-sample batches, 80 a rollout; as
     # g0.99-shock-off otherwise
     "g0.99-b1024-lr1e-3": (
