@@ -22,6 +22,8 @@
 # gradient steps every env step: one per eight transitions) and nets; the CrossQ paper's learning rate (1e-3) and
 # policy delay (3) otherwise. With the paper's 1,024-wide critics and 8
 # gradient steps, a 12k-step run here went at 19 env steps/s.
+# Measured: a one-seed pilot did not learn this plant (the held-out judge +1.85 % at 0.20M steps, worse than
+# passive-optimum; docs/training.md).
 NSSSeat-v0:
   n_envs: 16
   n_timesteps: 1000000

@@ -39,8 +39,8 @@ NSSSeat-v0:
     sensor_noise: true
   # Why these (benchmarks/ablation.py, 1M steps from scratch, docs/training.md): 10 epochs of 256-sample batches
   # (320 gradient steps a rollout, the earlier 5 x 2048 gave 20), a faster rate and a wider exploration noise
-  # (std 0.61, log_std_init -0.5) each learned faster; a narrower noise (0.08), gSDE and a window of past
-  # observations (history_steps 4 or 10) did not.
+  # (std 0.61, log_std_init -0.5) each learned faster; a narrower noise (0.08), gSDE, a window of past
+  # observations (history_steps 4 or 10) and an LSTM (ppo_lstm.yml, RecurrentPPO) did not.
   # gamma 0.99 (a 2 s horizon, the period of the Wk band's 0.5 Hz edge; 0.9's was 0.2 s): on these
   # hyperparameters the held-out judge gave -16.3, -17.3, -14.3 % over 3 seeds against 0.97's -16.6, -14.7,
   # -15.2 % and 0.9's -15.4, -12.9, -10.9 %; on seed base 2020 seeds 0 and 1 gave -18.5 and -19.2 % against

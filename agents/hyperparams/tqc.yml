@@ -22,6 +22,8 @@
 # (16 envs, 2 gradient steps every env step: one per eight transitions; at 8, one per two, a 12k-step TQC run
 # here went at 170 env steps/s, 1.6 h for 1M); rl-zoo3's TQC defaults otherwise (2 critics of 25 quantiles, 2
 # dropped per net).
+# Measured: a one-seed pilot did not learn this plant (the held-out judge +3.29 % at 0.25M steps, worse than
+# passive-optimum; docs/training.md).
 NSSSeat-v0:
   n_envs: 16
   n_timesteps: 1000000
