@@ -28,7 +28,7 @@ import inspect
 import json
 import math
 import os
-import shutil
+import re
 import signal
 import sys
 import threading
@@ -530,7 +530,63 @@ def check_out(out: Path, *, continuing: bool, overwrite: bool) -> bool:
         )
     if not (out / "run.yml").is_file():
         raise UsageError(f"--out {out} is not empty and holds no run.yml: --overwrite deletes only a train.py run")
+    _, foreign = run_files(out)
+    if foreign:
+        shown = ", ".join(str(p.relative_to(out)) for p in foreign[:5]) + (" ..." if len(foreign) > 5 else "")
+        raise UsageError(
+            f"--out {out} holds {len(foreign)} file(s) train.py did not write ({shown}): --overwrite deletes only a "
+            "run's own files, so move them or give another --out"
+        )
     return True
+
+
+#: What a train.py run folder holds that train.py itself writes (``--overwrite`` deletes these and nothing else):
+#: files at its top, TensorBoard's folder, and the checkpoints' names
+RUN_OWN_FILES = ("run.yml", "heldout.csv", "evaluations.npz", "best_model.zip", "final_model.zip",
+                 "learning_curve.png", "best_model_replay_buffer.npz", "final_model_replay_buffer.npz")  # fmt: skip
+RUN_OWN_DIRS = ("tb",)
+LOCK_FILE = ".train.lock"
+CHECKPOINT_NAMES = re.compile(r"(rl_model|interrupted)(_replay_buffer)?_\d+_steps\.(zip|npz|pkl)")
+
+
+def run_files(out: Path) -> tuple[list[Path], list[Path]]:
+    """(train.py's own files in the run folder ``out``, every other file in it), each sorted."""
+    own, foreign = [], []
+    for p in sorted(out.rglob("*")):
+        if p.is_dir():
+            continue
+        rel = p.relative_to(out).parts
+        mine = (
+            (len(rel) == 1 and (rel[0] in RUN_OWN_FILES or rel[0] == LOCK_FILE))
+            or rel[0] in RUN_OWN_DIRS
+            or (len(rel) == 2 and rel[0] == "checkpoints" and CHECKPOINT_NAMES.fullmatch(rel[1]) is not None)
+            or (p.name.startswith(".") and io.TMP_SUFFIX in p.name)  # writes a kill cut short
+        )
+        (own if mine else foreign).append(p)
+    return own, foreign
+
+
+def lock_folder(out: Path):
+    """An OS lock on the run folder (``.train.lock``, flock: a killed process releases it), held while the run
+    writes there; a second train.py on the same folder -- a run, a --resume or an --overwrite -- is refused,
+    naming the holder. Returns the open lock file (closing it releases the lock)."""
+    import fcntl
+
+    f = (out / LOCK_FILE).open("a+")
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        f.seek(0)
+        holder = f.read().strip() or "another process"
+        f.close()
+        raise UsageError(
+            f"--out {out} is in use by a running train.py ({holder}): wait for it, or give another --out"
+        ) from None
+    f.seek(0)
+    f.truncate()
+    f.write(f"pid {os.getpid()}\n")
+    f.flush()
+    return f
 
 
 def resume_differences(args, prev: dict, overrides: dict, out: Path) -> list[str]:
@@ -770,10 +826,20 @@ def start_folder(args, plan: SimpleNamespace, s: SimpleNamespace, reference: flo
     import torch
 
     out = plan.out
-    if plan.clear:
-        shutil.rmtree(out)
-        print(f"--overwrite: deleted the run that was in {out}", file=sys.stderr)
     out.mkdir(parents=True, exist_ok=True)
+    plan.lock = lock_folder(out)  # before anything in the folder is touched
+    if plan.clear:
+        own, foreign = run_files(out)
+        if foreign:  # appeared since the check
+            plan.lock.close()
+            raise UsageError(f"--out {out} now holds files train.py did not write: {foreign[0]} ...")
+        gone = [p for p in own if p.name != LOCK_FILE]
+        for p in gone:
+            p.unlink()
+        for d in sorted((d for d in out.rglob("*") if d.is_dir()), key=lambda d: len(d.parts), reverse=True):
+            if not any(d.iterdir()):
+                d.rmdir()
+        print(f"--overwrite: deleted the run that was in {out} ({len(gone)} files of train.py's)", file=sys.stderr)
     for stale in out.rglob(f".*{io.TMP_SUFFIX}*"):  # writes a kill cut short: never a result
         stale.unlink()
     run = {
@@ -987,6 +1053,7 @@ def train(args, extra_callbacks=(), on_evaluation=None) -> dict:
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        plan.lock.close()  # the folder is free for the next train.py
     print(yaml.safe_dump({"result": summary}, sort_keys=False), end="")
     if curve:
         print(f"wrote {curve}")

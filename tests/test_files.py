@@ -173,6 +173,38 @@ def test_out_holding_a_run_is_refused_unless_overwrite(run, tmp_path, capsys):
     assert yaml.safe_load((out / "run.yml").read_text())["result"]["steps"] == 512
 
 
+def test_overwrite_deletes_only_what_train_py_wrote(run, tmp_path, capsys):
+    """A run folder that also holds the user's own files is refused by --overwrite, and nothing is deleted (it
+    deleted the whole folder whenever a run.yml was in it)."""
+    out = tmp_path / "mine"
+    shutil.copytree(run, out)
+    (out / "my_notes.txt").write_text("mine")
+    (out / "checkpoints" / "keep.ckpt").write_bytes(b"mine too")
+    before = digest(out)
+    assert train.main([*tiny_argv(out), "--overwrite"]) == 2
+    err = capsys.readouterr().err
+    assert "2 file(s) train.py did not write (checkpoints/keep.ckpt, my_notes.txt)" in err and digest(out) == before
+
+
+def test_a_run_folder_in_use_is_refused_to_a_second_train_py(run, tmp_path, capsys):
+    """While a run holds its folder's lock, a second run there -- --overwrite or --resume -- is refused, naming the
+    holder, and touches nothing; once the lock is released the folder is free."""
+    out = tmp_path / "busy"
+    shutil.copytree(run, out)
+    before = digest(out)
+    holder = train.lock_folder(out)  # as the running train.py holds it
+    try:
+        assert train.main([*tiny_argv(out), "--overwrite"]) == 2
+        assert f"in use by a running train.py (pid {os.getpid()})" in capsys.readouterr().err
+        ckpt = sorted((out / "checkpoints").glob("rl_model_*_steps.zip"))[-1]
+        assert train.main(["--resume", str(ckpt), "--timesteps", "4096", "--no-progress"]) == 2
+        assert "in use by a running train.py" in capsys.readouterr().err
+        assert digest(out) == before
+    finally:
+        holder.close()
+    assert train.main([*tiny_argv(out, steps=512), "--overwrite"]) == 0
+
+
 # -- 3. no torn file ---------------------------------------------------------------------------------------------
 
 
@@ -181,6 +213,8 @@ def loads_all(folder: Path) -> list[str]:
     seen = []
     for p in sorted(folder.rglob("*")):
         if not p.is_file() or "tb" in p.relative_to(folder).parts or p.name.endswith(io.TMP_SUFFIX):
+            continue
+        if p.name == train.LOCK_FILE:  # the folder's lock while a run writes there: empty but for its pid
             continue
         if p.suffix == ".zip":
             trained.load_agent(p)
