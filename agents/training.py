@@ -465,6 +465,41 @@ def learning_curve(out: Path, reference: float | None) -> Path | None:
     return path
 
 
+def cut_history(out: Path, steps: int) -> list[str]:
+    """On --resume from a checkpoint at ``steps``: the run's history (evaluations.npz, heldout.csv) cut back to
+    it, so that the branch after the checkpoint that is abandoned leaves no evaluation in the resumed run's
+    (they read 768, 1024, 768, 1024 steps); a best_model.zip of that branch is kept under checkpoints/ as
+    ``abandoned_best_model_N_steps.zip``, not lost, and the resumed run keeps its own best. What it did, in
+    words (nothing for a resume from the run's newest point)."""
+    done = []
+    f = out / "evaluations.npz"
+    if f.is_file():
+        with np.load(f) as d:
+            keep = d["timesteps"] <= steps
+            if not keep.all():
+                kept = {k: d[k][keep] for k in d.files}
+                with io.atomic_path(f) as tmp, tmp.open("wb") as fh:
+                    np.savez(fh, **kept)
+                done.append(f"evaluations.npz cut to {int(keep.sum())} evaluations")
+    h = out / "heldout.csv"
+    if h.is_file():
+        lines = h.read_text().splitlines(keepends=True)
+        kept = lines[:1] + [ln for ln in lines[1:] if ln.strip() and float(ln.split(",")[0]) <= steps]
+        if len(kept) < len(lines):
+            io.write_text(h, "".join(kept))
+            done.append(f"heldout.csv cut to {len(kept) - 1} rows")
+    best = out / "best_model.zip"
+    if best.is_file():
+        meta = trained.model_meta(best) or {}
+        at = int(meta.get("num_timesteps", 0))
+        if at > steps:
+            moved = out / "checkpoints" / f"abandoned_best_model_{at}_steps.zip"
+            moved.parent.mkdir(exist_ok=True)
+            os.replace(best, moved)
+            done.append(f"best_model.zip (of {at} steps, after the checkpoint) moved to {moved}")
+    return done
+
+
 def continue_evaluations(evaluator, npz: Path) -> None:
     """On --resume: the EvalCallback carries on the run's evaluations.npz, and its best model stays the best
     unless beaten (a fresh callback would overwrite both with its first evaluation)."""
@@ -474,7 +509,7 @@ def continue_evaluations(evaluator, npz: Path) -> None:
     evaluator.evaluations_timesteps = d["timesteps"].tolist()
     evaluator.evaluations_results = d["results"].tolist()
     evaluator.evaluations_length = d["ep_lengths"].tolist()
-    if len(d["results"]):
+    if len(d["results"]) and (npz.parent / "best_model.zip").is_file():  # else the resumed run's first is its best
         evaluator.best_mean_reward = float(np.max(np.mean(d["results"], axis=1)))
 
 
@@ -546,7 +581,7 @@ RUN_OWN_FILES = ("run.yml", "heldout.csv", "evaluations.npz", "best_model.zip", 
                  "learning_curve.png", "best_model_replay_buffer.npz", "final_model_replay_buffer.npz")  # fmt: skip
 RUN_OWN_DIRS = ("tb",)
 LOCK_FILE = ".train.lock"
-CHECKPOINT_NAMES = re.compile(r"(rl_model|interrupted)(_replay_buffer)?_\d+_steps\.(zip|npz|pkl)")
+CHECKPOINT_NAMES = re.compile(r"(rl_model|interrupted|abandoned_best_model)(_replay_buffer)?_\d+_steps\.(zip|npz|pkl)")
 
 
 def run_files(out: Path) -> tuple[list[Path], list[Path]]:
@@ -1031,6 +1066,9 @@ def train(args, extra_callbacks=(), on_evaluation=None) -> dict:
             file=sys.stderr,
         )
     run = start_folder(args, plan, s, reference)
+    if args.resume is not None:
+        for what in cut_history(plan.out, int(model.num_timesteps)):
+            print(f"train.py: resuming from {model.num_timesteps} steps: {what}", file=sys.stderr)
     evaluator = held_out_evaluator(args, plan.out, s, eval_env, judge, on_evaluation)
     interrupt = Interrupt()
     per = max(1, s.n_envs)

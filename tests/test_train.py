@@ -91,14 +91,20 @@ def test_resume_continues_the_run(ppo_run, tmp_path):
     run = tmp_path / "resumed"
     shutil.copytree(out, run)
     ckpt = sorted((run / "checkpoints").glob("rl_model_*_steps.zip"))[-1]
+    at = trained.model_meta(ckpt)["num_timesteps"]
     before = np.load(run / "evaluations.npz")["timesteps"]
+    before = before[before <= at]  # the evaluations after the checkpoint are of a branch the resume abandons
     best_before = (run / "best_model.zip").read_bytes()
+    best_at = trained.model_meta(run / "best_model.zip")["num_timesteps"]
     args = train.parse_args(["--resume", str(ckpt), "--timesteps", "4096", *TINY])
     res = train.train(args)
     assert res["steps"] >= 4096
     after = np.load(run / "evaluations.npz")["timesteps"]
     assert list(after[: len(before)]) == list(before) and len(after) > len(before)  # carried on, not restarted
-    if res["best_at_steps"] in before:  # the old best still stands: its file was not overwritten
+    assert np.all(np.diff(after) > 0)  # one history, no step count twice
+    if best_at > at:  # the abandoned branch's best is kept aside, not lost
+        assert (run / "checkpoints" / f"abandoned_best_model_{best_at}_steps.zip").read_bytes() == best_before
+    elif res["best_at_steps"] in before:  # the old best still stands: its file was not overwritten
         assert (run / "best_model.zip").read_bytes() == best_before
     assert yaml.safe_load((run / "run.yml").read_text())["result"]["steps"] == res["steps"]
 
@@ -111,7 +117,8 @@ def test_resume_keeps_the_runs_frequencies_and_counts_its_own_segment(ppo_run, t
     shutil.copytree(out, run)
     ckpt = run / "checkpoints" / "rl_model_1000_steps.zip"
     assert yaml.safe_load((run / "run.yml").read_text())["freqs"] == {"eval_freq": 1000, "checkpoint_freq": 1000}
-    walls = np.genfromtxt(run / "heldout.csv", delimiter=",", names=True)["wall_s"]
+    h0 = np.genfromtxt(run / "heldout.csv", delimiter=",", names=True)
+    walls = h0["wall_s"][h0["timesteps"] <= 1000]  # the rows of the run up to the checkpoint
     res = train.train(train.parse_args(["--resume", str(ckpt), "--timesteps", "3072", "--eval-episode-s", "6",
                                         "--no-progress"]))  # fmt: skip
     steps = res["steps"]  # PPO ends on a whole rollout (1024 steps here): at or past 3072
@@ -122,6 +129,7 @@ def test_resume_keeps_the_runs_frequencies_and_counts_its_own_segment(ppo_run, t
     assert seg / (wall + 0.05) - 0.05 <= res["steps_per_s"] <= seg / max(wall - 0.05, 1e-9) + 0.05
     h = np.genfromtxt(run / "heldout.csv", delimiter=",", names=True)
     every = list(range(2000, steps + 1, 1000))  # the run's 1000-step interval, then the end
+    assert list(h["timesteps"][: len(walls)]) == [1000] * len(walls)
     assert list(h["timesteps"][len(walls) :]) == every + ([steps] if steps % 1000 else [])
     assert np.all(np.diff(h["wall_s"]) >= 0) and h["wall_s"][len(walls)] >= walls[-1]
     assert max(int(c.stem.split("_")[2]) for c in (run / "checkpoints").glob("rl_model_*.zip")) == every[-1]
