@@ -1,7 +1,8 @@
 """A small set of plausible plants: the calibration refitted on other road realisations.
 
-    python -m nss_gym.ensemble                         # refit on seed bases 1-5, write nss_gym/data/plant_ensemble.json
+    python -m nss_gym.ensemble                         # refit on seed bases 1-5, write ./plant_ensemble.json
     python -m nss_gym.ensemble --bases 1 2 3 --out ensemble.json
+    python -m nss_gym.ensemble --replace-shipped       # ... and, at the end, nss_gym/data/plant_ensemble.json
 
 The parameters the paper leaves out are known only to the precision its tables allow: a fit on one set of road
 realisations lands somewhere, a fit on another lands elsewhere, and each fits the paper within its residual.
@@ -43,13 +44,37 @@ def member(index: int, base: PlantParams | None = None, path=None) -> tuple[Plan
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m nss_gym.ensemble", description=__doc__.split("\n")[0])
     ap.add_argument("--bases", type=int, nargs="+", default=list(SEED_BASES), help="calibration seed bases, >= 0")
-    ap.add_argument("--out", type=Path, default=ENSEMBLE_FILE, help="the ensemble file to write")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=Path("plant_ensemble.json"),
+        help="the ensemble file to write, at the end (default ./plant_ensemble.json); each member is kept in "
+        "OUT.partial.json as it is fitted",
+    )
+    ap.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    ap.add_argument(
+        "--replace-shipped",
+        action="store_true",
+        help=f"also replace the package's {ENSEMBLE_FILE.name}, once, at the end (the env's plant='ensemble')",
+    )
     ap.add_argument("--max-nfev", type=int, default=20, help="iteration budget of each fit")
     args = ap.parse_args(argv)
     if any(b < 0 for b in args.bases) or len(set(args.bases)) != len(args.bases):
         ap.error(f"--bases must be distinct integers >= 0, got {args.bases}")
-    from .io import write_json
+    from .io import check_output_folder, write_json
 
+    try:  # before any fit: the outputs can be written
+        if args.out.is_dir():
+            raise ValueError(f"--out {args.out} is a folder: give the path of a file (say {args.out / 'x.json'})")
+        check_output_folder(args.out.parent, "--out's folder")
+    except ValueError as e:
+        ap.error(str(e))
+    if args.out.exists() and not args.overwrite:
+        ap.error(f"--out {args.out} exists: give --overwrite to replace it, or another --out")
+    if args.out.resolve() == shipped_file().resolve() and not args.replace_shipped:
+        ap.error(f"--out is the package's {shipped_file()}: replacing it takes --replace-shipped")
+    partial = args.out.with_name(args.out.stem + ".partial.json")
+    made_by = ("python -m nss_gym.ensemble " + " ".join(sys.argv[1:] if argv is None else argv)).strip()
     out = []
     t0 = time.perf_counter()
     for b in args.bases:
@@ -60,10 +85,20 @@ def main(argv: list[str] | None = None) -> int:
         values = calibrate.fitted_values(params, cfg)
         out.append({"seed_base": b, "params": values, "in_sample": calibrate.errors(e)})
         print(f"  {values}\n  in sample: {out[-1]['in_sample']}  ({time.perf_counter() - t0:.0f} s)", flush=True)
-        made_by = "python -m nss_gym.ensemble " + " ".join(sys.argv[1:] if argv is None else argv)
-        write_json(args.out, {"made_by": made_by.strip(), "members": out})
+        write_json(partial, {"made_by": made_by, "members": out, "partial": True})  # an interrupted run keeps these
+    doc = {"made_by": made_by, "members": out}
+    write_json(args.out, doc)
     print(f"wrote {args.out}")
+    if args.replace_shipped:
+        write_json(shipped_file(), doc)
+        print(f"replaced {shipped_file()}")
+    partial.unlink(missing_ok=True)
     return 0
+
+
+def shipped_file() -> Path:
+    """The package's ensemble file (the env's ``plant="ensemble"`` reads it)."""
+    return ENSEMBLE_FILE
 
 
 if __name__ == "__main__":

@@ -110,3 +110,68 @@ def test_the_members_reader_names_the_seat_values_as_the_fit_does():
 
     assert members.SEAT_KEYS == tuple(name for name, *_ in calibrate.NSS_FIT)
     assert members.seat_values(0) == tuple(float(members.members()[0]["params"][k]) for k in members.SEAT_KEYS)
+
+
+class Stopped(Exception):
+    pass
+
+
+@pytest.fixture
+def quick_fits(monkeypatch, tmp_path):
+    """The ensemble command's file handling, with each fit replaced by a stub (the fit itself is tested above and
+    takes minutes): a fit on base 3 stops the run (as a Ctrl-C or a kill would; an exception of its own here, so
+    that a stub reached by mistake fails one test, not the session); the package's file is a copy in tmp_path."""
+    shipped = tmp_path / "shipped.json"
+    shipped.write_text('{"shipped": true}')
+    monkeypatch.setattr(ensemble, "shipped_file", lambda: shipped)
+
+    class Obj:
+        def evaluate(self, theta):
+            return theta
+
+    def fit(params, cfg, **kw):
+        if cfg.base_seed == 3:
+            raise Stopped
+        return params, cfg, Obj(), cfg.base_seed
+
+    monkeypatch.setattr(calibrate, "calibrate", fit)
+    monkeypatch.setattr(calibrate, "fitted_values", lambda params, cfg: {"base": cfg.base_seed})
+    monkeypatch.setattr(calibrate, "errors", lambda e: {"e": e})
+    return shipped
+
+
+def test_the_ensemble_command_leaves_the_package_alone_unless_asked(quick_fits, tmp_path, monkeypatch):
+    """It wrote the package's ensemble file after every seed base, so an interrupted run left a partial ensemble
+    there. Now: a named output at the end, members kept in OUT.partial.json as they come, the package's file
+    replaced only with --replace-shipped, once, at the end."""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(Stopped):
+        ensemble.main(["--bases", "1", "2", "3", "--replace-shipped"])
+    assert json.loads(quick_fits.read_text()) == {"shipped": True}  # untouched by the interrupted run
+    assert not (tmp_path / "plant_ensemble.json").exists()
+    kept = json.loads((tmp_path / "plant_ensemble.partial.json").read_text())
+    assert [m["seed_base"] for m in kept["members"]] == [1, 2] and kept["partial"]
+    assert ensemble.main(["--bases", "1", "2"]) == 0
+    assert [m["seed_base"] for m in json.loads((tmp_path / "plant_ensemble.json").read_text())["members"]] == [1, 2]
+    assert json.loads(quick_fits.read_text()) == {"shipped": True}
+    assert not (tmp_path / "plant_ensemble.partial.json").exists()
+    assert ensemble.main(["--bases", "4", "--overwrite", "--replace-shipped"]) == 0
+    assert [m["seed_base"] for m in json.loads(quick_fits.read_text())["members"]] == [4]
+
+
+@pytest.mark.parametrize(
+    ("argv", "says"),
+    [
+        (["--out", "."], "is a folder"),
+        (["--out", "exists.json"], "exists: give --overwrite"),
+        (["--out", "shipped.json", "--overwrite"], "replacing it takes --replace-shipped"),
+        (["--out", "exists.json/x.json"], "is a file, not a folder"),
+    ],
+)
+def test_the_ensemble_command_checks_its_output_before_any_fit(argv, says, quick_fits, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "exists.json").write_text("mine")
+    with pytest.raises(SystemExit) as e:
+        ensemble.main(["--bases", "3", *argv])  # base 3's fit would raise Stopped: none is started
+    assert e.value.code == 2 and says in capsys.readouterr().err
+    assert (tmp_path / "exists.json").read_text() == "mine"
