@@ -142,13 +142,34 @@ def read_run(model_path: Path) -> dict:
     return run
 
 
+#: The most a model zip's entry may inflate to [bytes] (read before inflating, from the zip's directory): its
+#: JSON entries (SB3's data, nss-gym's statistics: kB here), and any other (the networks: ~100 kB here). A crafted
+#: zip whose data entry inflated to 1.5 GB took 3.3 GB of memory before it was refused.
+MAX_JSON_ENTRY_BYTES = 16 * 2**20
+MAX_ENTRY_BYTES = 512 * 2**20
+
+
+def check_entry_sizes(z: zipfile.ZipFile, where) -> None:
+    """ValueError if an entry of ``z`` would inflate past :data:`MAX_JSON_ENTRY_BYTES` (a JSON one) or
+    :data:`MAX_ENTRY_BYTES`, before any is read."""
+    for info in z.infolist():
+        cap = MAX_JSON_ENTRY_BYTES if info.filename in ("data", META) else MAX_ENTRY_BYTES
+        if info.file_size > cap:
+            raise ValueError(
+                f"{where}: its entry {info.filename!r} would inflate to {info.file_size:,} bytes, past the "
+                f"{cap:,} a model's entry may hold: not a model nss-gym wrote"
+            )
+
+
 def _zip_json(model_path: Path, entry: str):
-    """One JSON entry of a model zip (None if absent); ValueError if the file is no zip or the entry no JSON."""
+    """One JSON entry of a model zip (None if absent); ValueError if the file is no zip, the entry no JSON, or an
+    entry too large (:func:`check_entry_sizes`)."""
     model_path = Path(model_path)
     if not model_path.is_file():
         raise ValueError(f"no model file at {model_path}")
     try:
         with zipfile.ZipFile(model_path) as z:
+            check_entry_sizes(z, model_path)
             if entry not in z.namelist():
                 return None
             return json.loads(z.read(entry))

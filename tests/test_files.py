@@ -101,6 +101,26 @@ def test_a_pickle_in_place_of_the_weights_does_not_run(run, tmp_path):
     assert not marker.exists()
 
 
+def test_a_zip_entry_that_would_inflate_past_its_cap_is_refused_before_it_is_read(run, tmp_path, monkeypatch):
+    """A crafted zip (its data entry inflating to 17 MiB, a few kB on disk; networks past the cap) is refused from
+    the zip's directory, before any entry is inflated: it took 3.3 GB of memory before it was refused."""
+    folder = tmp_path / "bomb"
+    folder.mkdir()
+    shutil.copy(run / "run.yml", folder / "run.yml")
+    with (
+        zipfile.ZipFile(run / "best_model.zip") as z,
+        zipfile.ZipFile(folder / "m.zip", "w", zipfile.ZIP_DEFLATED) as w,
+    ):
+        for name in z.namelist():
+            w.writestr(name, b" " * (trained.MAX_JSON_ENTRY_BYTES + 1) if name == "data" else z.read(name))
+    assert (folder / "m.zip").stat().st_size < 200_000
+    with pytest.raises(ValueError, match=r"entry 'data' would inflate to 16,777,217 bytes"):
+        trained.TrainedPolicy(folder / "m.zip")
+    monkeypatch.setattr(trained, "MAX_ENTRY_BYTES", 1000)  # below the networks' size: policy.pth is refused
+    with pytest.raises(ValueError, match=r"entry '(policy|pytorch_variables|policy.optimizer)\S*' would inflate"):
+        trained.TrainedPolicy(run / "best_model.zip")
+
+
 def test_pickled_statistics_and_replay_buffers_are_read_only_when_asked(run, tmp_path):
     """An older run's layout -- a zip without statistics, X_vecnormalize.pkl and a .pkl replay buffer beside
     it -- with payloads in the pickles: refused with a pointer to --allow-pickle, and the payload never runs."""
