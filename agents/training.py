@@ -164,7 +164,8 @@ def load_hyperparams(path: Path, algo: str, env_id: str) -> dict:
 
 def resolve(hp: dict, algo_cls) -> dict:
     """The hyperparameters (yml section with the overrides applied), checked against the algorithm's constructor."""
-    valid = set(inspect.signature(algo_cls.__init__).parameters) - {"self", "env", "policy", "device", "seed"}
+    valid = {k for k in inspect.signature(algo_cls.__init__).parameters if not k.startswith("_")}  # SB3's private
+    valid -= {"self", "env", "policy", "device", "seed"}
     unknown = set(hp) - valid - set(OWN_KEYS)
     if unknown:
         raise UsageError(

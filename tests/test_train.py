@@ -461,3 +461,9 @@ def test_a_malformed_run_file_is_a_one_line_error_naming_the_field(ppo_run, tmp_
     with pytest.raises(ValueError, match=message) as e:
         trained.read_run_file(f)
     assert str(f) in str(e.value) and "\n" not in str(e.value)
+
+
+def test_the_unknown_hyperparameter_error_lists_only_public_names(tmp_path, capsys):
+    assert train.main(["--algo", "ppo", "--hyperparams", "no_such_thing:1", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert "no_such_thing" in err and "n_epochs" in err and "_init_setup_model" not in err
