@@ -62,6 +62,13 @@ def main(argv=None) -> int:
     fitted = {calibrate.CALIBRATION_SEED_BASE, *ensemble.SEED_BASES}
     if any(b < 0 for b in args.bases):
         ap.error(f"--bases must be >= 0, got {args.bases}")
+    if args.json is not None:
+        from nss_gym.io import check_output_file
+
+        try:  # before the simulations, not after them
+            check_output_file(args.json, "--json")
+        except ValueError as e:
+            ap.error(str(e))
     if fitted & set(args.bases):
         print(f"note: seed bases {sorted(fitted & set(args.bases))} were used by the calibration (in sample)")
     with tempfile.TemporaryDirectory() as tmp:

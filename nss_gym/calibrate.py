@@ -393,6 +393,13 @@ def parse_args(argv: list[str] | None):
         ap.error(f"--seeds must be within [1, 20], got {args.seeds}")
     if not 1 <= args.max_nfev <= 500:
         ap.error(f"--max-nfev must be within [1, 500], got {args.max_nfev}")
+    if args.json is not None:
+        from .io import check_output_file
+
+        try:  # before the fit, not after it
+            check_output_file(args.json, "--json")
+        except ValueError as e:
+            ap.error(str(e))
     return args
 
 

@@ -484,6 +484,24 @@ def load_bound(path: Path, config: dict) -> dict:
     diff = [k for k in SAME_ROADS if bound["config"].get(k) != config.get(k)]
     if diff:
         raise ValueError(f"ran other roads than this run ({', '.join(diff)} differ)")
+    rows = (
+        (bound.get("vs_passive_optimum") or {}).get("per_seed")
+        if isinstance(bound.get("vs_passive_optimum"), dict)
+        else None
+    )
+    if not isinstance(rows, list) or not rows:
+        raise ValueError("has no per-seed results (vs_passive_optimum.per_seed)")
+    for i, r in enumerate(rows):  # checked now, not after this run's whole simulation
+        ok = isinstance(r, dict) and isinstance(r.get("road_class"), str) and isinstance(r.get("seed"), int)
+        ok = ok and all(
+            isinstance(r.get(k), int | float) and not isinstance(r.get(k), bool) and math.isfinite(r[k])
+            for k in ("mass_kg", "passive_optimum_rms", "policy_rms")
+        )
+        if not ok:
+            raise ValueError(
+                f"vs_passive_optimum.per_seed[{i}] is not a row of road_class, mass_kg, seed, passive_optimum_rms "
+                "and policy_rms"
+            )
     return bound
 
 

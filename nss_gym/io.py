@@ -45,6 +45,15 @@ def check_output_folder(folder, flag: str) -> None:
         raise ValueError(f"{flag} {folder}: {probe} is not a writable folder")
 
 
+def check_output_file(path, flag: str) -> None:
+    """Before any work: ``path`` (given as ``flag``) is a file path that can be written -- not a folder, in a folder
+    this process may write (or make); ValueError in one line otherwise."""
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{flag} {path} is a folder: give the path of a file (say {path / 'results.json'})")
+    check_output_folder(path.parent, f"{flag}'s folder")
+
+
 def write_bytes(path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (a temporary file in the same folder, then ``os.replace``)."""
     with atomic_path(path) as tmp:

@@ -77,6 +77,8 @@ def test_the_shipped_defaults_are_inside_the_fit_bounds_and_are_member_0():
         (["--seeds", "0"], "error: --seeds must be within [1, 20], got 0"),
         (["--duration", "nan"], "error: --duration must be within [10, 600] s, got nan"),
         (["--seed-base", "x"], "error: argument --seed-base: invalid int value: 'x'"),
+        # an output that cannot be written is refused before the fit (it was an IsADirectoryError after it)
+        (["--json", "/tmp"], "error: --json /tmp is a folder: give the path of a file (say /tmp/results.json)"),
     ],
 )
 def test_calibrate_rejects_bad_arguments_naming_the_argument(argv, says, capsys):
@@ -175,3 +177,20 @@ def test_the_ensemble_command_checks_its_output_before_any_fit(argv, says, quick
         ensemble.main(["--bases", "3", *argv])  # base 3's fit would raise Stopped: none is started
     assert e.value.code == 2 and says in capsys.readouterr().err
     assert (tmp_path / "exists.json").read_text() == "mine"
+
+
+def test_the_validation_script_checks_its_output_before_simulating(tmp_path, capsys):
+    """benchmarks/validate.py --json FOLDER: refused before its simulations (it failed after them)."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "validate", Path(__file__).resolve().parents[1] / "benchmarks" / "validate.py"
+    )
+    validate = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(validate)
+    monkey = []
+    validate.run = lambda *a, **k: monkey.append(a)  # a simulation reached would be recorded here
+    with pytest.raises(SystemExit) as e:
+        validate.main(["--bases", "2020", "--json", str(tmp_path)])
+    assert e.value.code == 2 and "is a folder" in capsys.readouterr().err and not monkey

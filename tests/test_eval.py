@@ -132,7 +132,7 @@ def test_policies_through_the_env_match_the_direct_simulation_within_1pct():
     assert abs(eb["peak"] / db["peak"] - 1).max() < 0.01
 
 
-def test_eval_runs_a_trained_agent_beside_the_baselines(tmp_path):
+def test_eval_runs_a_trained_agent_beside_the_baselines(tmp_path, capsys):
     """--policy PATH.zip: the agent, passive-optimum and zero-stiffness on the same roads, and the extra outputs."""
     from agents import training as train
 
@@ -202,6 +202,12 @@ def test_eval_runs_a_trained_agent_beside_the_baselines(tmp_path):
     argv[argv.index("--out") + 1] = str(tmp_path / "eval-other")
     assert nss_eval.main([*argv, "--seed-base", "7"]) == 2
     assert not (tmp_path / "eval-other").exists()
+    # so is a malformed one (it was a TypeError after the whole simulation)
+    bound["vs_passive_optimum"]["per_seed"][0]["policy_rms"] = "0.3"
+    (tmp_path / "bad.json").write_text(json.dumps(bound))
+    argv[argv.index("--bound") + 1] = str(tmp_path / "bad.json")
+    assert nss_eval.main(argv) == 2
+    assert "per_seed[0] is not a row" in capsys.readouterr().err and not (tmp_path / "eval-other").exists()
 
 
 @pytest.mark.parametrize(
