@@ -878,6 +878,35 @@ def run_config(args, policy, params: PlantParams, cfg: study.StudyConfig) -> dic
     return config
 
 
+#: Memory an evaluation keeps per plant per simulated second, and its fixed part [bytes]: measured with
+#: ``/usr/bin/time -f %M`` on ``eval.py --policy passive-optimum --no-figures`` at --duration 30 and 120 (397 and
+#: 716 MB: 3.54 MB per simulated second over its 72 road runs, ~49 bytes per 1 kHz sample)
+BYTES_PER_PLANT_SECOND = 49_000
+BASE_BYTES = 300 * 2**20
+
+
+def memory_needed(cfg: study.StudyConfig, masses, compare, held_out: bool, n_plants: int) -> int:
+    """What an evaluation will hold at its peak [bytes], about: every road run (the conventional seat, the policy,
+    each baseline compared, the held-out conditions' agent and passive runs; per plant of the ensemble) of every
+    cell and seed, at :data:`BYTES_PER_PLANT_SECOND`."""
+    runs = (2 + len(compare)) * n_plants + (2 * len(HELD_OUT) if held_out else 0)
+    plant_seconds = runs * 4 * len(masses) * cfg.seeds * cfg.duration_s
+    return int(BASE_BYTES + BYTES_PER_PLANT_SECOND * plant_seconds)
+
+
+def check_memory_needed(need: int, args) -> None:
+    """ValueError, before any simulation, if ``need`` is more than the machine has available (Linux's
+    MemAvailable): an evaluation that would die of a MemoryError at the end is refused at the start."""
+    from nss_gym.envs.checks import available_memory_bytes
+
+    avail = available_memory_bytes()
+    if avail is not None and need > avail:
+        raise ValueError(
+            f"--seeds {args.seeds} and --duration {args.duration:g} s need about {need / 2**30:.1f} GB, more than "
+            f"the {avail / 2**30:.1f} GB this machine has available: give fewer --seeds or a shorter --duration"
+        )
+
+
 def simulate_grids(args, policy, plants: list, masses, compare, held_out: bool, ray) -> tuple[list[dict], list | None]:
     """Every grid's simulations (here, or as Ray tasks), assembled per plant; and the held-out conditions'."""
     from tqdm import tqdm
@@ -971,6 +1000,13 @@ def run(args) -> int:
         for k, m in enumerate(ensemble.members()):
             p_k, c_k = ensemble.member(k)
             members.append((m["seed_base"], p_k, replace(cfg, road_scale=c_k.road_scale, bump_form=c_k.bump_form)))
+    plants = [(params, cfg)] + [(p_k, c_k) for _, p_k, c_k in members]
+    held_out = trained and not args.no_held_out
+    try:
+        check_memory_needed(memory_needed(cfg, masses, compare, held_out, len(plants)), args)
+    except ValueError as e:
+        print(f"eval.py: error: {e}", file=sys.stderr)
+        return 2
     ray = None
     if args.ray is not None:
         from nss_gym import cluster
@@ -980,8 +1016,6 @@ def run(args) -> int:
         except cluster.ClusterError as e:
             print(f"eval.py: error: {str(e).replace('--address', '--ray')}", file=sys.stderr)
             return 2
-    plants = [(params, cfg)] + [(p_k, c_k) for _, p_k, c_k in members]
-    held_out = trained and not args.no_held_out
     grids, held = simulate_grids(args, policy, plants, masses, compare, held_out, ray)
     g = grids[0]
     result = report(args, g, grids[1:], members, held, cfg, config, bound, bound_path)

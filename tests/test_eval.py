@@ -370,3 +370,18 @@ def test_an_interrupted_eval_says_which_files_it_wrote(after, tmp_path, monkeypa
     err = capsys.readouterr().err
     assert f"written are {out / 'results.json'}" in err and ("table2.csv" in err) == (after == 1)
     assert "table3.csv" not in err and not stale.exists()
+
+
+def test_an_eval_the_machine_cannot_hold_is_refused_before_it_starts(tmp_path, monkeypatch, capsys):
+    """--duration 3600 --seeds 100 reached 13 GB and died of a MemoryError; now the estimate comes first."""
+    from nss_gym import evaluation, study
+    from nss_gym.envs import checks
+
+    cfg = study.StudyConfig(seeds=3, duration_s=60.0)
+    small = evaluation.memory_needed(cfg, study.MASSES_KG, (), False, 1)
+    big = evaluation.memory_needed(study.StudyConfig(seeds=100, duration_s=3600.0), study.MASSES_KG, (), False, 1)
+    assert 350 * 2**20 < small < 1000 * 2**20 and big > 100 * 2**30  # the main job's ~0.5 GB; the issue's case
+    monkeypatch.setattr(checks, "available_memory_bytes", lambda: 200 * 2**20)
+    out = tmp_path / "out"
+    assert nss_eval.main(["--policy", "passive-optimum", "--quick", "--out", str(out)]) == 2
+    assert "more than the 0.2 GB this machine has available" in capsys.readouterr().err and not out.exists()
