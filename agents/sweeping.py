@@ -377,6 +377,30 @@ def settings_of(args, space_path: Path, base_path: Path, space: dict) -> dict:
     }
 
 
+#: What sweep.py writes in a sweep's folder: its record and tables at the top, Ray Tune's experiment folder, and
+#: the trials' train.py run folders under runs/ (each holding train.py's own files alone)
+SWEEP_OWN_FILES = (SWEEP_FILE, "table.csv", "table.json", "best_hyperparams.yml")
+SWEEP_OWN_DIRS = ("experiment",)
+
+
+def sweep_files(folder: Path) -> tuple[list[Path], list[Path]]:
+    """(sweep.py's own top-level entries in ``folder``, every file in it sweep.py and train.py did not write)."""
+    own, foreign = [], []
+    for p in sorted(folder.iterdir()):
+        if (p.is_file() and p.name in SWEEP_OWN_FILES) or (p.is_dir() and p.name in SWEEP_OWN_DIRS):
+            own.append(p)
+        elif p.is_dir() and p.name == "runs":
+            own.append(p)
+            for trial in sorted(p.iterdir()):
+                if trial.is_dir():
+                    foreign += train.run_files(trial)[1]
+                else:
+                    foreign.append(trial)
+        else:
+            foreign += [p] if p.is_file() else [q for q in sorted(p.rglob("*")) if q.is_file()] or [p]
+    return own, foreign
+
+
 def prepare(args) -> tuple[dict, dict, Path, str]:
     """Every check before Ray starts: the files, the space's names, the folder. Returns (settings, the space, the
     sweep's folder, what to do with it: "new", "resume" or "overwrite" -- deleted only once Ray is up)."""
@@ -404,6 +428,15 @@ def prepare(args) -> tuple[dict, dict, Path, str]:
         if not record.is_file():
             raise UsageError(f"{folder} is not empty and holds no {SWEEP_FILE}: give another --name or --storage")
         if args.overwrite:
+            _, foreign = sweep_files(folder)
+            if foreign:
+                shown = ", ".join(str(p.relative_to(folder)) for p in foreign[:5]) + (
+                    " ..." if len(foreign) > 5 else ""
+                )
+                raise UsageError(
+                    f"{folder} holds {len(foreign)} file(s) sweep.py did not write ({shown}): --overwrite deletes "
+                    "only a sweep's own files, so move them or give another --name or --storage"
+                )
             action = "overwrite"
         else:
             before = yaml.safe_load(record.read_text())
@@ -426,9 +459,21 @@ def main(argv=None) -> int:
     except (UsageError, cluster.ClusterError) as e:
         print(f"sweep.py: error: {' '.join(str(e).split())}", file=sys.stderr)
         return 2
-    if action == "overwrite":  # every check has passed and Ray is up: the old sweep goes only now
-        shutil.rmtree(folder)
-        print(f"--overwrite: deleted the sweep that was in {folder}", file=sys.stderr)
+    if action == "overwrite":  # every check has passed and Ray is up: the old sweep's own files go only now
+        own, foreign = sweep_files(folder)
+        if foreign:
+            print(
+                f"sweep.py: error: {folder} now holds files sweep.py did not write: {foreign[0]} ...", file=sys.stderr
+            )
+            return 2
+        for p in own:
+            if p.is_dir():
+                shutil.rmtree(p)
+            else:
+                p.unlink()
+        print(
+            f"--overwrite: deleted the sweep that was in {folder} ({', '.join(p.name for p in own)})", file=sys.stderr
+        )
     import yaml
     from ray import tune
     from ray.tune.search import Repeater

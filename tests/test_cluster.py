@@ -222,6 +222,13 @@ def test_sweep_refuses_a_folder_of_another_sweep_or_of_something_else(tmp_path, 
     rc, err = sweep_main(capsys, *args)
     assert rc == 2 and "holds another sweep (it differs in samples" in one_line(err)
     assert (folder / "notes.txt").read_text() == "mine"
+    # --overwrite deletes only a sweep's own files: a folder holding others is refused (it was deleted whole)
+    (folder / "runs" / "t1").mkdir(parents=True)
+    (folder / "runs" / "t1" / "run.yml").write_text("a trial's")
+    (folder / "runs" / "t1" / "draft.tex").write_text("mine too")
+    rc, err = sweep_main(capsys, *args, "--overwrite")
+    assert rc == 2 and "holds 2 file(s) sweep.py did not write (notes.txt, runs/t1/draft.tex)" in one_line(err)
+    assert (folder / "notes.txt").read_text() == "mine" and (folder / "runs" / "t1" / "draft.tex").is_file()
 
 
 def test_eval_refuses_an_unreachable_head(tmp_path, capsys):
