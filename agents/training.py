@@ -188,7 +188,7 @@ MEANINGS = {
     "gamma": (0.0, 1.0, True, False, False),
     "gae_lambda": (0.0, 1.0, False, False, False),
     "tau": (0.0, 1.0, True, False, False),
-    "learning_rate": (0.0, 1.0, True, False, False),
+    "learning_rate": (0.0, 1.0, False, False, False),  # 0 freezes the weights (a check, a fine-tune's head start)
     "clip_range": (0.0, 1.0, True, False, False),
     "clip_range_vf": (0.0, math.inf, True, True, False),
     "vf_coef": (0.0, 1e3, False, False, False),

@@ -294,6 +294,7 @@ MEANINGLESS = [
     ("ppo", "clip_range:-1", "clip_range"), ("ppo", "clip_range:lin_-0.2", "clip_range"),
     ("ppo", "n_epochs:0", "n_epochs"), ("ppo", "n_steps:2.5", "n_steps"), ("ppo", "gae_lambda:1.5", "gae_lambda"),
     ("ppo", "ent_coef:-1", "ent_coef"), ("ppo", "learning_rate:lin_x", "learning_rate"),
+    ("ppo", "learning_rate:-0.001", "learning_rate"),
     ("sac", "tau:.nan", "tau"), ("sac", "buffer_size:0", "buffer_size"), ("sac", "ent_coef:auto_-1", "ent_coef"),
     ("sac", "gradient_steps:0", "gradient_steps"), ("tqc", "top_quantiles_to_drop_per_net:-1", "top_quantiles"),
     ("crossq", "policy_delay:0", "policy_delay"), ("ppo_lstm", "gamma:1.01", "gamma"),
