@@ -3,10 +3,9 @@ the env it trains on, the algorithms, and what its judge fixes. A module of cons
 that the two readers need not import each other."""
 
 ENV_ID = "NSSSeat-v0"
-#: The algorithms train.py, eval.py and the loader know, by rl-zoo3's names (its ``--algo``): SB3's PPO and SAC,
-#: sb3-contrib's TQC, CrossQ and RecurrentPPO (``ppo_lstm``: PPO with an LSTM, the agent with a memory).
-ALGOS = ("ppo", "sac", "tqc", "crossq", "ppo_lstm")
-#: algorithm -> (package, class)
+#: The algorithms train.py, eval.py and the loader know, by rl-zoo3's names (its ``--algo``), each with its
+#: (package, class): SB3's PPO and SAC, sb3-contrib's TQC, CrossQ and RecurrentPPO (``ppo_lstm``: PPO with an LSTM,
+#: the agent with a memory).
 ALGO_CLASSES = {
     "ppo": ("stable_baselines3", "PPO"),
     "sac": ("stable_baselines3", "SAC"),
@@ -14,6 +13,7 @@ ALGO_CLASSES = {
     "crossq": ("sb3_contrib", "CrossQ"),
     "ppo_lstm": ("sb3_contrib", "RecurrentPPO"),
 }
+ALGOS = tuple(ALGO_CLASSES)
 #: the algorithms with an agent shipped in agents/pretrained/ (``eval.py --policy ALGO-pretrained``)
 SHIPPED = ("ppo", "sac")
 #: What a run's judge (train.py's held-out EvalCallback and heldout.csv, rl-zoo3's evaluations through

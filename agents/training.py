@@ -218,26 +218,21 @@ def check_meanings(hp: dict) -> None:
     for name, (lo, hi, lo_open, hi_open, whole) in MEANINGS.items():
         if name not in hp or (hp[name] is None and name in ("clip_range_vf", "target_kl")):
             continue
-        value = hp[name]
-        x = value
+        value = x = hp[name]
         if isinstance(value, str) and value.startswith("lin_") and name in ("learning_rate", "clip_range"):
-            x = value[4:]
-        try:
-            v = float(x) if not isinstance(x, bool) else math.nan
-        except (TypeError, ValueError):
-            v = math.nan
+            x = value[4:]  # a schedule: its start
+        elif name == "train_freq" and isinstance(value, list | tuple) and len(value) == 2:
+            x = value[0]  # (N, "step")
+        v = _number(x)
         left, right = "(" if lo_open else "[", ")" if hi_open else "]"
         why = f"{'a whole number' if whole else 'a number'} within {left}{lo:g}, {hi:g}{right}"
-        if name == "train_freq" and isinstance(value, list | tuple) and len(value) == 2:
-            v = float(value[0]) if isinstance(value[0], int) and not isinstance(value[0], bool) else math.nan
-        if not (math.isfinite(v) and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)):
-            bad(name, value, why)
-        if whole and v != int(v):
+        inside = (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)  # False for nan
+        if not inside or (whole and v != int(v)):
             bad(name, value, why)
     if "ent_coef" in hp:
         e = hp["ent_coef"]
-        auto = isinstance(e, str) and (e == "auto" or (e.startswith("auto_") and _positive(e[5:])))
-        if not (auto or (not isinstance(e, bool | str) and _nonnegative(e))):
+        auto = isinstance(e, str) and (e == "auto" or (e.startswith("auto_") and _number(e[5:]) > 0))
+        if not (auto or (not isinstance(e, str) and _number(e) >= 0)):
             bad("ent_coef", e, "a number >= 0 (or auto / auto_X for an off-policy learner)")
     if "gradient_steps" in hp:
         g = hp["gradient_steps"]
@@ -245,18 +240,13 @@ def check_meanings(hp: dict) -> None:
             bad("gradient_steps", g, "a whole number >= 1, or -1 (as many as env steps collected)")
 
 
-def _positive(x) -> bool:
+def _number(x) -> float:
+    """``x`` as a finite float, else nan (a bool, a string that is no number, inf)."""
     try:
-        return math.isfinite(float(x)) and float(x) > 0
+        v = float(x) if not isinstance(x, bool) else math.nan
     except (TypeError, ValueError):
-        return False
-
-
-def _nonnegative(x) -> bool:
-    try:
-        return math.isfinite(float(x)) and float(x) >= 0
-    except (TypeError, ValueError):
-        return False
+        return math.nan
+    return v if math.isfinite(v) else math.nan
 
 
 def count(value, name: str, most: int) -> int:
@@ -578,8 +568,7 @@ def check_out(out: Path, *, continuing: bool, overwrite: bool) -> bool:
 
 #: What a train.py run folder holds that train.py itself writes (``--overwrite`` deletes these and nothing else):
 #: files at its top, TensorBoard's folder, and the checkpoints' names
-RUN_OWN_FILES = ("run.yml", "heldout.csv", "evaluations.npz", "best_model.zip", "final_model.zip",
-                 "learning_curve.png", "best_model_replay_buffer.npz", "final_model_replay_buffer.npz")  # fmt: skip
+RUN_OWN_FILES = ("run.yml", "heldout.csv", "evaluations.npz", "best_model.zip", "final_model.zip", "learning_curve.png")
 RUN_OWN_DIRS = ("tb",)
 LOCK_FILE = ".train.lock"
 CHECKPOINT_NAMES = re.compile(r"(rl_model|interrupted|abandoned_best_model)(_replay_buffer)?_\d+_steps\.(zip|npz|pkl)")
@@ -596,7 +585,7 @@ def run_files(out: Path) -> tuple[list[Path], list[Path]]:
             (len(rel) == 1 and (rel[0] in RUN_OWN_FILES or rel[0] == LOCK_FILE))
             or rel[0] in RUN_OWN_DIRS
             or (len(rel) == 2 and rel[0] == "checkpoints" and CHECKPOINT_NAMES.fullmatch(rel[1]) is not None)
-            or (p.name.startswith(".") and io.TMP_SUFFIX in p.name)  # writes a kill cut short
+            or io.is_temporary(p)  # writes a kill cut short
         )
         (own if mine else foreign).append(p)
     return own, foreign
@@ -876,8 +865,7 @@ def start_folder(args, plan: SimpleNamespace, s: SimpleNamespace, reference: flo
             if not any(d.iterdir()):
                 d.rmdir()
         print(f"--overwrite: deleted the run that was in {out} ({len(gone)} files of train.py's)", file=sys.stderr)
-    for stale in out.rglob(f".*{io.TMP_SUFFIX}*"):  # writes a kill cut short: never a result
-        stale.unlink()
+    io.remove_temporaries(out, recursive=True)  # writes a kill cut short: never a result
     run = {
         "env_id": trained.ENV_ID,
         "algo": plan.algo,

@@ -146,9 +146,8 @@ def _training_rate(algo: str, total: int, out: Path, hyperparams: tuple[str, ...
     alone = n_calls * s.n_envs / (time.perf_counter() - t0)
     venv, _ = training.make_envs(s.n_envs, s.env_kwargs, s.normalize, 0, s.gamma, 6.0, s.deploy)
     model, venv = training.build_model(args, plan, s, algo_cls, venv)
-    on_policy = "n_steps" in s.algo_kw or algo in ("ppo", "ppo_lstm")
-    warm = s.n_envs * int(s.algo_kw.get("n_steps", 2048)) if on_policy else int(s.algo_kw.get("learning_starts", 100))
-    warm += 0 if on_policy else s.n_envs
+    on_policy = hasattr(model, "rollout_buffer")  # one rollout; an off-policy learner: past learning_starts
+    warm = s.n_envs * model.n_steps if on_policy else model.learning_starts + s.n_envs
     model.learn(total_timesteps=warm)
     start, t0 = model.num_timesteps, time.perf_counter()
     model.learn(total_timesteps=total, reset_num_timesteps=False)

@@ -61,18 +61,16 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if any(b < 0 for b in args.bases) or len(set(args.bases)) != len(args.bases):
         ap.error(f"--bases must be distinct integers >= 0, got {args.bases}")
-    from .io import check_output_folder, write_json
+    from .io import check_output_file, write_json
 
     try:  # before any fit: the outputs can be written
-        if args.out.is_dir():
-            raise ValueError(f"--out {args.out} is a folder: give the path of a file (say {args.out / 'x.json'})")
-        check_output_folder(args.out.parent, "--out's folder")
+        check_output_file(args.out, "--out")
     except ValueError as e:
         ap.error(str(e))
     if args.out.exists() and not args.overwrite:
         ap.error(f"--out {args.out} exists: give --overwrite to replace it, or another --out")
-    if args.out.resolve() == shipped_file().resolve() and not args.replace_shipped:
-        ap.error(f"--out is the package's {shipped_file()}: replacing it takes --replace-shipped")
+    if args.out.resolve() == ENSEMBLE_FILE.resolve() and not args.replace_shipped:
+        ap.error(f"--out is the package's {ENSEMBLE_FILE}: replacing it takes --replace-shipped")
     partial = args.out.with_name(args.out.stem + ".partial.json")
     made_by = ("python -m nss_gym.ensemble " + " ".join(sys.argv[1:] if argv is None else argv)).strip()
     out = []
@@ -90,15 +88,10 @@ def main(argv: list[str] | None = None) -> int:
     write_json(args.out, doc)
     print(f"wrote {args.out}")
     if args.replace_shipped:
-        write_json(shipped_file(), doc)
-        print(f"replaced {shipped_file()}")
+        write_json(ENSEMBLE_FILE, doc)
+        print(f"replaced {ENSEMBLE_FILE}")
     partial.unlink(missing_ok=True)
     return 0
-
-
-def shipped_file() -> Path:
-    """The package's ensemble file (the env's ``plant="ensemble"`` reads it)."""
-    return ENSEMBLE_FILE
 
 
 if __name__ == "__main__":

@@ -38,6 +38,7 @@ from agents import POLICIES, PreviewMPC, controller_factory, get_policy
 from agents.trained import PRETRAINED, is_model_path, model_file, trained_policy
 from nss_gym import ensemble, rollout, study
 from nss_gym.calibrate import CALIBRATION_SEED_BASE
+from nss_gym.envs.config import EnvConfig
 from nss_gym.io import write_json, write_text
 from nss_gym.sim import PlantParams
 
@@ -189,8 +190,10 @@ def check_arguments(ap: argparse.ArgumentParser, args) -> None:
         ap.error(f"--seeds must be within [1, 100], got {args.seeds}")
     if not (math.isfinite(args.duration) and 10.0 <= args.duration <= 3600.0):
         ap.error(f"--duration must be within [10, 3600] s, got {args.duration}")
-    if abs(args.duration * 50.0 - round(args.duration * 50.0)) > 1e-6:  # the env's 50 Hz control steps
-        ap.error(f"--duration must be a whole number of 0.02 s control steps, got {args.duration} s")
+    steps = args.duration * EnvConfig.control_hz  # the env core's control steps (eval.py runs at its default rate)
+    if abs(steps - round(steps)) > 1e-6:
+        dt = 1.0 / EnvConfig.control_hz
+        ap.error(f"--duration must be a whole number of {dt:g} s control steps, got {args.duration} s")
     if args.seed_base < 0:
         ap.error(f"--seed-base must be an integer >= 0, got {args.seed_base}")
     if args.ray is not None:
@@ -220,15 +223,11 @@ def default_out(policy: str, quick: bool, seed_base: int = EVAL_SEED_BASE) -> Pa
 
 def check_writable(out: Path, json_path: Path | None) -> None:
     """Before any simulation: --out must be (or become) a writable folder, --json a writable file path."""
-    from nss_gym.io import check_output_folder
+    from nss_gym.io import check_output_file, check_output_folder
 
     check_output_folder(out, "--out")
     if json_path is not None:
-        if json_path.is_dir():
-            raise ValueError(
-                f"--json {json_path} is a folder: give the path of a file (say {json_path / 'results.json'})"
-            )
-        check_output_folder(json_path.parent, "--json's folder")
+        check_output_file(json_path, "--json")
 
 
 def mpc_settings(args) -> dict:
@@ -944,12 +943,11 @@ def write_outputs(
     """results.json (and --json), the CSVs and the figures, each to a temporary name renamed into place; each
     path goes into ``written`` once it is in place (so that an interruption can say what was written). A killed
     run's temporary files in --out are removed first."""
-    from nss_gym.io import TMP_SUFFIX
+    from nss_gym.io import remove_temporaries
 
     written = [] if written is None else written
     args.out.mkdir(parents=True, exist_ok=True)
-    for stale in args.out.glob(f".*{TMP_SUFFIX}*"):  # writes a kill cut short: never a result
-        stale.unlink()
+    remove_temporaries(args.out)  # writes a kill cut short: never a result
     vs = result.get("vs_passive_optimum")
     json_paths = [args.out / "results.json"] + ([args.json] if args.json else [])
     for p in json_paths:

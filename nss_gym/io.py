@@ -32,6 +32,20 @@ def atomic_path(path):
         raise
 
 
+def is_temporary(path) -> bool:
+    """Whether ``path`` is a temporary file of :func:`atomic_path` (``.NAME.xxxx.tmp``): a write a kill cut short."""
+    name = Path(path).name
+    return name.startswith(".") and TMP_SUFFIX in name
+
+
+def remove_temporaries(folder, *, recursive: bool = False) -> list[Path]:
+    """Delete the temporary files a killed write left in ``folder`` (and below it, ``recursive``); their paths."""
+    found = [p for p in (Path(folder).rglob if recursive else Path(folder).glob)(f".*{TMP_SUFFIX}*") if p.is_file()]
+    for p in found:
+        p.unlink()
+    return found
+
+
 def check_output_folder(folder, flag: str) -> None:
     """Before any work: ``folder`` (given as ``flag``) is a folder, or can be made as one, where this process may
     write; ValueError in one line otherwise. It need not exist: its nearest existing ancestor is checked."""

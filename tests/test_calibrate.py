@@ -125,7 +125,7 @@ def quick_fits(monkeypatch, tmp_path):
     that a stub reached by mistake fails one test, not the session); the package's file is a copy in tmp_path."""
     shipped = tmp_path / "shipped.json"
     shipped.write_text('{"shipped": true}')
-    monkeypatch.setattr(ensemble, "shipped_file", lambda: shipped)
+    monkeypatch.setattr(ensemble, "ENSEMBLE_FILE", shipped)
 
     class Obj:
         def evaluate(self, theta):
