@@ -4,8 +4,9 @@ Ray is optional: nothing here imports it until a command asks for it, and then :
 line, how to install it. ``address`` is Ray's own: ``None`` starts a local Ray inside this process (the default,
 no set-up), ``"auto"`` joins the cluster this machine belongs to (``ray start --head`` / ``ray start
 --address=HEAD:6379``), ``"host:port"`` a cluster's head (its GCS port) and ``"ray://host:port"`` Ray Client's
-server on a head. A named head that does not answer is refused before Ray is started (:func:`check_address`):
-Ray itself would wait for it for a minute.
+server on a head. A named head that does not answer, or answers but does not speak gRPC (the protocol of Ray's
+GCS and of its client server), is refused before Ray is started (:func:`check_address`): Ray itself would wait
+for it for a minute, or, at a port of something else, retry for longer.
 """
 
 from __future__ import annotations
@@ -73,6 +74,11 @@ def check_address(address: str | None, timeout_s: float = CONNECT_TIMEOUT_S) -> 
         return
     try:
         probe(*target, timeout_s)
+    except NotARayHead as e:
+        raise ClusterError(
+            f"--address {address}: {target[0]}:{target[1]} answers, but not as a Ray head does ({e}); is it the "
+            "head's GCS port (6379 by default) or, with ray://, its client port (10001)?"
+        ) from None
     except OSError as e:
         what = what or f"nothing answers at {target[0]}:{target[1]}"
         raise ClusterError(
@@ -81,10 +87,39 @@ def check_address(address: str | None, timeout_s: float = CONNECT_TIMEOUT_S) -> 
         ) from None
 
 
+#: HTTP/2's client connection preface and an empty SETTINGS frame (RFC 9113, section 3.4): what a gRPC client
+#: sends first; a gRPC server's first frame in reply is a SETTINGS frame (type 0x4)
+HTTP2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+HTTP2_SETTINGS = 4
+
+
+class NotARayHead(OSError):
+    """Something listens at the address, but it does not answer as gRPC (Ray's protocol) does."""
+
+
 def probe(host: str, port: int, timeout_s: float) -> None:
-    """A TCP connection to ``host:port`` within ``timeout_s`` [s], closed at once; OSError if none."""
-    with socket.create_connection((host, port), timeout=timeout_s):
-        pass
+    """A TCP connection to ``host:port`` within ``timeout_s`` [s] whose server answers HTTP/2's preface with a
+    SETTINGS frame, as Ray's GCS and Ray Client's server (both gRPC) do; closed at once. OSError if there is no
+    connection, NotARayHead (an OSError) if there is no such answer within the time. With RAY_USE_TLS set, the TCP
+    connection alone: the first bytes are then TLS's handshake."""
+    with socket.create_connection((host, port), timeout=timeout_s) as s:
+        if os.environ.get("RAY_USE_TLS", "0").lower() in ("1", "true"):
+            return
+        s.settimeout(timeout_s)
+        try:
+            s.sendall(HTTP2_PREFACE)
+            head = b""
+            while len(head) < 9:  # a frame header: 3 bytes of length, 1 of type, 1 of flags, 4 of stream id
+                chunk = s.recv(9 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+        except TimeoutError:
+            raise NotARayHead(f"no HTTP/2 answer within {timeout_s:g} s") from None
+        except OSError as e:  # reset by a server that took the preface for garbage
+            raise NotARayHead(f"the connection was closed: {e.strerror or type(e).__name__}") from None
+        if len(head) < 9 or head[3] != HTTP2_SETTINGS:
+            raise NotARayHead(f"its first bytes {head!r} are not HTTP/2's SETTINGS frame")
 
 
 def init(address: str | None, command: str, **kwargs):

@@ -66,6 +66,66 @@ def test_an_unreachable_head_is_refused_at_once():
     assert time.perf_counter() - t0 < cluster.CONNECT_TIMEOUT_S + 1.0
 
 
+class Listener:
+    """A TCP server on 127.0.0.1 that answers each connection with ``reply`` (bytes, or None: nothing) and keeps it
+    open until the client closes it."""
+
+    def __init__(self, reply: bytes | None):
+        import threading
+
+        self.sock = socket.create_server(("127.0.0.1", 0))
+        self.port = self.sock.getsockname()[1]
+        self.reply = reply
+        threading.Thread(target=self._serve, daemon=True).start()
+
+    def _serve(self):
+        while True:
+            try:
+                conn, _ = self.sock.accept()
+            except OSError:
+                return
+            with conn:
+                conn.recv(64)
+                if self.reply is not None:
+                    conn.sendall(self.reply)
+                conn.settimeout(10.0)
+                try:
+                    conn.recv(64)  # until the client closes
+                except OSError:
+                    pass
+
+    def close(self):
+        self.sock.close()
+
+
+# what an HTTP/1.1 server answers to HTTP/2's preface, and a gRPC server's first frame (an empty SETTINGS frame)
+HTTP1_REPLY = b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n"
+GRPC_REPLY = bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+
+
+@pytest.mark.parametrize(("reply", "match"), [(HTTP1_REPLY, "are not HTTP/2's SETTINGS"), (None, "no HTTP/2 answer")])
+def test_a_port_of_something_else_than_a_ray_head_is_refused_within_the_probe_time(reply, match):
+    """Ray would retry for minutes at a port that accepts connections but is not its GCS (a web server, say)."""
+    server = Listener(reply)
+    try:
+        t0 = time.perf_counter()
+        expected = f"127.0.0.1:{server.port} answers, but not as a Ray head.*{match}"
+        with pytest.raises(cluster.ClusterError, match=expected):
+            cluster.check_address(f"127.0.0.1:{server.port}", timeout_s=1.0)
+        assert time.perf_counter() - t0 < 2.0
+    finally:
+        server.close()
+
+
+def test_a_server_that_answers_as_grpc_does_passes_the_probe():
+    server = Listener(GRPC_REPLY)
+    try:
+        cluster.check_address(f"127.0.0.1:{server.port}", timeout_s=1.0)
+        cluster.check_address(f"ray://127.0.0.1:{server.port}", timeout_s=1.0)
+    finally:
+        server.close()
+
+
 def test_auto_is_refused_when_the_cluster_it_would_join_is_gone(tmp_path, monkeypatch):
     """A `ray start` cluster killed without `ray stop` leaves its address behind; Ray would wait for it."""
     monkeypatch.setenv("RAY_TMPDIR", str(tmp_path))
