@@ -27,7 +27,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shlex
 import shutil
+import signal
 import sys
 import tempfile
 from pathlib import Path
@@ -294,7 +296,9 @@ def trial_argv(settings: dict, config: dict) -> list[str]:
 
 
 def common_argv(settings: dict) -> list[str]:
-    argv = ["--eval-episode-s", str(settings["eval_episode_s"]), "--checkpoint-freq", str(10**10), "--no-progress"]
+    # one torch thread a trial: Ray books --cpus-per-trial for it, and train.py's default would take every core
+    argv = ["--eval-episode-s", str(settings["eval_episode_s"]), "--checkpoint-freq", str(10**10), "--no-progress",
+            "--threads", "1"]  # fmt: skip
     for flag, key in (("--timesteps", "timesteps"), ("--n-envs", "n_envs"), ("--eval-freq", "eval_freq")):
         if settings[key] is not None:
             argv += [flag, str(settings[key])]
@@ -450,6 +454,29 @@ def prepare(args) -> tuple[dict, dict, Path, str]:
     return settings, space, folder, action
 
 
+def fit(tuner) -> tuple:
+    """``tuner.fit()``'s ResultGrid, and whether Ctrl-C (SIGINT) stopped it. Tune catches the first SIGINT in a
+    handler of its own that ends the sweep and puts back the handler it found, which it otherwise leaves in place:
+    so a sentinel handler put there before is back exactly when the sweep was interrupted. (With
+    TUNE_DISABLE_SIGINT_HANDLER set, Ctrl-C is a KeyboardInterrupt here, once Tune has saved its state as it goes.)"""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():  # no handler can be set: Tune sets none either
+        return tuner.fit(), False
+
+    def sentinel(signum, frame):  # a second Ctrl-C, after Tune's handler is gone: Python's own behaviour
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, sentinel)
+    try:
+        grid = tuner.fit()
+        return grid, signal.getsignal(signal.SIGINT) is sentinel
+    except KeyboardInterrupt:
+        return None, True
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
     try:
@@ -510,7 +537,15 @@ def main(argv=None) -> int:
                 verbose=1,
             ),
         )
-    grid = tuner.fit()
+    grid, interrupted = fit(tuner)
+    if interrupted:
+        again = shlex.join(["python", "sweep.py", *(sys.argv[1:] if argv is None else argv)])
+        print(
+            f"sweep.py: interrupted; Ray Tune saved the sweep's state in {exp}: the same command resumes it "
+            f"({again}). No table is written until every trial has ended.",
+            file=sys.stderr,
+        )
+        return 130
     trials = []
     for r in grid:
         change = r.metrics.get(METRIC) if r.error is None and r.metrics else None

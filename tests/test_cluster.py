@@ -210,6 +210,7 @@ def test_a_trial_is_train_py_with_its_configuration_and_seed():
     args = train.parse_args([*sweep.trial_argv(settings, config), "--out", "/tmp/r"])
     assert args.algo == "sac" and args.seed == 9 and args.timesteps == 4096 and args.eval_freq == 512
     assert args.n_envs is None and str(args.hyperparams_file) == "/x/sac.yml"
+    assert args.threads == 1  # Ray books --cpus-per-trial for a trial, not train.py's default of every core
     assert train.parse_overrides(args.hyperparams) == {
         "learning_rate": 3.1e-4, "batch_size": 256, "policy_kwargs": "dict(net_arch=[8])"}  # fmt: skip
 
@@ -380,6 +381,29 @@ def tune_recorded_every_run(folder: Path) -> bool:
     except OSError:  # replaced while read
         return False
     return bool(runs) and all(name in text for name in runs)
+
+
+def test_ctrl_c_on_a_sweep_says_the_same_command_resumes_it(tmp_path):
+    """Ctrl-C (SIGINT to the terminal's process group) once a trial has checkpointed: rc 130 and the command that
+    resumes the sweep, not "2 of 2 trials failed"; no table of a sweep that has not ended."""
+    folder = tmp_path / "sweeps" / "t"
+    cmd = [sys.executable, str(ROOT / "sweep.py"), *sweep_args(tmp_path)]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 300
+        while not checkpoints(folder) and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert checkpoints(folder) and proc.poll() is None, f"no checkpoint while the sweep ran: {proc.poll()}"
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate(timeout=60)
+    assert proc.returncode == 130, err[-3000:]
+    assert "the same command resumes it" in err and "sweep.py --algo ppo --samples 2" in err
+    assert "trials failed" not in err and not (folder / "table.csv").exists()
 
 
 def test_a_sweep_is_killed_resumes_and_writes_its_table(tmp_path):
