@@ -619,20 +619,44 @@ def announce_compile(fn) -> bool:
     return not ready
 
 
+def _flush_caches(fn, why: str) -> None:
+    for d in {fn, *_dispatchers()}:
+        if hasattr(d, "_cache"):
+            d._cache.flush()  # an empty index: numba compiles anew and writes a sound one
+    warnings.warn(f"nss_gym: numba's cache was unreadable ({why}); recompiled", RuntimeWarning, stacklevel=3)
+
+
+def _unsound_index(fn) -> str | None:
+    """Why the disk-cache index of ``fn`` or of a function it calls is not what numba reads (a pickle of the
+    wrong structure: it would fail inside numba's dispatcher with a TypeError), or None if every one is sound
+    or absent. Unpickling errors are left to :func:`call`, which catches them where numba raises them."""
+    for d in {fn, *_dispatchers()}:
+        cache_file = getattr(getattr(d, "_cache", None), "_cache_file", None)
+        if cache_file is None:
+            continue
+        try:
+            index = cache_file._load_index()
+        except (pickle.UnpicklingError, EOFError):
+            continue
+        except Exception as e:  # the index unpickled, to something that is not (stamp, {key: file})
+            return f"index of the wrong structure: {type(e).__name__}"
+        if not isinstance(index, dict):
+            return f"index of the wrong structure: {type(index).__name__}"
+    return None
+
+
 def call(fn, *args):
     """``fn(*args)`` for a compiled entry point; if numba's disk cache turns out corrupt (a half-written or
-    foreign index: an unpickling error when numba loads it), the caches are emptied and ``fn`` recompiled.
-    The first call that compiles says so (:func:`announce_compile`)."""
+    foreign index: an unpickling error when numba loads it, or a pickle of another structure), the caches are
+    emptied and ``fn`` recompiled. The first call that compiles says so (:func:`announce_compile`)."""
     if fn not in _SEEN:
+        if CACHE_PROBLEM is None and (why := _unsound_index(fn)) is not None:
+            _flush_caches(fn, why)
         announce_compile(fn)
     try:
         return fn(*args)
     except (pickle.UnpicklingError, EOFError) as e:
-        for d in {fn, *_dispatchers()}:
-            if hasattr(d, "_cache"):
-                d._cache.flush()  # an empty index: numba compiles anew and writes a sound one
-        warnings.warn(f"nss_gym: numba's cache was unreadable ({type(e).__name__}); recompiled", RuntimeWarning,
-                      stacklevel=2)  # fmt: skip
+        _flush_caches(fn, type(e).__name__)
         return fn(*args)
 
 

@@ -2,6 +2,7 @@
 corrupt cache. Each runs in a fresh process (numba reads its settings once, at import)."""
 
 import os
+import pickle
 import subprocess
 import sys
 import textwrap
@@ -113,3 +114,11 @@ def test_a_corrupt_cache_is_recompiled(tmp_path):
     assert "numba's cache was unreadable (UnpicklingError); recompiled" in broken.stderr
     again = run(code, **env)
     assert again.returncode == 0 and "unreadable" not in again.stderr
+    # an index that unpickles, to the wrong structure (numba itself would raise a TypeError in the dispatcher)
+    import numba
+
+    index.write_bytes(pickle.dumps(numba.__version__) + pickle.dumps(42))
+    wrong = run(code, **env)
+    assert wrong.returncode == 0 and wrong.stdout.strip() == "2", wrong.stderr
+    assert "numba's cache was unreadable (index of the wrong structure: TypeError); recompiled" in wrong.stderr
+    assert "unreadable" not in run(code, **env).stderr
