@@ -8,7 +8,7 @@ which is proportional to z_s * P), how large it is, and how often the guard over
 
 from __future__ import annotations
 
-import sys
+import argparse
 
 import numpy as np
 
@@ -18,8 +18,13 @@ from nss_gym.params import BAR
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    pol = trained_policy(argv[0] if argv else "ppo-pretrained")
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("model", nargs="?", default="ppo-pretrained", help="a model zip, run folder or shipped agent")
+    args = ap.parse_args(argv)
+    try:
+        pol = trained_policy(args.model)
+    except ValueError as e:
+        ap.error(" ".join(str(e).split()))
     core, scen = train.validation_core(pol.env_kwargs, 20.0)
     pol.bind(core)
     obs = train.restart(core, scen)

@@ -43,6 +43,8 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-sweep", action="store_true")
     ap.add_argument("--timesteps", type=int, default=16384, help="env steps of each sweep trial (default 16384)")
     args = ap.parse_args(argv)
+    if args.timesteps < 2:  # each trial evaluates at half its steps
+        ap.error(f"--timesteps must be >= 2 env steps, got {args.timesteps}")
     py = sys.executable
     with tempfile.TemporaryDirectory(prefix="nss-bench-cluster-") as d:
         d = Path(d)

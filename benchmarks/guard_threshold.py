@@ -10,6 +10,8 @@ floor first passes each threshold after the front wheels meet it.
 
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 
 from nss_gym.envs.core import EnvConfig, SeatCore
@@ -18,7 +20,8 @@ THRESHOLDS_M_S2 = (2.0, 3.0, 4.0, 5.0)
 BUMP_AT_S = 2.0
 
 
-def main() -> None:
+def main(argv=None) -> None:
+    argparse.ArgumentParser(description=__doc__.split("\n")[0]).parse_args(argv)  # --help; no other argument
     cfg = EnvConfig(action_mode="residual", episode_s=20.0)
     rows = [
         {"road_class": c, "speed_kmh": v, "mass_kg": 75.0, "bump": False, "road_seed": (5, "ABCD".index(c), s)}

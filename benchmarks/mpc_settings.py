@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import inspect
 import time
 from dataclasses import replace
 
@@ -41,8 +42,21 @@ def parse(spec: str) -> dict:
         key, sep, value = item.partition("=")
         if not sep:
             raise ValueError(f"a setting is keyword=value, got {item!r}")
-        out[key.strip()] = ast.literal_eval(value.strip())
+        try:
+            out[key.strip()] = ast.literal_eval(value.strip())
+        except (ValueError, SyntaxError):
+            raise ValueError(f"setting {item!r}: {value.strip()!r} is not a number, string or other literal") from None
     return out
+
+
+def policy_of(spec: str, params: PlantParams):
+    """The PreviewMPC a setting asks for; ValueError naming a keyword PreviewMPC does not take, or a bad value."""
+    kwargs = parse(spec)
+    known = set(inspect.signature(PreviewMPC).parameters) - {"params"}
+    unknown = sorted(set(kwargs) - known)
+    if unknown:
+        raise ValueError(f"setting {spec!r}: PreviewMPC takes no {unknown} (it takes {sorted(known)})")
+    return PreviewMPC(params.isolator, **kwargs)
 
 
 def parse_cells(spec: str) -> list[int]:
@@ -74,6 +88,10 @@ def main(argv=None) -> int:
     ap.add_argument("--cells", help="full-grid cells instead of the small grid, like C60,A75 (seed base 2021, 60 s)")
     args = ap.parse_args(argv)
     params = PlantParams()
+    try:  # every setting checked before the first simulation
+        policies = {spec: policy_of(spec, params) for spec in args.settings or [""]}
+    except ValueError as e:
+        ap.error(" ".join(str(e).split()))
     if args.cells:
         try:
             rows = parse_cells(args.cells)
@@ -95,8 +113,7 @@ def main(argv=None) -> int:
 
     passive, _ = run(get_policy("passive-optimum"))
     print(f"{'setting':>44} " + " ".join(f"{n:>7}" for n in names) + f" {'mean %':>7} {'hits':>5} {'wall s':>7}")
-    for spec in args.settings or [""]:
-        policy = PreviewMPC(params.isolator, **parse(spec))
+    for spec, policy in policies.items():
         t0 = time.perf_counter()
         rms, hits = run(policy)
         gain = 100.0 * (rms / passive - 1.0)

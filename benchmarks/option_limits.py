@@ -31,7 +31,10 @@ def main(argv=None) -> int:
     factor = args.factor
     if not factor >= 1.0:
         ap.error(f"--factor must be >= 1, got {factor}")
-    cfg = EnvConfig(episode_s=args.episode_s, road_classes="ABCDEFGH")
+    try:
+        cfg = EnvConfig(episode_s=args.episode_s, road_classes="ABCDEFGH")
+    except ValueError as e:
+        ap.error(f"--episode-s: {e}")
     lo, hi = cfg.plant.isolator.mass_range_kg
     combos = list(itertools.product("ABCDEFGH", (lo, 75.0, hi), (False, True), range(4), POLICIES))
     core = SeatCore(len(combos), cfg)

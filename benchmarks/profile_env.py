@@ -21,6 +21,10 @@ def main(argv=None) -> int:
     ap.add_argument("--vector", type=int, default=0, help="profile the vector env of this many plants instead")
     ap.add_argument("--steps", type=int, default=0, help="steps to profile (default 20,000 single, 200 vector)")
     args = ap.parse_args(argv)
+    if not 0 <= args.vector <= 4096:
+        ap.error(f"--vector must be within [0, 4096] plants (0: the single env), got {args.vector}")
+    if args.steps < 0:
+        ap.error(f"--steps must be >= 0 (0: the default), got {args.steps}")
     try:
         from pyinstrument import Profiler
     except ImportError:

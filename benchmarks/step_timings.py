@@ -10,6 +10,7 @@ per env-step, and the SB3 VecEnv's step of 4 envs (the PPO benchmark's), each th
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import gymnasium as gym
@@ -29,7 +30,8 @@ def best_us(fn, n: int, repeats: int = 15) -> float:
     return best * 1e6
 
 
-def main() -> None:
+def main(argv=None) -> None:
+    argparse.ArgumentParser(description=__doc__.split("\n")[0]).parse_args(argv)  # --help; no other argument
     env = gym.make("NSSSeat-v0")
     env.reset(seed=0)
     action = np.array([0.41], dtype=np.float32)

@@ -11,6 +11,8 @@ at zero-stiffness's mean.
 
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 
 from agents import get_policy
@@ -47,8 +49,10 @@ def ride(road_class: str, command) -> dict:
     }
 
 
-def main() -> int:
+def main(argv=None) -> int:
     from nss_gym.sim import PlantParams
+
+    argparse.ArgumentParser(description=__doc__.split("\n")[0]).parse_args(argv)  # --help; no other argument
 
     iso = PlantParams().isolator
     zero_k, passive = get_policy("zero-stiffness", iso), get_policy("passive-optimum", iso)

@@ -2,6 +2,7 @@
 ZeroDivisionError, a silent reshape or a silent coercion of a string or a bool; numpy scalars are accepted."""
 
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -269,3 +270,49 @@ def test_the_memory_a_batch_needs_is_checked_before_it_is_allocated(monkeypatch)
     with pytest.raises(ValueError, match="num_envs=4096 needs"):
         NSSSeatSB3VecEnv(4096, **SHORT)
     NSSSeatVectorEnv(64, **SHORT)  # what fits is made
+
+
+# -- the benchmarks' own arguments -----------------------------------------------------------------------------
+
+BENCH_CASES = [
+    ("ablation.py", ["--seeds", "0"], "--seeds 1-20"),
+    ("bench.py", ["--x"], "unrecognized arguments: --x"),
+    ("cluster.py", ["--timesteps", "1"], "--timesteps must be >= 2"),
+    ("mpc_settings.py", ["horizon_s=abc"], "'abc' is not a number, string or other literal"),
+    ("mpc_settings.py", ["horizon=1.0"], "PreviewMPC takes no ['horizon']"),
+    ("mpc_settings.py", ["horizon_s=99"], "horizon_s must be within [0.04, 5] s"),
+    ("mpc_settings.py", ["--cells", "Z99"], "a cell is a class A-D"),
+    ("option_limits.py", ["--episode-s", "-1"], "--episode-s: episode_s must be within [6, 600] s"),
+    ("option_limits.py", ["--factor", "nan"], "--factor must be >= 1"),
+    ("profile_env.py", ["--vector", "-5"], "--vector must be within [0, 4096]"),
+    ("profile_env.py", ["--steps", "-1"], "--steps must be >= 0"),
+    ("agent_behaviour.py", ["/nonexistent/m.zip"], "/nonexistent/m.zip"),
+    ("zero_stiffness.py", ["--x"], "unrecognized arguments: --x"),
+    ("guard_threshold.py", ["--x"], "unrecognized arguments: --x"),
+    ("step_timings.py", ["--x"], "unrecognized arguments: --x"),
+    ("targets.py", ["/nonexistent/results.json"], "No such file or directory"),
+    ("validate.py", ["--seeds", "0"], "--seeds must be within [1, 100]"),
+    ("mutations.py", ["nosuch"], "unknown mutation 'nosuch'"),
+]
+
+
+@pytest.mark.parametrize(("script", "argv", "needle"), BENCH_CASES, ids=lambda x: str(x))
+def test_a_benchmarks_bad_argument_is_a_usage_error_before_any_work(script, argv, needle, capsys, tmp_path,
+                                                                    monkeypatch):  # fmt: skip
+    """Each benchmark's bad argument ends in argparse's usage error (exit 2, the error on the last line), before it
+    simulates or writes anything: never a traceback, nor a whole benchmark run with the argument ignored."""
+    import importlib.util
+    from pathlib import Path
+
+    monkeypatch.chdir(tmp_path)
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location(f"bench_{script[:-3]}", root / "benchmarks" / script)
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, spec.name, module)  # a dataclass looks its module up while it is made
+    spec.loader.exec_module(module)
+    monkeypatch.setattr("sys.argv", [str(root / "benchmarks" / script)])  # argparse's prog, as from the shell
+    with pytest.raises(SystemExit) as e:
+        module.main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert e.value.code == 2 and err and err[-1].startswith(f"{script}: error:") and needle in err[-1], err
+    assert not any(tmp_path.iterdir())  # nothing written
