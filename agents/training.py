@@ -46,6 +46,18 @@ HYPERPARAMS = {algo: zoo.hyperparams_file(algo) for algo in trained.ALGOS}
 VALIDATION_SEED = 8608
 #: env steps between held-out evaluations and between checkpoints, unless given (or kept by the resumed run)
 EVAL_FREQ, CHECKPOINT_FREQ = 50_000, 100_000
+#: train.py's default torch threads: the cores this process may use, at most this many. Chosen: ppo.yml's
+#: 2,048-4,096-sample batches over 128 envs trained 1.13-1.41x faster on 2 threads than on 1 (three settings, on
+#: 2 cores, with bench.training_rate); more than 2 was not measured (no larger machine here)
+MAX_DEFAULT_THREADS = 2
+
+
+def default_threads() -> int:
+    """The cores this process may run on (its affinity where the OS tells it), at most MAX_DEFAULT_THREADS."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, min(cores, MAX_DEFAULT_THREADS))
+
+
 MASSES_KG = (60.0, 75.0, 90.0)
 #: keys of a hyperparameter section that are train.py's own, not the algorithm's constructor arguments
 OWN_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "deploy_env_kwargs")
@@ -98,7 +110,12 @@ def parse_args(argv):
         help=f"env steps between checkpoints (default: {CHECKPOINT_FREQ}; with --resume the run's)",
     )
     ap.add_argument("--eval-episode-s", type=float, default=20.0, help="length of each held-out episode [s], 6-600")
-    ap.add_argument("--threads", type=int, default=1, help="torch threads, 1-64 (1 is fastest for small MLPs)")
+    ap.add_argument(
+        "--threads",
+        type=int,
+        default=default_threads(),
+        help=f"torch threads, 1-64 (default {default_threads()}: this machine's cores, at most {MAX_DEFAULT_THREADS})",
+    )
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     ap.add_argument("--verbose", type=int, default=0, choices=(0, 1, 2), help="SB3 verbosity")
     ap.add_argument(

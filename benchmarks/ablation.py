@@ -5,15 +5,15 @@ their held-out change against passive-optimum.
     python benchmarks/ablation.py --rows before,lr6e-4,history4 --seeds 3 --timesteps 1000000 --out runs/ablation
     python benchmarks/ablation.py --table-only --out runs/ablation      # the table of what has run
 
-Each row is a change to ppo.yml as it stood before the ablation (:data:`BEFORE`). Each (row, seed) is
-``python train.py --algo ALGO --hyperparams-file OUT/ROW/hyperparams.yml --seed S`` in its own process, ``--jobs``
-at a time (one torch thread each); a run whose ``final_model.zip`` exists is not run again, so the same command
-after an interruption goes on where it stopped, and no finished run is touched. The judged figure is train.py's
-held-out judge at the run's end (``heldout.csv``'s last row: Table 2's 12 cells on the validation seeds (8608,
-class, mass), 20 s each, as deployed; the Wk rms against passive-optimum on the same road, mean over the cells,
-%). Per row: every seed's figure, their interquartile mean with a 95 % bootstrap interval (agents.sweeping's, as
-sweep.py reports), the best during the run, the steps to -5/-10/-15 % and the wall time. The table is printed
-and written to OUT/table.md.
+Each row is a change to ppo.yml as it stood before the ablation (:data:`BEFORE`). Each (row, seed) is ``python train.py
+--algo ALGO --hyperparams-file OUT/ROW/hyperparams.yml --seed S`` in its own process, ``--jobs`` at a time (train.py's
+default torch threads shared among them: 1 each at 2 jobs on 2 cores); a run whose ``final_model.zip`` exists is not run
+again, so the same command after an interruption goes on where it stopped, and no finished run is touched. The judged
+figure is train.py's held-out judge at the run's end (``heldout.csv``'s last row: Table 2's 12 cells on the validation
+seeds (8608, class, mass), 20 s each, as deployed; the Wk rms against passive-optimum on the same road, mean over the
+cells, %). Per row: every seed's figure, their interquartile mean with a 95 % bootstrap interval (agents.sweeping's, as
+sweep.py reports), the best during the run, the steps to -5/-10/-15 % and the wall time. The table is printed and
+written to OUT/table.md.
 """
 
 from __future__ import annotations
@@ -32,25 +32,30 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from agents import sweeping, zoo  # noqa: E402
+from agents import sweeping, training, zoo  # noqa: E402
 from nss_gym import io  # noqa: E402
 
 #: The hyperparameters every row starts from, put over --base's: ppo.yml's before this ablation (the rows are
 #: changes to it, whatever ppo.yml holds now)
 BEFORE = {
+    "n_envs": 32,
+    "n_steps": 256,
     "gamma": 0.9,
     "batch_size": 2048,
     "n_epochs": 5,
     "learning_rate": "lin_2e-4",
     "policy_kwargs": "dict(net_arch=[64, 64], log_std_init=-1.5, activation_fn=nn.Tanh)",
 }
-#: ppo.yml's hyperparameters since this ablation but gamma (row "e10-b256-std0.6"; "yml-gamma0.97" is ppo.yml)
+#: ppo.yml's hyperparameters after the first rounds of this ablation but gamma (row "e10-b256-std0.6";
+#: "yml-gamma0.97" was ppo.yml, then "g0.99-shock-off")
 YML = {
     "learning_rate": "lin_6e-4",
     "n_epochs": 10,
     "batch_size": 256,
     "policy_kwargs": "dict(net_arch=[64, 64], log_std_init=-0.5, activation_fn=nn.Tanh)",
 }
+#: the rows "fast-...": the learner's work per sample cut to the env's (bench.training_rate's ratio >= 0.5)
+FAST = {"gamma": 0.99, "n_envs": 128, "n_steps": 64, "batch_size": 2048, "n_epochs": 5, "learning_rate": "lin_1.5e-3"}
 #: each row: hyperparameters of the env id's section replaced (over BEFORE), env_kwargs entries set,
 #: deploy_env_kwargs set; a row of :data:`ALGO_ROWS` is another algorithm's
 ROWS = {
@@ -122,6 +127,17 @@ ROWS = {
         {},
         {"guard_shock": False},
     ),
+    # training at the env's pace (issue 29 item 1): 128 envs, 64-step rollouts (8,192 samples, as before), 5 epochs
+    # of 2,048-sample batches (20 gradient steps a rollout against 320) at a faster rate; run 3M steps
+    # (--timesteps 3000000: at 3-4x the rate, less wall time than 1M of g0.99-shock-off); as g0.99-shock-off
+    # otherwise
+    "fast-b2048-lr1.5e-3": ({**YML, **FAST}, {}, {"guard_shock": False}),
+    # the same with the end stops learned, not guarded: as g0.99-stops60-noguard
+    "fast-stops60-noguard": (
+        {**YML, **FAST},
+        {"end_stop_penalty": 60.0, "travel_penalty": 60.0},
+        {"guard": False},
+    ),
 }
 #: rows of another algorithm than PPO: that algorithm's own shipped yml (agents/hyperparams/ALGO.yml, not --base
 #: nor BEFORE) with the row's changes
@@ -173,7 +189,8 @@ def run_one(name: str, seed: int, args) -> Path:
         return run
     hp = row_file(name, args.base, args.out)
     cmd = [sys.executable, str(ROOT / "train.py"), "--algo", row_algo(name), "--hyperparams-file", str(hp), "--seed",
-           str(seed), "--out", str(run), "--timesteps", str(args.timesteps), "--no-progress"]  # fmt: skip
+           str(seed), "--out", str(run), "--timesteps", str(args.timesteps), "--no-progress",
+           "--threads", str(max(1, training.default_threads() // args.jobs))]  # fmt: skip
     if run.exists():  # an interrupted run: train.py refuses the folder; start it again from nothing
         cmd.append("--overwrite")
     with open(args.out / name / f"seed{seed}.log", "w") as log:

@@ -107,34 +107,38 @@ def ppo(total: int, n_envs: int) -> dict:
     return out
 
 
-def training_rate(algo: str, total: int, hyperparams: tuple[str, ...] = ()) -> dict:
+def training_rate(algo: str, total: int | None, hyperparams: tuple[str, ...] = (), threads: int | None = None) -> dict:
     """train.py's rate against its own envs' (issue: training throughput). The yml's env arguments and n_envs;
-    the batched env alone (uniform random actions, its own resets as training meets them: 20 s episodes, so the
-    full run's PPO steps reach two per env and --quick's none) and train.py's model on the same envs (VecMonitor
-    and VecNormalize as train.py wraps them, one torch thread), timed over ``total`` env steps after a warm-up
-    (one rollout for PPO, learning_starts for SAC: the learner's steady rate). train.py's callbacks (held-out
-    evaluations, checkpoints) are left out: they run every 50k/100k steps. ``hyperparams``: train.py's
-    ``--hyperparams`` words over the yml's (``("batch_size:1024",)``, say), to time another setting."""
+    the batched env alone (uniform random actions, its own resets as training meets them) and train.py's model on
+    the same envs (VecMonitor and VecNormalize as train.py wraps them; train.py's torch threads, or ``threads``),
+    timed over ``total`` env steps after a warm-up (one rollout for PPO, learning_starts for SAC: the learner's
+    steady rate). ``total`` None: two 20 s episodes per env, so the timed steps meet every env's reset twice.
+    train.py's callbacks (held-out evaluations, checkpoints) are left out: they run every 50k/100k steps.
+    ``hyperparams``: train.py's ``--hyperparams`` words over the yml's (``("batch_size:1024",)``, say), to time
+    another setting."""
     with tempfile.TemporaryDirectory() as tmp:  # the run's folder (only TensorBoard writes there), removed after
-        return _training_rate(algo, total, Path(tmp) / "run", hyperparams)
+        return _training_rate(algo, total, Path(tmp) / "run", hyperparams, threads)
 
 
-def _training_rate(algo: str, total: int, out: Path, hyperparams: tuple[str, ...] = ()) -> dict:
+def _training_rate(algo: str, total: int, out: Path, hyperparams: tuple[str, ...], threads: int | None) -> dict:
     import torch
 
     from agents import trained, training
     from nss_gym.envs import NSSSeatSB3VecEnv
 
-    torch.set_num_threads(1)
-    args = training.parse_args(
-        ["--algo", algo, "--out", str(out), "--no-progress", *(["--hyperparams", *hyperparams] if hyperparams else [])]
-    )
+    argv = ["--algo", algo, "--out", str(out), "--no-progress"]
+    argv += ["--hyperparams", *hyperparams] if hyperparams else []
+    argv += ["--threads", str(threads)] if threads is not None else []
+    args = training.parse_args(argv)
+    torch.set_num_threads(args.threads)
     plan = training.plan_run(args)
     algo_cls = trained.algo_class(algo)
     s = training.run_settings(args, plan, algo_cls)
     env = NSSSeatSB3VecEnv(s.n_envs, **s.env_kwargs)
     env.seed(0)
     env.reset()
+    if total is None:
+        total = 2 * env.core.cfg.max_episode_steps * s.n_envs
     rng = np.random.default_rng(0)
     n_calls = max(1, total // s.n_envs)
     actions = rng.uniform(-1.0, 1.0, (n_calls, s.n_envs, 1)).astype(np.float32)
@@ -152,22 +156,22 @@ def _training_rate(algo: str, total: int, out: Path, hyperparams: tuple[str, ...
     start, t0 = model.num_timesteps, time.perf_counter()
     model.learn(total_timesteps=total, reset_num_timesteps=False)
     learning = (model.num_timesteps - start) / (time.perf_counter() - t0)
-    return {"n_envs": s.n_envs, "env_alone": alone, "training": learning, "ratio": learning / alone}
+    return {"n_envs": s.n_envs, "threads": args.threads, "env_alone": alone, "training": learning,
+            "ratio": learning / alone}  # fmt: skip
 
 
 def training_section(quick: bool) -> dict:
     """Section 8: training_rate for PPO and SAC, printed."""
-    out = {
-        a: training_rate(a, n) for a, n in (("ppo", 16_384 if quick else 65_536), ("sac", 2_048 if quick else 8_192))
-    }
+    out = {a: training_rate(a, n) for a, n in (("ppo", 16_384 if quick else None), ("sac", 2_048 if quick else 8_192))}
     print(
-        "8. training (the yml's env arguments and n_envs, one torch thread), env-steps/s: the batched env alone "
-        f"(random actions; {'no reset in the --quick steps' if quick else 'two resets per env'}) and "
+        "8. training (the yml's env arguments and n_envs, train.py's torch threads), env-steps/s: the batched env "
+        f"alone (random actions; PPO: {'no reset in the --quick steps' if quick else 'two resets per env'}) and "
         "train.py's model learning on the same envs (callbacks left out)"
     )
     for a, r in out.items():
         print(
-            f"     {a.upper()} (n_envs {r['n_envs']}): env alone {r['env_alone']:,.0f}, training {r['training']:,.0f}, "
+            f"     {a.upper()} (n_envs {r['n_envs']}, {r['threads']} torch threads): env alone {r['env_alone']:,.0f}, "
+            f"training {r['training']:,.0f}, "
             f"ratio {r['ratio']:.3f}" + ("   target >= 0.5" if a == "ppo" else "   (reported)")
         )
     return out

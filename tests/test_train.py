@@ -156,6 +156,14 @@ def test_help_shows_the_evaluation_and_checkpoint_defaults(capsys):
     assert f"default: {train.EVAL_FREQ}" in text and f"default: {train.CHECKPOINT_FREQ}" in text
 
 
+def test_torch_threads_default_to_the_cores_this_process_may_use_at_most_two(monkeypatch):
+    monkeypatch.setattr(train.os, "sched_getaffinity", lambda pid: {3}, raising=False)
+    assert train.parse_args(["--algo", "ppo"]).threads == 1  # one core allowed: one thread, whatever the machine has
+    monkeypatch.setattr(train.os, "sched_getaffinity", lambda pid: set(range(16)), raising=False)
+    assert train.parse_args(["--algo", "ppo"]).threads == train.MAX_DEFAULT_THREADS == 2
+    assert train.parse_args(["--algo", "ppo", "--threads", "5"]).threads == 5
+
+
 def test_sac_warns_before_learning_starts_and_keeps_only_the_newest_buffer(tmp_path, capsys):
     out = tmp_path / "sac"
     args = tiny("sac", out, steps=800, extra=["--checkpoint-freq", "200"], hp=["learning_starts:1000", "batch_size:64"])
