@@ -104,10 +104,17 @@ def add_study_arguments(ap: argparse.ArgumentParser) -> None:
         action="store_true",
         help="a trained agent: skip the held-out conditions (55 / 105 kg, class E at 60 km/h, the valve at +-50 %%)",
     )
-    ap.add_argument(
+    guard = ap.add_mutually_exclusive_group()
+    guard.add_argument(
         "--no-guard",
         action="store_true",
         help="a trained agent: run it without the deployment guard its run.yml switches on (guard=False)",
+    )
+    guard.add_argument(
+        "--guard",
+        action="store_true",
+        help="a trained agent: run it with the deployment guard's travel rule although its run.yml leaves it off "
+        "(guard=True; the shock rule as the run's guard_shock, on by default)",
     )
 
 
@@ -175,8 +182,9 @@ def check_arguments(ap: argparse.ArgumentParser, args) -> None:
         )
     if is_model_path(args.policy) and args.engine != "env":
         ap.error("a trained agent runs through the env core only (--engine env)")
-    if args.no_guard and not is_model_path(args.policy):
-        ap.error("--no-guard is for a trained agent (the baselines have no guard)")
+    for flag in ("no_guard", "guard"):
+        if getattr(args, flag) and not is_model_path(args.policy):
+            ap.error(f"--{flag.replace('_', '-')} is for a trained agent (the baselines have no guard)")
     mpc_flags = [f"--{k.replace('_', '-')}" for k in MPC_DEFAULTS if getattr(args, k) is not None]
     if args.preview_s is not None:
         mpc_flags.append("--preview-s")
@@ -853,8 +861,8 @@ def make_policy(args, params: PlantParams):
         policy = PreviewMPC(params.isolator, preview_s=args.preview_s, **mpc_settings(args))
     else:
         policy = get_policy(args.policy, params.isolator)
-    if args.no_guard:
-        policy.env_kwargs["guard"] = False
+    if args.no_guard or args.guard:
+        policy.env_kwargs["guard"] = bool(args.guard)
     return policy
 
 
