@@ -175,13 +175,18 @@ def test_eval_runs_a_trained_agent_beside_the_baselines(tmp_path, capsys):
         assert r["end_stop_hits"] >= 0 and r["passive_end_stop_hits"] >= 0
     fast, slow = held["valve 25 ms (-50 %)"], held["valve 75 ms (+50 %)"]
     assert fast["change_vs_passive_optimum_pct"] != slow["change_vs_passive_optimum_pct"]  # the valve was changed
-    assert data["config"]["guard"] is True  # the run's deploy_env_kwargs switch the guard on
-    out2 = tmp_path / "eval-no-guard"
-    argv = ["--policy", str(run / "final_model.zip"), "--quick", "--no-figures", "--no-held-out", "--no-guard"]
-    assert nss_eval.main([*argv, "--out", str(out2)]) == 0
+    assert data["config"]["guard"] is False  # ppo.yml's deploy_env_kwargs leave the guard off
+    out2 = tmp_path / "eval-guard"
+    argv = ["--policy", str(run / "final_model.zip"), "--quick", "--no-figures", "--no-held-out"]
+    assert nss_eval.main([*argv, "--guard", "--out", str(out2)]) == 0
     data2 = json.loads((out2 / "results.json").read_text())
-    assert data2["config"]["guard"] is False and "held_out" not in data2
+    assert data2["config"]["guard"] is True and "held_out" not in data2
     assert [r["policy_rms"] for r in data2["road"]] != [r["policy_rms"] for r in data["road"]]
+    assert nss_eval.main([*argv, "--no-guard", "--out", str(tmp_path / "eval-no-guard")]) == 0
+    data3 = json.loads((tmp_path / "eval-no-guard" / "results.json").read_text())
+    assert data3["config"]["guard"] is False
+    assert [r["policy_rms"] for r in data3["road"]] == [r["policy_rms"] for r in data["road"]]  # as deployed
+    argv = [*argv, "--no-guard"]
     # against the preview-MPC bound on the same roads (a small MPC: the bound's settings are for eval.py)
     mpc = tmp_path / "mpc"
     small = ["--samples", "8", "--horizon-s", "0.2", "--iterations", "1"]
@@ -192,7 +197,7 @@ def test_eval_runs_a_trained_agent_beside_the_baselines(tmp_path, capsys):
     argv = [*argv, "--bound", str(mpc / "results.json"), "--out", str(tmp_path / "eval-bound")]
     assert nss_eval.main(argv) == 0
     vb = json.loads((tmp_path / "eval-bound" / "results.json").read_text())["vs_passive_optimum"]["bound"]
-    agent = {r["road_class"]: r["change_vs_passive_optimum_pct"] for r in data2["vs_passive_optimum"]["road"]}
+    agent = {r["road_class"]: r["change_vs_passive_optimum_pct"] for r in data3["vs_passive_optimum"]["road"]}
     gain = {r["road_class"]: r["change_vs_passive_optimum_pct"] for r in bound["vs_passive_optimum"]["road"]}
     assert [c["road_class"] for c in vb["cells"]] == list("ABCD")
     for c in vb["cells"]:

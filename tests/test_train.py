@@ -344,7 +344,9 @@ def test_hyperparams_files_have_rl_zoo_layout():
         assert {"n_envs", "n_timesteps", "policy"} <= set(hp) and "deploy_env_kwargs" not in hp
         assert isinstance(hp["policy_kwargs"], str)  # rl-zoo3's "dict(...)" string
         merged = train.load_hyperparams(train.HYPERPARAMS[algo], algo, "NSSSeat-v0")
-        assert merged["deploy_env_kwargs"]["guard"] is True
+        deploy = merged["deploy_env_kwargs"]
+        # the training-only penalties off; PPO learned its end stops (no guard), SAC keeps the guard
+        assert deploy["guard"] is (algo == "sac") and deploy["travel_penalty"] == deploy["peak_penalty"] == 0.0
         train.resolve(merged, getattr(sb3, algo.upper()))  # raises on a key the algorithm does not take
 
 

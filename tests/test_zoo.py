@@ -74,7 +74,7 @@ def test_eval_env_words_are_what_rl_zoo3_parses_to_the_deployed_env():
         parsed = ap.parse_args(["--eval-env-kwargs", *eval_env_words(algo)]).eval_env_kwargs
         hp = zoo.read_hyperparams(zoo.hyperparams_file(algo))
         assert parsed == {**hp["env_kwargs"], **hp["deploy_env_kwargs"], **trained.JUDGED_ON}
-        assert parsed["guard"] is True and parsed["plant"] == "nominal"
+        assert parsed["guard"] is hp["deploy_env_kwargs"]["guard"] and parsed["plant"] == "nominal"
 
 
 def test_rl_zoo3_strings_are_read_without_running_them(tmp_path):
@@ -115,7 +115,8 @@ def test_a_run_of_rl_zoo3_train_loads_in_eval_py_and_enjoy(zoo_run, tmp_path, ca
     assert len(err) == 1 and "vecnormalize.pkl" in err[0] and "--allow-pickle" in err[0]
     # with it, the policy eval.py builds acts on the env core of the run's deployed arguments
     policy = trained.trained_policy(str(zoo_run), allow_pickle=True)
-    assert policy.path.name == "best_model.zip" and policy.env_kwargs["guard"] is True
+    deployed = zoo.read_hyperparams(zoo.hyperparams_file("ppo"))["deploy_env_kwargs"]
+    assert policy.path.name == "best_model.zip" and policy.env_kwargs["guard"] is deployed["guard"]
     assert policy.env_kwargs["weighted_obs"] is True  # from rl-zoo3's config.yml
     assert zoo.deploy_source(zoo_run, "ppo") == ROOT / "agents/hyperparams/ppo.yml"  # the --conf-file it trained with
     from nss_gym.envs.core import EnvConfig, SeatCore

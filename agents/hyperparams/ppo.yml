@@ -11,15 +11,16 @@
 #   action_mode residual      a = 0 is the paper's optimum: the agent starts at the baseline, not at 1 bar
 #   reward_baseline passive   a passive twin on the same road: the reward is what the pressure changed
 #   reward_per_road           every road class weighs alike (class D has 25x the Wk power of class A)
-#   end_stop/travel/peak penalties, bumps in half the episodes: the requirements besides comfort (no more
+#   end_stop/travel/peak penalties (60 on end-stop contact and soft travel: the end stops learned, deployed with
+#     no guard, see deploy_env_kwargs below), bumps in half the episodes: the requirements besides comfort (no more
 #     end-stop contact, no higher bump peaks); peak_penalty charges the episode peak's excess over the passive
 #     twin's once per episode
 #   the unknowns (a controller for a real seat must work on the real seat): every member of the plausible-plant
 #     ensemble (plant: ensemble), the valve's lag within +-50 % of its 50 ms, speeds within +-20 % of each
 #     class's, masses 50-110 kg (beyond the 60-90 kg grid) and noisy sensors.
 NSSSeat-v0:
-  n_envs: 32
-  n_timesteps: 1000000
+  n_envs: 128
+  n_timesteps: 3000000
   policy: MlpPolicy
   normalize: {norm_obs: true, norm_reward: true}
   env_kwargs:
@@ -27,8 +28,8 @@ NSSSeat-v0:
     weighted_obs: true
     reward_per_road: true
     reward_baseline: passive
-    end_stop_penalty: 30.0
-    travel_penalty: 30.0
+    end_stop_penalty: 60.0
+    travel_penalty: 60.0
     travel_soft_limit_mm: 25.0
     peak_penalty: 30.0
     bump_probability: 0.5
@@ -37,22 +38,23 @@ NSSSeat-v0:
     valve_jitter: 0.5
     speed_jitter: 0.2
     sensor_noise: true
-  # Why these (benchmarks/ablation.py, 1M steps from scratch, docs/training.md): 10 epochs of 256-sample batches
-  # (320 gradient steps a rollout, the earlier 5 x 2048 gave 20), a faster rate and a wider exploration noise
-  # (std 0.61, log_std_init -0.5) each learned faster; a narrower noise (0.08), gSDE, a window of past
-  # observations (history_steps 4 or 10) and an LSTM (ppo_lstm.yml, RecurrentPPO) did not.
+  # Why these (benchmarks/ablation.py, from scratch, docs/training.md): a faster rate and a wider exploration
+  # noise (std 0.61, log_std_init -0.5) each learned faster; a narrower noise (0.08), gSDE, a window of past
+  # observations (history_steps 4 or 10) and an LSTM (ppo_lstm.yml, RecurrentPPO) did not. 128 envs of 64-step
+  # rollouts (8,192 samples a rollout) and 5 epochs of 2,048-sample batches at lin_1.5e-3 (20 gradient steps a
+  # rollout; ablation rows fast-*): the learner then costs about what the env does (bench.py section 8), and
+  # 3M steps took less wall time than 1M of the 10 epochs of 256-sample batches before (320 gradient steps a
+  # rollout over 32 envs), with a held-out judge as good or better.
   # gamma 0.99 (a 2 s horizon, the period of the Wk band's 0.5 Hz edge; 0.9's was 0.2 s): on these
   # hyperparameters the held-out judge gave -16.3, -17.3, -14.3 % over 3 seeds against 0.97's -16.6, -14.7,
   # -15.2 % and 0.9's -15.4, -12.9, -10.9 %; on seed base 2020 seeds 0 and 1 gave -18.5 and -19.2 % against
   # 0.97's -17.9 and -18.8 %.
-  # 1M steps: at 3M (two seeds) the held-out judge peaked at 0.5-0.7M (-15.7, -13.2 %) and fell after (-13.2,
-  # -10.0 % at 1.5M); over 1M the rate decays to 0 there.
-  n_steps: 256
-  batch_size: 256
-  n_epochs: 10
+  n_steps: 64
+  batch_size: 2048
+  n_epochs: 5
   gamma: 0.99
   gae_lambda: 0.95
-  learning_rate: lin_6e-4
+  learning_rate: lin_1.5e-3
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
@@ -60,12 +62,12 @@ NSSSeat-v0:
 
 # Read by train.py alone (rl-zoo3 reads only the env id's section): what changes when the agent is judged and
 # deployed. train.py's held-out evaluation, eval.py and the shipped agents run with env_kwargs updated by
-# deploy_env_kwargs: the guard's travel rule on (it keeps end-stop contacts at or below the passive seat's;
-# training with the guard on learned far slower, -6 % against -19 % at 1.6M steps) and the training-only
-# penalties off. Its shock rule is off (guard_shock: false): the policy keeps its own bump peaks below the
-# passive seat's (the peak penalty's work), and the rule, which took over 16-19 % of class D's steps, cost
-# comfort (docs/training.md). With rl-zoo3, pass the same as --eval-env-kwargs $(python -m agents.zoo
-# eval-env-kwargs ppo).
+# deploy_env_kwargs: the training-only penalties off, and no guard (guard: false). With end-stop and
+# soft-travel penalties of 60 the policy keeps its own end-stop contacts at or below the passive seat's and its
+# bump peaks below them (ablation rows *-stops60-noguard, docs/training.md). The guard stays available
+# (eval.py --guard: its travel rule alone, guard_shock being false here), and docs/training.md gives the agent
+# with and without it. With rl-zoo3, pass the same as --eval-env-kwargs $(python -m agents.zoo eval-env-kwargs
+# ppo).
 nss-gym:
   NSSSeat-v0:
-    deploy_env_kwargs: {guard: true, guard_shock: false, travel_penalty: 0.0, peak_penalty: 0.0}
+    deploy_env_kwargs: {guard: false, guard_shock: false, travel_penalty: 0.0, peak_penalty: 0.0}

@@ -20,13 +20,13 @@
 #     class's, masses 50-110 kg (beyond the 60-90 kg grid) and noisy sensors.
 # RecurrentPPO is PPO with an LSTM before the actor's and the critic's layers: the agent with a memory of every
 # past observation of the episode (the MPC it is measured against knows the plant's whole state; one instant of
-# the sensors does not). Chosen: ppo.yml's env arguments and its hyperparameters (rate, exploration noise,
-# gamma, 1M steps), so that the memory is the one change; 1,024-sample batches (80 gradient steps a rollout
-# against ppo.yml's 320: each runs the LSTM over its sequences); the LSTM of 64 cells (sb3-contrib's default
+# the sensors does not). Chosen: ppo.yml's env arguments and its hyperparameters as they were then (rate,
+# exploration noise, gamma, 1M steps), so that the memory is the one change; 1,024-sample batches (80 gradient
+# steps a rollout against ppo.yml's 320 then: each runs the LSTM over its sequences); the LSTM of 64 cells (sb3-contrib's default
 # 256 is for image features).
 # Measured (benchmarks/ablation.py row ppo_lstm-yml, docs/training.md): held-out judge IQM -14.16 % over 3 seeds
 # against ppo.yml's -16.64 %, seed base 2020 IQM -16.23 % against -18.88 %, in 18-22 min a run: the memory did not
-# help at 1M steps, and ppo.yml stays the documented agent.
+# help at 1M steps, and ppo.yml stayed the documented agent.
 NSSSeat-v0:
   n_envs: 32
   n_timesteps: 1000000

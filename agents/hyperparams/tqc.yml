@@ -57,8 +57,9 @@ NSSSeat-v0:
   policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-2.0, n_critics=2, n_quantiles=25)"
 
 # Read by train.py alone (rl-zoo3 reads only the env id's section): what changes when the agent is judged and
-# deployed, as in ppo.yml: the guard's travel rule on, its shock rule off, the training-only penalties off. With
-# rl-zoo3, pass the same as --eval-env-kwargs $(python -m agents.zoo eval-env-kwargs tqc).
+# deployed, as in ppo.yml before its end stops were learned: the guard's travel rule on, its shock rule off, the
+# training-only penalties off. With rl-zoo3, pass the same as --eval-env-kwargs $(python -m agents.zoo
+# eval-env-kwargs tqc).
 nss-gym:
   NSSSeat-v0:
     deploy_env_kwargs: {guard: true, guard_shock: false, travel_penalty: 0.0, peak_penalty: 0.0}
