@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import io
 from .figures import save
 from .isolator import (
     DEFAULT_PARAMS,
@@ -117,6 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fig5", action="store_true", help="also report the free-vibration study of Fig 5")
     args = ap.parse_args(argv)
     try:
+        if args.plot is not None:  # before any work: a file there, or a folder that cannot be written, is refused
+            io.check_output_folder(args.plot, "--plot")
         rows = [optimum_pressure(m) for m in args.mass]
         print(HEADER)
         for r in rows:

@@ -465,3 +465,52 @@ def test_eval_py_file_errors_are_one_line(run, tmp_path, capsys):
     assert evaluate.main(["--policy", str(folder / "m.zip"), "--quick", "--out", str(tmp_path / "e")]) == 2
     one_line_error(capsys, "eval.py", "is not a train.py run file")
     assert not (tmp_path / "e").exists()
+
+
+#: every command line over a malformed input: (module whose main() the command runs, arguments, the error's words)
+MALFORMED = [
+    ("agents.training", ["--algo", "ppo", "--hyperparams", "gamma:2.5"], "gamma must be a number within (0, 1]"),
+    ("agents.training", ["--algo", "ppo", "--timesteps", "0"], "--timesteps must be within"),
+    ("agents.training", ["--resume", "nothere.zip"], "no model file at nothere.zip"),
+    ("agents.training", ["--algo", "ppo", "--hyperparams-file", "nothere.yml"], "no hyperparameter file"),
+    ("agents.training", ["--algo", "ppo", "--out", "afile"], "is a file, not a folder"),
+    ("nss_gym.evaluation", ["--policy", "nothere.zip"], "no model file at nothere.zip"),
+    ("nss_gym.evaluation", ["--policy", "no-nss", "--seeds", "0"], "--seeds must be within"),
+    ("nss_gym.evaluation", ["--policy", "no-nss", "--json", "."], "is a folder: give the path of a file"),
+    ("nss_gym.evaluation", ["--policy", "no-nss", "--duration", "nan"], "--duration must be within"),
+    ("agents.sweeping", ["--algo", "ppo", "--samples", "0"], "--samples must be within"),
+    ("agents.sweeping", ["--algo", "ppo", "--space", "nothere.yml"], "no hyperparameter file"),
+    ("nss_gym.calibrate", ["--seeds", "0"], "--seeds must be within"),
+    ("nss_gym.calibrate", ["--json", "."], "is a folder: give the path of a file"),
+    ("nss_gym.ensemble", ["--bases", "-1"], "--bases must be distinct integers >= 0"),
+    ("nss_gym.ensemble", ["--out", "."], "is a folder: give the path of a file"),
+    ("nss_gym.optimum", ["--mass", "5"], "mass_kg must be within [40, 150] kg"),
+    ("nss_gym.optimum", ["--plot", "afile"], "--plot afile is a file, not a folder"),
+    ("nss_gym.figures", ["out.png", "x=nothere.json"], "cannot read nothere.json"),
+    ("nss_gym.figures", ["out.png", "nolabel"], "a run is LABEL=PATH"),
+    ("agents.trained", ["nothere.zip", "dest"], "no model file at nothere.zip"),
+    ("agents.trained", ["nothere.zip", "afile"], "afile is a file"),
+    ("agents.zoo", ["eval-env-kwargs", "nosuch"], "invalid choice: 'nosuch'"),
+]
+
+
+@pytest.mark.parametrize(("module", "argv", "needle"), MALFORMED, ids=lambda x: str(x))
+def test_every_cli_refuses_malformed_input_in_one_line_and_touches_no_file(module, argv, needle, tmp_path, capsys,
+                                                                           monkeypatch):  # fmt: skip
+    """Exit 2 and the error on one line (after argparse's usage lines, for its own errors), never a traceback;
+    the folder it ran in is as it was, byte for byte."""
+    import importlib
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("a user's file")
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    main = importlib.import_module(module).main
+    try:
+        rc = main(argv)
+    except SystemExit as e:
+        rc = e.code
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert rc == 2 and lines and "error:" in lines[-1] and needle in lines[-1], lines
+    assert all(line.startswith(("usage:", " ")) for line in lines[:-1]), lines  # only argparse's usage above it
+    assert {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()} == before
+    assert sorted(tmp_path.rglob("*")) == sorted(before)  # no folder made either
