@@ -4,6 +4,7 @@ completes, is killed and resumes), and the bad input sweep.py and eval.py --ray 
 
 import json
 import os
+import pickle
 import signal
 import socket
 import subprocess
@@ -373,28 +374,51 @@ def checkpoints(folder: Path) -> list[Path]:
 
 
 def tune_recorded_every_run(folder: Path) -> bool:
-    """Tune's newest experiment state names every trial that has a run folder (the trial ids)."""
-    states = sorted((folder / "experiment").glob("experiment_state-*.json"), key=lambda p: p.stat().st_mtime)
+    """Tune's newest experiment state names every trial that has a run folder (the trial ids), and its newest
+    search-generator state has counted as many trials as that experiment state holds. Tune writes the two one
+    after the other and copies them into the experiment folder as it goes: killed between them, the resumed
+    sweep's generator believes fewer trials were made and makes one more (5 run folders, now and then, with the
+    first check alone). The generator's state is Tune's own cloudpickle, in this test's own folder."""
+    import ray.cloudpickle
+
+    def newest(pattern):
+        found = sorted((folder / "experiment").glob(pattern), key=lambda p: p.stat().st_mtime)
+        return found[-1] if found else None
+
     runs = [p.name for p in (folder / "runs").iterdir()] if (folder / "runs").is_dir() else []
+    state, generator = newest("experiment_state-*.json"), newest("search_gen_state-*.json")
     try:
-        text = states[-1].read_text() if states else ""
-    except OSError:  # replaced while read
+        text = state.read_text() if state else ""
+        trials = len(json.loads(text)["trial_data"]) if text else -1
+        counter = ray.cloudpickle.loads(generator.read_bytes())["counter"] if generator else -2
+    except (OSError, ValueError, KeyError, EOFError, pickle.UnpicklingError):  # replaced while read
         return False
-    return bool(runs) and all(name in text for name in runs)
+    return bool(runs) and all(name in text for name in runs) and trials == counter
+
+
+def sweep_until_a_checkpoint(tmp_path: Path) -> tuple[subprocess.Popen, Path]:
+    """sweep.py on sweep_args, in a session of its own, once a trial has checkpointed; and the sweep's folder.
+    Killed (with its local Ray) if no checkpoint comes while it runs."""
+    folder = tmp_path / "sweeps" / "t"
+    cmd = [sys.executable, str(ROOT / "sweep.py"), *sweep_args(tmp_path)]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    deadline = time.monotonic() + 300
+    while not checkpoints(folder) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    if not checkpoints(folder) or proc.poll() is not None:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        _, err = proc.communicate(timeout=60)
+        pytest.fail(f"no checkpoint while the sweep ran (rc {proc.returncode}): {err[-2000:]}")
+    return proc, folder
 
 
 def test_ctrl_c_on_a_sweep_says_the_same_command_resumes_it(tmp_path):
     """Ctrl-C (SIGINT to the terminal's process group) once a trial has checkpointed: rc 130 and the command that
     resumes the sweep, not "2 of 2 trials failed"; no table of a sweep that has not ended."""
-    folder = tmp_path / "sweeps" / "t"
-    cmd = [sys.executable, str(ROOT / "sweep.py"), *sweep_args(tmp_path)]
-    proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
+    proc, folder = sweep_until_a_checkpoint(tmp_path)
     try:
-        deadline = time.monotonic() + 300
-        while not checkpoints(folder) and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert checkpoints(folder) and proc.poll() is None, f"no checkpoint while the sweep ran: {proc.poll()}"
         os.killpg(proc.pid, signal.SIGINT)
         _, err = proc.communicate(timeout=120)
     finally:
@@ -409,16 +433,9 @@ def test_ctrl_c_on_a_sweep_says_the_same_command_resumes_it(tmp_path):
 def test_a_sweep_is_killed_resumes_and_writes_its_table(tmp_path):
     """2 samples x 2 seeds of a short PPO on a local Ray: the driver is killed once a trial has checkpointed; the
     same command resumes the sweep (that trial from its checkpoint), which then writes its table and best file."""
-    folder = tmp_path / "sweeps" / "t"
-    cmd = [sys.executable, str(ROOT / "sweep.py"), *sweep_args(tmp_path)]
-    proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
+    proc, folder = sweep_until_a_checkpoint(tmp_path)
+    deadline = time.monotonic() + 300
     try:
-        deadline = time.monotonic() + 300
-        while not checkpoints(folder) and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert checkpoints(folder), f"no checkpoint before the kill: {proc.poll()}"
-        assert proc.poll() is None, "the sweep ended before it could be killed"
         time.sleep(2.0)  # let Tune save its experiment state with the trial's checkpoint in it
         # and kill once that state lists every trial that has a run folder: a trial started in the last moment,
         # before Tune recorded it, is not resumed but replaced by a new one (its folder stays), which this test
