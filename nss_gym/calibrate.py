@@ -1,7 +1,7 @@
 """Fit the parameters the paper leaves out to its Tables 2 and 3, on roads eval.py does not use, and cross-validate.
 
     python -m nss_gym.calibrate                      # the fit, its in-sample residual per cell (~2-3 min on 2 cores)
-    python -m nss_gym.calibrate --cv --json fit.json # + leave-one-table-out and leave-one-mass-out (~15 min)
+    python -m nss_gym.calibrate --cv --json fit.json # + leave-one-table-out and leave-one-mass-out (4.5 min, 0.8 GB)
 
 What is fitted (``n_fitted`` = 8 numbers and one discrete choice, against 42 targets: Table 2's 12 and Table 3's
 9 conventional levels, and their 21 % changes):
@@ -155,31 +155,47 @@ class Objective:
     """The study as a function of the step-3 parameters: every cell's % change, levels and end-stop contacts.
 
     The conventional seat depends on theta only through the guide friction, so its runs (and the road scales
-    fitted to them) are cached by that value; a new value's scales start from the nearest cached value's.
+    fitted to them) are cached by that value; a new value's scales start from the nearest cached value's. The
+    cache keeps each run's per-plant figures, not its time traces (:data:`TRACE_KEYS`): least squares tries a
+    new guide friction at every step and Jacobian column, and with the traces ``--cv`` grew past 10 GB.
     """
+
+    #: a study's time-series entries (study.run_road_study / run_bump_study), left out of the cache
+    TRACE_KEYS = ("out", "aw", "roads")
 
     def __init__(self, params: PlantParams, cfg: study.StudyConfig, verbose: bool = True):
         self.params, self.cfg, self.verbose = params, cfg, verbose
         self._conv: dict[float, tuple] = {}
         self.n_eval = 0
 
-    def conventional(self, guide_n: float) -> tuple[dict, dict, dict]:
-        """(road scales, conventional road study, conventional bump study) with guide friction ``guide_n``."""
+    def _conventional_runs(self, guide_n: float, scales: dict) -> tuple[dict, dict]:
+        iso = replace(self.params.isolator, guide_friction_n=guide_n)
+        p = replace(self.params, isolator=iso)
+        cfg = replace(self.cfg, road_scale=scales)
+        return (study.run_road_study(_constant(iso), cfg, p, seats=("conventional",)),
+                study.run_bump_study(_constant(iso), cfg, p, seats=("conventional",)))  # fmt: skip
+
+    def conventional(self, guide_n: float, traces: bool = False) -> tuple[dict, dict, dict]:
+        """(road scales, conventional road study, conventional bump study) with guide friction ``guide_n``; the
+        studies' time traces too only with ``traces`` (run again: the roads are the same, so are the runs)."""
         if guide_n not in self._conv:
-            iso = replace(self.params.isolator, guide_friction_n=guide_n)
-            p = replace(self.params, isolator=iso)
+            p = replace(self.params, isolator=replace(self.params.isolator, guide_friction_n=guide_n))
             near = min(self._conv, key=lambda g: abs(g - guide_n), default=None)
             scales = fit_road_scales(p, self.cfg, start=None if near is None else self._conv[near][0])
-            cfg = replace(self.cfg, road_scale=scales)
-            r = study.run_road_study(_constant(iso), cfg, p, seats=("conventional",))
-            b = study.run_bump_study(_constant(iso), cfg, p, seats=("conventional",))
-            self._conv[guide_n] = (scales, r, b)
+            r, b = self._conventional_runs(guide_n, scales)
+            slim = [{k: v for k, v in x.items() if k not in self.TRACE_KEYS} for x in (r, b)]
+            self._conv[guide_n] = (scales, *slim)
+            if traces:
+                return scales, r, b
+        if traces:
+            scales = self._conv[guide_n][0]
+            return (scales, *self._conventional_runs(guide_n, scales))
         return self._conv[guide_n]
 
     def evaluate(self, theta, *, keep_runs: bool = False) -> dict:
         """Per cell (KEYS2, KEYS3): % changes, conventional levels, NSS end-stop contacts; the road scales."""
         theta = np.asarray(theta, dtype=float)
-        scales, conv_r, conv_b = self.conventional(float(theta[1]))
+        scales, conv_r, conv_b = self.conventional(float(theta[1]), traces=keep_runs)
         iso = with_nss(self.params.isolator, theta)
         p = replace(self.params, isolator=iso)
         cfg = replace(self.cfg, road_scale=scales)

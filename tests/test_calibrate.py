@@ -194,3 +194,20 @@ def test_the_validation_script_checks_its_output_before_simulating(tmp_path, cap
     with pytest.raises(SystemExit) as e:
         validate.main(["--bases", "2020", "--json", str(tmp_path)])
     assert e.value.code == 2 and "is a folder" in capsys.readouterr().err and not monkey
+
+
+def test_the_objective_caches_per_plant_figures_not_time_traces():
+    """least_squares tries a new guide friction at every step: cached traces grew --cv past 10 GB. The cache keeps
+    the figures evaluate() needs; keep_runs runs the conventional seat again, with its traces, to the same rms."""
+    cfg = study.StudyConfig(duration_s=6.0, discard_s=1.0, seeds=1)
+    obj = calibrate.Objective(PlantParams(), cfg, verbose=False)
+    theta = calibrate.theta_of(PlantParams().isolator)
+    first = obj.evaluate(theta)
+    ((_, road, bump),) = obj._conv.values()
+    for cached in (road, bump):
+        assert not set(cached) & set(calibrate.Objective.TRACE_KEYS)
+        assert all(v.ndim == 1 for v in cached.values() if isinstance(v, np.ndarray))  # per plant, not x time
+    full = obj.evaluate(theta, keep_runs=True)
+    assert len(obj._conv) == 1 and full["conv_road"]["out"]["zs_m"].ndim == 2
+    np.testing.assert_array_equal(full["conv_road"]["rms"], road["rms"])
+    np.testing.assert_array_equal(full["ch2"], first["ch2"])
