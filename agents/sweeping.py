@@ -477,6 +477,67 @@ def fit(tuner) -> tuple:
         signal.signal(signal.SIGINT, previous)
 
 
+def make_tuner(args, settings: dict, space: dict, folder: Path, exp: Path, resume: bool, ray):
+    """Ray Tune's Tuner of the sweep: restored from ``exp`` when resuming one Tune can restore, else a new one (its
+    record, sweep.yml, written first) over ``space``, seeds repeated per configuration."""
+    import yaml
+    from ray import tune
+    from ray.tune.search import Repeater
+    from ray.tune.search.optuna import OptunaSearch
+
+    # the trials run in Ray's workers, which import neither this script nor train.py: both go by value
+    for module in (train, sys.modules[__name__]):
+        if module.__name__ != "__main__":
+            ray.cloudpickle.register_pickle_by_value(module)
+    trainable = tune.with_resources(tune.with_parameters(run_trial, settings=settings), {"cpu": args.cpus_per_trial})
+    if resume and tune.Tuner.can_restore(str(exp)):
+        print(f"resuming the sweep in {folder}", file=sys.stderr)
+        return tune.Tuner.restore(str(exp), trainable, resume_unfinished=True, resume_errored=True)
+    folder.mkdir(parents=True, exist_ok=True)
+    io.write_text(folder / SWEEP_FILE, yaml.safe_dump(settings, sort_keys=False))
+    fixed = {k: v for k, (kind, v) in space.items() if kind == "fixed"}
+    searcher = Repeater(OptunaSearch(metric=METRIC, mode="min", seed=args.seed), repeat=args.seeds)
+    return tune.Tuner(
+        trainable,
+        param_space={**fixed, **tune_space(space)},
+        tune_config=tune.TuneConfig(
+            search_alg=searcher,
+            num_samples=args.samples * args.seeds,
+            max_concurrent_trials=args.max_concurrent,
+            reuse_actors=True,  # a trial's worker goes on to the next: torch, SB3 and the compiled core loaded
+        ),
+        run_config=tune.RunConfig(
+            name=exp.name,
+            storage_path=str(folder),
+            checkpoint_config=tune.CheckpointConfig(num_to_keep=1),
+            failure_config=tune.FailureConfig(max_failures=1),
+            verbose=1,
+        ),
+    )
+
+
+def report(grid, seed: int, settings: dict, folder: Path, exp: Path) -> int:
+    """The finished sweep's table (printed, and table.csv, table.json, best_hyperparams.yml in ``folder``); the
+    exit code: 1 if every trial failed."""
+    trials = []
+    for r in grid:
+        change = r.metrics.get(METRIC) if r.error is None and r.metrics else None
+        config = {k: v.item() if isinstance(v, np.generic) else v for k, v in r.config.items()}  # numpy's to Python's
+        trials.append({"config": config, "change_pct": None if change is None else float(change)})
+    rows = summarise(trials, seed)
+    print_table(rows, f"held-out Wk change vs passive-optimum [%], last evaluation, over seeds: {folder}")
+    written = [write_table(rows, folder / "table.csv")]
+    if rows and "iqm_pct" in rows[0]:
+        best = folder / "best_hyperparams.yml"
+        written.append(best_hyperparams(Path(settings["hyperparams_file"]), rows[0]["config"], best))
+    io.write_json(folder / "table.json", rows)
+    print("wrote " + ", ".join(str(p) for p in [*written, folder / "table.json"]))
+    failed = sum(t["change_pct"] is None for t in trials)
+    if failed:
+        print(f"sweep.py: {failed} of {len(trials)} trials failed (see {exp})", file=sys.stderr)
+    return 1 if failed == len(trials) else 0
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
     try:
@@ -501,42 +562,8 @@ def main(argv=None) -> int:
         print(
             f"--overwrite: deleted the sweep that was in {folder} ({', '.join(p.name for p in own)})", file=sys.stderr
         )
-    import yaml
-    from ray import tune
-    from ray.tune.search import Repeater
-    from ray.tune.search.optuna import OptunaSearch
-
-    # the trials run in Ray's workers, which import neither this script nor train.py: both go by value
-    for module in (train, sys.modules[__name__]):
-        if module.__name__ != "__main__":
-            ray.cloudpickle.register_pickle_by_value(module)
-    trainable = tune.with_resources(tune.with_parameters(run_trial, settings=settings), {"cpu": args.cpus_per_trial})
     exp = folder / "experiment"
-    if action == "resume" and tune.Tuner.can_restore(str(exp)):
-        print(f"resuming the sweep in {folder}", file=sys.stderr)
-        tuner = tune.Tuner.restore(str(exp), trainable, resume_unfinished=True, resume_errored=True)
-    else:
-        folder.mkdir(parents=True, exist_ok=True)
-        io.write_text(folder / SWEEP_FILE, yaml.safe_dump(settings, sort_keys=False))
-        fixed = {k: v for k, (kind, v) in space.items() if kind == "fixed"}
-        searcher = Repeater(OptunaSearch(metric=METRIC, mode="min", seed=args.seed), repeat=args.seeds)
-        tuner = tune.Tuner(
-            trainable,
-            param_space={**fixed, **tune_space(space)},
-            tune_config=tune.TuneConfig(
-                search_alg=searcher,
-                num_samples=args.samples * args.seeds,
-                max_concurrent_trials=args.max_concurrent,
-                reuse_actors=True,  # a trial's worker goes on to the next: torch, SB3 and the compiled core loaded
-            ),
-            run_config=tune.RunConfig(
-                name=exp.name,
-                storage_path=str(folder),
-                checkpoint_config=tune.CheckpointConfig(num_to_keep=1),
-                failure_config=tune.FailureConfig(max_failures=1),
-                verbose=1,
-            ),
-        )
+    tuner = make_tuner(args, settings, space, folder, exp, action == "resume", ray)
     grid, interrupted = fit(tuner)
     if interrupted:
         again = shlex.join(["python", "sweep.py", *(sys.argv[1:] if argv is None else argv)])
@@ -546,23 +573,7 @@ def main(argv=None) -> int:
             file=sys.stderr,
         )
         return 130
-    trials = []
-    for r in grid:
-        change = r.metrics.get(METRIC) if r.error is None and r.metrics else None
-        config = {k: v.item() if isinstance(v, np.generic) else v for k, v in r.config.items()}  # numpy's to Python's
-        trials.append({"config": config, "change_pct": None if change is None else float(change)})
-    rows = summarise(trials, args.seed)
-    print_table(rows, f"held-out Wk change vs passive-optimum [%], last evaluation, over seeds: {folder}")
-    written = [write_table(rows, folder / "table.csv")]
-    if rows and "iqm_pct" in rows[0]:
-        best = folder / "best_hyperparams.yml"
-        written.append(best_hyperparams(Path(settings["hyperparams_file"]), rows[0]["config"], best))
-    io.write_json(folder / "table.json", rows)
-    print("wrote " + ", ".join(str(p) for p in [*written, folder / "table.json"]))
-    failed = sum(t["change_pct"] is None for t in trials)
-    if failed:
-        print(f"sweep.py: {failed} of {len(trials)} trials failed (see {exp})", file=sys.stderr)
-    return 1 if failed == len(trials) else 0
+    return report(grid, args.seed, settings, folder, exp)
 
 
 if __name__ == "__main__":
