@@ -347,23 +347,10 @@ def _env_plant(i, x, roads, k0, n_sub, pressure, cmd, sos, fst, m, ps0, nss, gt,
     return s_sq, s_peak, s_contact, y
 
 
-def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant, sensors, trace,
-             rec, gt, gf, gs, jb, c, cfg, sos, lo, hi):  # fmt: skip
-    """SeatCore.step for plant i: command, plant step, observation, reward and info row (OUT_FIELDS)."""
-    d = obs.shape[1]
-    n_sub = rec.shape[2]
-    m, ps0, p_opt, a_ref = plant[P_MASS, i], plant[P_PS0, i], plant[P_OPT, i], plant[P_AREF, i]
-    if not active[i]:  # not stepped (just reset): the observation of its reset, an idle info row
-        for q in range(d):
-            obs[i, q] = sensors[i, q]
-        for k in range(out.shape[1]):
-            out[i, k] = 0.0
-        out[i, OUT_ZS] = _travel(x[i], jb)[0]
-        out[i, OUT_PRESSURE] = plant[P_PRESSURE, i] / 1e5
-        out[i, OUT_COMMAND] = plant[P_PRESSURE, i] / 1e5
-        out[i, OUT_AW] = plant[P_AW, i]
-        return
-    pa, pmax = cfg[C_PA], cfg[C_PMAX]
+def _command(i, action, plant, sensors, cfg):
+    """Plant i's PLA pressure command [Pa] from its action (SeatCore's action mapping and guard), and 1.0 if the
+    guard took it, else 0.0."""
+    pa, pmax, p_opt = cfg[C_PA], cfg[C_PMAX], plant[P_OPT, i]
     a = min(max(action[i], -1.0), 1.0)
     guard_active = 0.0
     if cfg[C_RESIDUAL] != 0.0:  # residual: the passive optimum + a * residual range
@@ -381,25 +368,20 @@ def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roa
         p = min(max(p, pa), pmax)
     else:
         p = pa + 0.5 * (a + 1.0) * (pmax - pa)
-    out4 = np.empty(4)
-    nss = plant[P_NSS, i] != 0.0
-    ci = c.copy()  # this plant's seat parameters (pack's layout: c[5] = eps_s / (2 pi f), c[13] = 1 / (2 pi f))
-    ci[5] = plant[P_EPS_S, i] * c[13]
-    ci[12] = plant[P_EPS_2, i]
-    ci[15] = plant[P_GUIDE, i]
-    k0 = steps[i] * n_sub - int(plant[P_BASE, i])  # the step's first road sample, in the plant's road window
-    sq, peak, contact, y = _env_plant(i, x, roads, k0, n_sub, plant[P_PRESSURE], p, sos, fst, m, ps0, nss,
-                                      gt, gf, gs, jb, ci, plant[P_ALPHA, i], rec, record, out4)  # fmt: skip
-    plant[P_AW, i] = y
-    steps[i] += 1
-    trace[i, trace_pos] = y
-    # the observation (sim.OBS_FIELDS units), float32, and the failure check (SeatCore.step)
+    return p, guard_active
+
+
+def _observe(i, x, out4, y, pressure_pa, ps0, noise, obs, sensors, lo, hi):
+    """Plant i's observation (sim.OBS_FIELDS units) with its sensor noise, float32, into obs[i] and sensors[i];
+    True if the plant failed (a state not finite or a reading out of bounds: SeatCore.step), the observation
+    then made finite and in bounds."""
+    d = obs.shape[1]
     vals = np.empty(d)
     vals[0] = out4[0] * 1e3
     vals[1] = out4[1]
     vals[2] = out4[2]
     vals[3] = out4[3]
-    vals[4] = plant[P_PRESSURE, i] / 1e5
+    vals[4] = pressure_pa / 1e5
     vals[5] = ps0 / 1e5
     if d > 6:
         vals[6] = y
@@ -420,11 +402,17 @@ def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roa
             obs[i, q] = min(max(v, lo[q]), hi[q])
     for q in range(d):
         sensors[i, q] = obs[i, q]
-    # the reward
+    return failed
+
+
+def _reward(i, sq, peak, contact, zs, twin, plant, cfg, n_sub, a_ref):
+    """Plant i's reward terms (comfort, penalties) of the step: sq the Wk-weighted squares' sum over its n_sub
+    samples, peak its peak, contact its end-stop samples, zs the travel [m]; the episode peak and its excess over
+    the twin's kept in plant (SeatCore.step's reward)."""
     comfort = (sq - twin[0, i] if cfg[C_TWIN] != 0.0 else sq) / n_sub / a_ref**2
     stop = cfg[C_STOP_PENALTY] * contact / n_sub
     if cfg[C_TRAVEL_PENALTY] > 0:
-        excess = max(abs(out4[0]) - cfg[C_SOFT], 0.0) / (cfg[C_LIMIT] - cfg[C_SOFT])
+        excess = max(abs(zs) - cfg[C_SOFT], 0.0) / (cfg[C_LIMIT] - cfg[C_SOFT])
         stop = stop + cfg[C_TRAVEL_PENALTY] * excess**2
     episode_peak = max(plant[P_PEAK, i], peak)
     plant[P_PEAK, i] = episode_peak
@@ -432,6 +420,40 @@ def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roa
         excess = max(episode_peak - twin[1, i], 0.0)
         stop = stop + cfg[C_PEAK_PENALTY] * (excess - plant[P_EXCESS, i]) / a_ref
         plant[P_EXCESS, i] = excess
+    return comfort, stop
+
+
+def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant, sensors, trace,
+             rec, gt, gf, gs, jb, c, cfg, sos, lo, hi):  # fmt: skip
+    """SeatCore.step for plant i: command, plant step, observation, reward and info row (OUT_FIELDS)."""
+    d = obs.shape[1]
+    n_sub = rec.shape[2]
+    m, ps0, a_ref = plant[P_MASS, i], plant[P_PS0, i], plant[P_AREF, i]
+    if not active[i]:  # not stepped (just reset): the observation of its reset, an idle info row
+        for q in range(d):
+            obs[i, q] = sensors[i, q]
+        for k in range(out.shape[1]):
+            out[i, k] = 0.0
+        out[i, OUT_ZS] = _travel(x[i], jb)[0]
+        out[i, OUT_PRESSURE] = plant[P_PRESSURE, i] / 1e5
+        out[i, OUT_COMMAND] = plant[P_PRESSURE, i] / 1e5
+        out[i, OUT_AW] = plant[P_AW, i]
+        return
+    p, guard_active = _command(i, action, plant, sensors, cfg)
+    out4 = np.empty(4)
+    nss = plant[P_NSS, i] != 0.0
+    ci = c.copy()  # this plant's seat parameters (pack's layout: c[5] = eps_s / (2 pi f), c[13] = 1 / (2 pi f))
+    ci[5] = plant[P_EPS_S, i] * c[13]
+    ci[12] = plant[P_EPS_2, i]
+    ci[15] = plant[P_GUIDE, i]
+    k0 = steps[i] * n_sub - int(plant[P_BASE, i])  # the step's first road sample, in the plant's road window
+    sq, peak, contact, y = _env_plant(i, x, roads, k0, n_sub, plant[P_PRESSURE], p, sos, fst, m, ps0, nss,
+                                      gt, gf, gs, jb, ci, plant[P_ALPHA, i], rec, record, out4)  # fmt: skip
+    plant[P_AW, i] = y
+    steps[i] += 1
+    trace[i, trace_pos] = y
+    failed = _observe(i, x, out4, y, plant[P_PRESSURE, i], ps0, noise, obs, sensors, lo, hi)
+    comfort, stop = _reward(i, sq, peak, contact, out4[0], twin, plant, cfg, n_sub, a_ref)
     reward = cfg[C_FAILURE] if failed else -(comfort + stop)
     vals_out = (reward, 1.0 if failed else 0.0, 1.0 if steps[i] >= cfg[C_MAX_STEPS] else 0.0, math.sqrt(sq / n_sub),
                 peak, comfort, sq, stop, 1.0 if contact > 0 else 0.0, out4[0], plant[P_PRESSURE, i] / 1e5, p / 1e5,
@@ -535,7 +557,7 @@ def jit_enabled() -> bool:
 
 
 #: what :func:`compiled` jits: helpers inlined, inner functions, and the entry points (name: (body, parallel))
-_HELPERS = ("_seat_force", "_travel")
+_HELPERS = ("_seat_force", "_travel", "_command", "_observe", "_reward")
 _INNER = ("_force_coefficients", "_rk4_sample", "_readings", "_env_plant", "_env_row", "_env_check",
           "_unpack_constants", "_simulate_plant")  # fmt: skip
 _ENTRY = {
