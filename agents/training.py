@@ -395,21 +395,28 @@ class HeldOutComfort:
         return np.sqrt(sq / (core.cfg.max_episode_steps - k0)), float(ret.mean())
 
     def change_pct(self, model, vecnorm) -> np.ndarray:
+        """The judge's own pass of ``model`` over the held-out roads: Wk change per cell [%]."""
         actor = trained.Actor(model)  # a recurrent model's memory starts empty, as every plant's episode does
 
         def act(obs):
             return actor(vecnorm.normalize_obs(obs) if vecnorm is not None else obs)
 
-        return 100.0 * (self.run(act)[0] / self.passive - 1.0)
+        return self.change_from(self.run(act)[0])
+
+    def change_from(self, wk_rms: np.ndarray) -> np.ndarray:
+        """Wk change per cell against the passive optimum [%] of the agent's Wk rms per cell [m/s^2] (after
+        ``DISCARD_S``), measured on the judge's roads (:meth:`run`, or train.py's EvalCallback pass)."""
+        return 100.0 * (np.asarray(wk_rms, dtype=float) / self.passive - 1.0)
 
 
-def comfort_callback(judge: HeldOutComfort, out: Path):
-    """After every evaluation: log the held-out Wk change to TensorBoard and append it to ``heldout.csv``."""
+def comfort_callback(judge: HeldOutComfort, out: Path, wk_rms):
+    """After every evaluation: log the held-out Wk change to TensorBoard and append it to ``heldout.csv``.
+    ``wk_rms()``: the Wk rms per cell of the evaluation that has just run [m/s^2]."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     class LogComfort(BaseCallback):
         def _on_step(self) -> bool:
-            ch = self.last = judge.change_pct(self.model, self.model.get_vec_normalize_env())
+            ch = self.last = judge.change_from(wk_rms())
             self.logger.record("eval/wk_change_vs_passive_pct", float(ch.mean()))
             f = out / "heldout.csv"
             text = f.read_text() if f.is_file() else "timesteps,wall_s,mean_change_pct," + ",".join(self.cells()) + "\n"
@@ -709,6 +716,30 @@ def keep_newest_buffer(checkpoint: Path) -> list[Path]:
     return gone
 
 
+def thread_phases(threads: int):
+    """Torch's threads by phase: one while the envs are stepped (the policy's forward pass on one observation per
+    env, the held-out judge's on 12: ops far too small to share, whose threads' hand-offs then cost more than the
+    op), ``threads`` for the gradient steps on the learner's batches. SB3 calls ``on_rollout_start`` before each
+    collection and ``on_rollout_end`` before the update that follows it, for on- and off-policy learners alike."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class ThreadPhases(BaseCallback):
+        def _on_rollout_start(self) -> None:
+            torch.set_num_threads(1)
+
+        def _on_rollout_end(self) -> None:
+            torch.set_num_threads(threads)
+
+        def _on_training_end(self) -> None:
+            torch.set_num_threads(threads)
+
+        def _on_step(self) -> bool:
+            return True
+
+    return ThreadPhases()
+
+
 def progress_callback(total: int):
     """A progress bar over the whole run: its total is the run's steps, and a resumed run starts where it was."""
     from stable_baselines3.common.callbacks import BaseCallback
@@ -919,12 +950,37 @@ def held_out_evaluator(args, out: Path, s: SimpleNamespace, eval_env, judge, on_
             trained.save_model(self.model, out / "best_model.zip", env_kwargs=s.env_kwargs)
             return True
 
+    class JudgedEval(EvalCallback):
+        """SB3's EvalCallback, which also sums the judge's Wk rms from the same episodes' infos: one pass over the
+        held-out roads gives the return (which keeps best_model.zip) and heldout.csv's Wk change alike. The
+        judge's roads and settings are the eval env's (make_envs, validation_core), so the figure is the one
+        HeldOutComfort.change_pct gives in a pass of its own (tests/test_train.py)."""
+
+        k0 = round(HeldOutComfort.DISCARD_S * judge.core.cfg.control_hz)
+
+        def _log_success_callback(self, locals_, globals_) -> None:  # evaluate_policy's per-env, per-step hook
+            super()._log_success_callback(locals_, globals_)
+            i = locals_["i"]
+            n = int(locals_["current_lengths"][i])  # this env's steps into its episode, this one included
+            if n == 1:
+                self.sq[i] = self.counted[i] = 0
+            if n > self.k0:
+                self.sq[i] += locals_["info"]["aw_rms_step_m_s2"] ** 2
+                self.counted[i] += 1
+
+        def _init_callback(self) -> None:
+            super()._init_callback()
+            self.sq, self.counted = np.zeros(self.eval_env.num_envs), np.zeros(self.eval_env.num_envs)
+
+        def wk_rms(self) -> np.ndarray:
+            return np.sqrt(self.sq / np.maximum(self.counted, 1))
+
     class AfterEval(BaseCallback):
         """The EvalCallback's evaluations.npz, written to a temporary name, renamed; then the comfort judge."""
 
         def __init__(self):
             super().__init__()
-            self.comfort = comfort_callback(judge, out)
+            self.comfort = comfort_callback(judge, out, lambda: evaluator.wk_rms())
 
         def _init_callback(self) -> None:
             self.comfort.init_callback(self.model)
@@ -938,7 +994,7 @@ def held_out_evaluator(args, out: Path, s: SimpleNamespace, eval_env, judge, on_
                 on_evaluation(self.model, self.comfort.last)
             return ok
 
-    evaluator = EvalCallback(
+    evaluator = JudgedEval(
         eval_env,
         n_eval_episodes=eval_env.num_envs,
         eval_freq=max(1, s.eval_freq // max(1, s.n_envs)),
@@ -1081,7 +1137,7 @@ def train(args, extra_callbacks=(), on_evaluation=None) -> dict:
     checkpoints = checkpoint_callback(
         max(1, s.checkpoint_freq // per), plan.out / "checkpoints", s.env_kwargs, hasattr(model, "replay_buffer")
     )
-    callbacks = [checkpoints, evaluator, *extra_callbacks, stop_callback(interrupt)]
+    callbacks = [thread_phases(args.threads), checkpoints, evaluator, *extra_callbacks, stop_callback(interrupt)]
     if not args.no_progress:
         callbacks.append(progress_callback(ends_at))
     start_steps = int(model.num_timesteps)

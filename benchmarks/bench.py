@@ -107,20 +107,29 @@ def ppo(total: int, n_envs: int) -> dict:
     return out
 
 
-def training_rate(algo: str, total: int | None, hyperparams: tuple[str, ...] = (), threads: int | None = None) -> dict:
+def training_rate(
+    algo: str, total: int | None, hyperparams: tuple[str, ...] = (), threads: int | None = None, rounds: int = 3
+) -> dict:
     """train.py's rate against its own envs' (issue: training throughput). The yml's env arguments and n_envs;
     the batched env alone (uniform random actions, its own resets as training meets them) and train.py's model on
-    the same envs (VecMonitor and VecNormalize as train.py wraps them; train.py's torch threads, or ``threads``),
+    the same envs (VecMonitor and VecNormalize as train.py wraps them; train.py's torch threads, or ``threads``, for
+    the updates and one while collecting, as train.py's thread_phases sets them),
     timed over ``total`` env steps after a warm-up (one rollout for PPO, learning_starts for SAC: the learner's
     steady rate). ``total`` None: two 20 s episodes per env, so the timed steps meet every env's reset twice.
     train.py's callbacks (held-out evaluations, checkpoints) are left out: they run every 50k/100k steps.
     ``hyperparams``: train.py's ``--hyperparams`` words over the yml's (``("batch_size:1024",)``, say), to time
-    another setting."""
+    another setting. The two are timed in turn, ``rounds`` times (env alone, then training, then again), and the
+    ratio is the median of each round's: this machine's speed moves by up to 3x within an hour, so a ratio of two
+    figures taken minutes apart says more about the machine than about the learner."""
+    if not (isinstance(rounds, int) and 1 <= rounds <= 20):
+        raise ValueError(f"rounds must be a whole number within [1, 20], got {rounds!r}")
     with tempfile.TemporaryDirectory() as tmp:  # the run's folder (only TensorBoard writes there), removed after
-        return _training_rate(algo, total, Path(tmp) / "run", hyperparams, threads)
+        return _training_rate(algo, total, Path(tmp) / "run", hyperparams, threads, rounds)
 
 
-def _training_rate(algo: str, total: int, out: Path, hyperparams: tuple[str, ...], threads: int | None) -> dict:
+def _training_rate(
+    algo: str, total: int | None, out: Path, hyperparams: tuple[str, ...], threads: int | None, rounds: int
+) -> dict:
     import torch
 
     from agents import trained, training
@@ -144,20 +153,25 @@ def _training_rate(algo: str, total: int, out: Path, hyperparams: tuple[str, ...
     actions = rng.uniform(-1.0, 1.0, (n_calls, s.n_envs, 1)).astype(np.float32)
     for a in actions[:20]:  # warm-up: the compiled kernel loaded, the first steps' allocations made
         env.step(a)
-    t0 = time.perf_counter()
-    for a in actions:
-        env.step(a)
-    alone = n_calls * s.n_envs / (time.perf_counter() - t0)
     venv, _ = training.make_envs(s.n_envs, s.env_kwargs, s.normalize, 0, s.gamma, 6.0, s.deploy)
     model, venv = training.build_model(args, plan, s, algo_cls, venv)
     on_policy = hasattr(model, "rollout_buffer")  # one rollout; an off-policy learner: past learning_starts
     warm = s.n_envs * model.n_steps if on_policy else model.learning_starts + s.n_envs
-    model.learn(total_timesteps=warm)
-    start, t0 = model.num_timesteps, time.perf_counter()
-    model.learn(total_timesteps=total, reset_num_timesteps=False)
-    learning = (model.num_timesteps - start) / (time.perf_counter() - t0)
-    return {"n_envs": s.n_envs, "threads": args.threads, "env_alone": alone, "training": learning,
-            "ratio": learning / alone}  # fmt: skip
+    phases = training.thread_phases(args.threads)  # as train.py runs it: one torch thread while collecting
+    model.learn(total_timesteps=warm, callback=phases)
+    alone, learning = [], []
+    for _ in range(rounds):  # in turn, so that both figures of a round meet the machine at the same speed
+        t0 = time.perf_counter()
+        for a in actions:
+            env.step(a)
+        alone.append(n_calls * s.n_envs / (time.perf_counter() - t0))
+        start, t0 = model.num_timesteps, time.perf_counter()
+        model.learn(total_timesteps=total, reset_num_timesteps=False, callback=phases)
+        learning.append((model.num_timesteps - start) / (time.perf_counter() - t0))
+    ratios = [t / e for t, e in zip(learning, alone, strict=True)]
+    return {"n_envs": s.n_envs, "threads": args.threads, "steps": total, "env_alone": float(np.median(alone)),
+            "training": float(np.median(learning)), "ratio": float(np.median(ratios)), "rounds_env_alone": alone,
+            "rounds_training": learning, "rounds_ratio": ratios}  # fmt: skip
 
 
 def training_section(quick: bool) -> dict:
@@ -173,6 +187,10 @@ def training_section(quick: bool) -> dict:
             f"     {a.upper()} (n_envs {r['n_envs']}, {r['threads']} torch threads): env alone {r['env_alone']:,.0f}, "
             f"training {r['training']:,.0f}, "
             f"ratio {r['ratio']:.3f}" + ("   target >= 0.5" if a == "ppo" else "   (reported)")
+        )
+        print(
+            f"       medians of {len(r['rounds_ratio'])} rounds of {r['steps']:,} steps each, timed in turn; each "
+            "round's ratio: " + ", ".join(f"{x:.3f}" for x in r["rounds_ratio"])
         )
     return out
 

@@ -314,14 +314,14 @@ def test_a_training_run_killed_mid_run_leaves_only_whole_files(tmp_path):
 def test_ctrl_c_twice_during_an_evaluation_still_saves_everything(tmp_path, monkeypatch):
     """Two SIGINTs arrive while the held-out judge runs: the evaluation finishes (its heldout.csv row is
     written), the run stops, a checkpoint is saved and run.yml gets its result; no KeyboardInterrupt escapes."""
-    real = train.HeldOutComfort.change_pct
+    real = train.HeldOutComfort.change_from
 
-    def interrupted_twice(self, model, vecnorm):
+    def interrupted_twice(self, wk_rms):
         os.kill(os.getpid(), signal.SIGINT)
         os.kill(os.getpid(), signal.SIGINT)
-        return real(self, model, vecnorm)
+        return real(self, wk_rms)
 
-    monkeypatch.setattr(train.HeldOutComfort, "change_pct", interrupted_twice)
+    monkeypatch.setattr(train.HeldOutComfort, "change_from", interrupted_twice)
     before = signal.getsignal(signal.SIGINT)  # (SIG_IGN where the tests run in the background)
     out = tmp_path / "ctrl-c"
     assert train.main(tiny_argv(out, steps=4096)) == 130

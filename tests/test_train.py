@@ -164,6 +164,47 @@ def test_torch_threads_default_to_the_cores_this_process_may_use_at_most_two(mon
     assert train.parse_args(["--algo", "ppo", "--threads", "5"]).threads == 5
 
 
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_envs_are_stepped_on_one_torch_thread_and_the_updates_on_the_asked_threads(algo, tmp_path):
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    seen = {"step": set(), "update": set()}
+
+    class Threads(BaseCallback):  # after train.py's own callbacks: sees the threads each phase runs with
+        def _on_step(self):
+            seen["step"].add(torch.get_num_threads())
+            return True
+
+        def _on_rollout_end(self):
+            seen["update"].add(torch.get_num_threads())
+
+    train.train(tiny(algo, tmp_path / algo, steps=1024, extra=["--threads", "2"]), extra_callbacks=[Threads()])
+    assert seen == {"step": {1}, "update": {2}}
+    assert torch.get_num_threads() == 2  # the asked threads again once the run has ended
+
+
+def test_the_evaluation_pass_gives_the_judges_own_figure(tmp_path, monkeypatch):
+    """heldout.csv's Wk change comes from the EvalCallback's own pass over the held-out roads (one pass, not two):
+    at every evaluation it equals what the judge measures in a pass of its own with the same model."""
+    judges, seen = [], []
+    made = train.HeldOutComfort.__init__
+
+    def keep(self, *a, **k):
+        made(self, *a, **k)
+        judges.append(self)
+
+    def on_evaluation(model, change):
+        seen.append((np.array(change), judges[0].change_pct(model, model.get_vec_normalize_env())))
+
+    monkeypatch.setattr(train.HeldOutComfort, "__init__", keep)
+    train.train(tiny("ppo", tmp_path / "ppo", steps=2048), on_evaluation=on_evaluation)
+    assert len(judges) == 1 and len(seen) >= 2
+    for change, own in seen:
+        assert change.shape == (12,) and np.abs(own).max() > 0.01
+        np.testing.assert_allclose(change, own, rtol=0, atol=1e-9)
+
+
 def test_sac_warns_before_learning_starts_and_keeps_only_the_newest_buffer(tmp_path, capsys):
     out = tmp_path / "sac"
     args = tiny("sac", out, steps=800, extra=["--checkpoint-freq", "200"], hp=["learning_starts:1000", "batch_size:64"])
