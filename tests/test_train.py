@@ -386,8 +386,8 @@ def test_hyperparams_files_have_rl_zoo_layout():
         assert isinstance(hp["policy_kwargs"], str)  # rl-zoo3's "dict(...)" string
         merged = train.load_hyperparams(train.HYPERPARAMS[algo], algo, "NSSSeat-v0")
         deploy = merged["deploy_env_kwargs"]
-        # the training-only penalties off; PPO learned its end stops (no guard), SAC keeps the guard
-        assert deploy["guard"] is (algo == "sac") and deploy["travel_penalty"] == deploy["peak_penalty"] == 0.0
+        # the training-only penalties off; both learn their end stops (no guard as deployed)
+        assert deploy["guard"] is False and deploy["travel_penalty"] == deploy["peak_penalty"] == 0.0
         train.resolve(merged, getattr(sb3, algo.upper()))  # raises on a key the algorithm does not take
 
 
