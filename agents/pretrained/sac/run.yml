@@ -2,22 +2,27 @@ env_id: NSSSeat-v0
 algo: sac
 seed: 0
 n_envs: 16
-total_timesteps: 2000000
+total_timesteps: 600000
 env_kwargs:
   action_mode: residual
   weighted_obs: true
   reward_per_road: true
   reward_baseline: passive
-  end_stop_penalty: 30.0
-  travel_penalty: 30.0
+  end_stop_penalty: 60.0
+  travel_penalty: 60.0
   travel_soft_limit_mm: 25.0
   peak_penalty: 30.0
   bump_probability: 0.5
   mass_range_kg:
-  - 55.0
-  - 95.0
+  - 50.0
+  - 110.0
+  plant: ensemble
+  valve_jitter: 0.5
+  speed_jitter: 0.2
+  sensor_noise: true
 deploy_env_kwargs:
-  guard: true
+  guard: false
+  guard_shock: false
   travel_penalty: 0.0
   peak_penalty: 0.0
 normalize:
@@ -25,7 +30,7 @@ normalize:
   norm_reward: true
 hyperparams:
   n_envs: 16
-  n_timesteps: 2000000
+  n_timesteps: 600000
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -35,47 +40,55 @@ hyperparams:
     weighted_obs: true
     reward_per_road: true
     reward_baseline: passive
-    end_stop_penalty: 30.0
-    travel_penalty: 30.0
+    end_stop_penalty: 60.0
+    travel_penalty: 60.0
     travel_soft_limit_mm: 25.0
     peak_penalty: 30.0
     bump_probability: 0.5
     mass_range_kg:
-    - 55.0
-    - 95.0
-  deploy_env_kwargs:
-    guard: true
-    travel_penalty: 0.0
-    peak_penalty: 0.0
+    - 50.0
+    - 110.0
+    plant: ensemble
+    valve_jitter: 0.5
+    speed_jitter: 0.2
+    sensor_noise: true
   learning_rate: 0.0003
   buffer_size: 1000000
   batch_size: 256
-  gamma: 0.9
+  gamma: 0.99
+  n_steps: 10
   tau: 0.01
   train_freq: 1
   gradient_steps: 2
   learning_starts: 5000
   ent_coef: auto
-  policy_kwargs:
-    net_arch:
-    - 128
-    - 128
-    log_std_init: -2.0
+  policy_kwargs: dict(net_arch=[128, 128], log_std_init=-1.0)
+  deploy_env_kwargs:
+    guard: false
+    guard_shock: false
+    travel_penalty: 0.0
+    peak_penalty: 0.0
+init_from: null
 validation:
   seed: 8608
   episode_s: 20.0
-  passive_return: -7.874992589189006
+  passive_return: -9.500018549202636
+freqs:
+  eval_freq: 50000
+  checkpoint_freq: 100000
 versions:
   stable_baselines3: 2.9.2
+  sb3_contrib: 2.9.2
   torch: 2.13.0+cpu
 result:
-  steps: 2000000
-  wall_s: 1986.3
-  steps_per_s: 1006.9
+  steps: 600000
+  steps_this_segment: 600000
+  wall_s: 730.5
+  steps_per_s: 821.3
   interrupted: false
-  saved: runs/sac/final_model.zip
-  passive_return: -7.874992589189006
-  best_return: 255.5980224609375
-  best_at_steps: 1700000
-shipped_from: runs/sac/best_model.zip (python train.py --algo sac --out runs/sac),
-  best at 1,700,000 steps
+  saved: final_model.zip
+  passive_return: -9.500018549202636
+  best_return: 229.18492126464844
+  best_at_steps: 500000
+  judged_change_pct: -9.54
+  best_model_judged_change_pct: -12.0
