@@ -2,6 +2,7 @@
 completes, is killed and resumes), and the bad input sweep.py and eval.py --ray refuse before any work. eval.py
 --ray against the serial run: tests/test_eval.py (it reuses that file's serial run)."""
 
+import contextlib
 import json
 import os
 import pickle
@@ -396,6 +397,42 @@ def tune_recorded_every_run(folder: Path) -> bool:
     return bool(runs) and all(name in text for name in runs) and trials == counter
 
 
+def process_tree(pid: int) -> set[int]:
+    """``pid`` and every process descended from it (Linux /proc), whatever their process group: the local Ray
+    that sweep.py starts runs its workers in sessions of their own, out of reach of ``os.killpg``."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()  # after "pid (comm)": state, ppid, ...
+        except OSError:  # ended meanwhile
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    tree, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        if p not in tree:
+            tree.add(p)
+            todo.extend(children.get(p, []))
+    return tree
+
+
+def signal_tree(pids: set[int], sig) -> None:
+    for p in pids:
+        try:
+            os.kill(p, sig)
+        except ProcessLookupError:
+            pass
+
+
+def stop_tree(pid: int) -> set[int]:
+    """SIGSTOP ``pid`` and its descendants until no new one appears (a stopped process starts none)."""
+    stopped: set[int] = set()
+    while new := process_tree(pid) - stopped:
+        signal_tree(new, signal.SIGSTOP)
+        stopped |= new
+    return stopped
+
+
 def sweep_until_a_checkpoint(tmp_path: Path) -> tuple[subprocess.Popen, Path]:
     """sweep.py on sweep_args, in a session of its own, once a trial has checkpointed; and the sweep's folder.
     Killed (with its local Ray) if no checkpoint comes while it runs."""
@@ -440,16 +477,21 @@ def test_a_sweep_is_killed_resumes_and_writes_its_table(tmp_path):
         # and kill once that state lists every trial that has a run folder: a trial started in the last moment,
         # before Tune recorded it, is not resumed but replaced by a new one (its folder stays), which this test
         # does not count on (it made the test fail now and then: 5 run folders). The check runs with the driver
-        # and its Ray stopped (SIGSTOP), so that no trial can start between the check and the kill (without it
-        # the test still failed once on a loaded machine, 5 run folders)
+        # and every process of its Ray stopped (SIGSTOP), and all of them are killed together, so that no trial
+        # can start or write between the check and the kill. Stopping and killing the driver's process group
+        # alone left Ray's workers running (sessions of their own): one created a trial's run folder a second
+        # after the driver's kill, after the check had passed (5 run folders in a CI run)
+        stopped: set[int] = set()
         while proc.poll() is None and time.monotonic() < deadline:
-            os.killpg(proc.pid, signal.SIGSTOP)
+            stopped = stop_tree(proc.pid)
             if tune_recorded_every_run(folder):
                 break
-            os.killpg(proc.pid, signal.SIGCONT)
+            signal_tree(stopped, signal.SIGCONT)
             time.sleep(0.05)
         assert proc.poll() is None, "the sweep ended before it could be killed"
-        os.killpg(proc.pid, signal.SIGKILL)  # the driver and the local Ray it started, as a crash would
+        signal_tree(stopped, signal.SIGKILL)  # the driver and the local Ray it started, as a crash would
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
