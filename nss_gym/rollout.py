@@ -24,7 +24,9 @@ def _drive(core: SeatCore, policy, options: list[dict], progress=None, rows=None
     if hasattr(policy, "bind"):  # a trained agent maps its actions with the core's; the MPC numbers its generators
         policy.bind(core, rows)
     for i in range(n):
-        core.rngs[i] = np.random.default_rng(int(rows[i]))  # only draws what the options leave open (nothing here)
+        # draws what the options leave open: nothing of the scenario, but the episode's sensor noise where the env
+        # has it (a trained agent's env_kwargs keep sensor_noise), so a road's noise follows its row in the study
+        core.rngs[i] = np.random.default_rng(int(rows[i]))
         core.reset_plants([i], options[i])
     policy.reset()
     core.record = True
