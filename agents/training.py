@@ -381,11 +381,16 @@ class HeldOutComfort:
         pol = get_policy("passive-optimum", passive.cfg.plant.isolator)
         self.passive, self.passive_return = self.run(lambda obs: passive.action_from_pressure(pol.act(obs)), passive)
 
+    @classmethod
+    def discard_steps(cls, core) -> int:
+        """Control steps at the start of each held-out episode that the Wk rms leaves out (``DISCARD_S``)."""
+        return round(cls.DISCARD_S * core.cfg.control_hz)
+
     def run(self, act, core=None) -> tuple[np.ndarray, float]:
         """One held-out episode per plant under ``act(obs) -> action``: (Wk rms per plant, mean return)."""
         core = core or self.core
         obs = restart(core, self.scenarios)
-        k0 = round(self.DISCARD_S * core.cfg.control_hz)
+        k0 = self.discard_steps(core)
         sq, ret = np.zeros(core.n), np.zeros(core.n)
         for k in range(core.cfg.max_episode_steps):
             obs, r, _, _, info = core.step(act(obs))
@@ -956,7 +961,7 @@ def held_out_evaluator(args, out: Path, s: SimpleNamespace, eval_env, judge, on_
         judge's roads and settings are the eval env's (make_envs, validation_core), so the figure is the one
         HeldOutComfort.change_pct gives in a pass of its own (tests/test_train.py)."""
 
-        k0 = round(HeldOutComfort.DISCARD_S * judge.core.cfg.control_hz)
+        k0 = HeldOutComfort.discard_steps(judge.core)
 
         def _log_success_callback(self, locals_, globals_) -> None:  # evaluate_policy's per-env, per-step hook
             super()._log_success_callback(locals_, globals_)

@@ -29,7 +29,7 @@ def main(argv=None) -> int:
     pol.bind(core)
     obs = train.restart(core, scen)
     agree, size, guard = [], [], []
-    k0 = round(train.HeldOutComfort.DISCARD_S * core.cfg.control_hz)
+    k0 = train.HeldOutComfort.discard_steps(core)
     for k in range(core.cfg.max_episode_steps):
         p = pol.act(obs)
         correction = (p - core.p_opt) / BAR

@@ -418,10 +418,13 @@ def process_tree(pid: int) -> set[int]:
 
 def signal_tree(pids: set[int], sig) -> None:
     for p in pids:
-        try:
+        with contextlib.suppress(ProcessLookupError):
             os.kill(p, sig)
-        except ProcessLookupError:
-            pass
+
+
+def kill_tree(pid: int) -> None:
+    """SIGKILL ``pid`` and its descendants (stopped first, so that none starts another meanwhile)."""
+    signal_tree(stop_tree(pid), signal.SIGKILL)
 
 
 def stop_tree(pid: int) -> set[int]:
@@ -445,7 +448,7 @@ def sweep_until_a_checkpoint(tmp_path: Path) -> tuple[subprocess.Popen, Path]:
         time.sleep(0.2)
     if not checkpoints(folder) or proc.poll() is not None:
         if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
+            kill_tree(proc.pid)
         _, err = proc.communicate(timeout=60)
         pytest.fail(f"no checkpoint while the sweep ran (rc {proc.returncode}): {err[-2000:]}")
     return proc, folder
@@ -460,7 +463,7 @@ def test_ctrl_c_on_a_sweep_says_the_same_command_resumes_it(tmp_path):
         _, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
+            kill_tree(proc.pid)
             proc.communicate(timeout=60)
     assert proc.returncode == 130, err[-3000:]
     assert "the same command resumes it" in err and "sweep.py --algo ppo --samples 2" in err
@@ -490,11 +493,9 @@ def test_a_sweep_is_killed_resumes_and_writes_its_table(tmp_path):
             time.sleep(0.05)
         assert proc.poll() is None, "the sweep ended before it could be killed"
         signal_tree(stopped, signal.SIGKILL)  # the driver and the local Ray it started, as a crash would
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)
     finally:
         if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
+            kill_tree(proc.pid)
         proc.communicate(timeout=60)
     assert not (folder / "table.csv").exists()
     before = {p.name for p in (folder / "runs").iterdir()}
