@@ -138,6 +138,13 @@ ROWS = {
         {"end_stop_penalty": 60.0, "travel_penalty": 60.0},
         {"guard": False},
     ),
+    # the penalties 80: at 3M steps over 128 envs the penalties of 60 no longer kept every seed's end-stop contacts
+    # within passive-optimum's at D 90 kg (where 60 did at 1M steps and 100 cost comfort at 1M)
+    "fast-stops80-noguard": (
+        {**YML, **FAST},
+        {"end_stop_penalty": 80.0, "travel_penalty": 80.0},
+        {"guard": False},
+    ),
 }
 #: rows of another algorithm than PPO: that algorithm's own shipped yml (agents/hyperparams/ALGO.yml, not --base
 #: nor BEFORE) with the row's changes
