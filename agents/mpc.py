@@ -205,16 +205,9 @@ class PreviewMPC(Policy):
             planner.clone_from(core, i, np.arange(i * k, (i + 1) * k), steps_ahead=self.h, generators=False)
         if self.preview_s is None:
             return
-        fs = core.cfg.plant.fs_hz
         n_road = self.h * core.cfg.samples_per_step + 1
-        wheelbase = core.cfg.plant.car.wheelbase_m
-        for i in range(core.n):
-            rows = slice(i * k, (i + 1) * k)
-            delay = wheelbase / (core.scenario[i]["speed_kmh"] / 3.6) * fs  # rear behind front [samples]
-            for cols, seen in (((0, 1), self.preview_s * fs), ((2, 3), self.preview_s * fs + delay)):
-                last = int(seen)
-                if last + 1 < n_road:
-                    planner.roads[rows, last + 1 : n_road, cols] = planner.roads[rows, last : last + 1, cols]
+        for i in range(core.n):  # the road as the look-ahead has seen it: the env's preview_s reads the same
+            planner.roads[i * k : (i + 1) * k, :n_road] = core.road_seen(i, self.preview_s, n_road)
 
     def _rollout(self, plans: np.ndarray, planner=None, residuals: bool = False):
         """The cost (N x K) of each plan (N x K x H, [Pa abs]) over the horizon: minus the env's reward summed.

@@ -67,6 +67,17 @@ CACHE_BLOCKS_UP_TO = 64
 MAX_HISTORY_STEPS = 100
 #: Bounds of the past actions in the observation with ``history_steps`` (the action space's).
 ACTION_BOUND = 1.0
+#: Farthest look-ahead ``preview_s`` takes [s]. Chosen: 1 s is 33 m at 120 km/h, the range of the stereo cameras
+#: of production road-preview suspensions; it also fits a plant's road window (ROAD_WINDOW, ~1 s at 1 kHz).
+MAX_PREVIEW_S = 1.0
+#: Most road points ``preview_points`` takes (chosen: one every 20 ms over 1 s, the control period at 50 Hz).
+MAX_PREVIEW_POINTS = 50
+#: Largest look-ahead sensor noise ``preview_noise_m`` takes [m] (chosen: 5 cm, beyond which the sensor reads
+#: less than class D's roughness over a metre).
+MAX_PREVIEW_NOISE_M = 0.05
+#: Bounds of the look-ahead elevations in the observation [mm] (chosen: beyond any ISO 8608 road's change over
+#: 1 s of travel, as the other bounds lie beyond what the plant reaches; no road makes the plant "fail").
+PREVIEW_BOUND_MM = 1000.0
 #: Longest valve time constant the env takes [s] (a valve this slow no longer follows a 0.5 Hz seat motion).
 MAX_VALVE_TIME_CONSTANT_S = 2.0
 #: What ``plant`` names: the nominal calibrated plant, or a member of the plausible-plant ensemble per episode.
@@ -106,6 +117,12 @@ class EnvConfig:
     weighted_obs: bool = False
     #: past control steps the observation carries: the sensors' last K readings and the last K actions
     history_steps: int = 0
+    #: look-ahead [s]: the observation gains ``preview_points`` road elevations over the next ``preview_s`` of
+    #: travel on the front-left wheel's track (0: no look-ahead, the observation without it)
+    preview_s: float = 0.0
+    preview_points: int = 5
+    #: the look-ahead sensor's noise: Gaussian, this standard deviation [m], on each elevation it reads
+    preview_noise_m: float = 0.0
     action_mode: str = "absolute"
     residual_range_bar: float = 2.0
     guard: bool = False
@@ -219,6 +236,22 @@ class EnvConfig:
         if not (isinstance(k, int | np.integer) and not isinstance(k, bool) and 0 <= k <= MAX_HISTORY_STEPS):
             raise ValueError(f"history_steps must be a whole number within [0, {MAX_HISTORY_STEPS}], got {k!r}")
         set_(self, "history_steps", int(k))
+        self._check_preview()
+
+    def _check_preview(self) -> None:
+        set_ = object.__setattr__
+        p = real("preview_s", self.preview_s, 0.0, MAX_PREVIEW_S, unit="s")
+        set_(self, "preview_s", p)
+        k = self.preview_points
+        if not (isinstance(k, int | np.integer) and not isinstance(k, bool) and 1 <= k <= MAX_PREVIEW_POINTS):
+            raise ValueError(f"preview_points must be a whole number within [1, {MAX_PREVIEW_POINTS}], got {k!r}")
+        set_(self, "preview_points", int(k))
+        if p > 0 and look_ahead_samples(p, self.plant.fs_hz) < k:
+            raise ValueError(
+                f"preview_points must be at most preview_s x the plant rate (one road sample each: "
+                f"{look_ahead_samples(p, self.plant.fs_hz)} in {p:g} s), got {k}"
+            )
+        set_(self, "preview_noise_m", real("preview_noise_m", self.preview_noise_m, 0.0, MAX_PREVIEW_NOISE_M, unit="m"))
 
     def _check_action_and_backend(self) -> None:
         set_, lim_mm = object.__setattr__, self._travel_limit_mm
@@ -269,9 +302,23 @@ class EnvConfig:
         return len(OBS_FIELDS) + (1 if self.weighted_obs else 0)
 
     @property
+    def preview_dim(self) -> int:
+        """The look-ahead's road elevations in the observation: ``preview_points``, none with ``preview_s`` 0."""
+        return self.preview_points if self.preview_s > 0 else 0
+
+    @property
+    def preview_offsets(self) -> np.ndarray:
+        """Where the look-ahead reads the road: plant samples ahead of the front wheels' current one, the
+        ``preview_points`` spread evenly over ``preview_s`` (the last at preview_s), as integers; empty without."""
+        n = look_ahead_samples(self.preview_s, self.plant.fs_hz)
+        k = self.preview_dim
+        return np.round(np.arange(1, k + 1) * (n / k)).astype(np.int64) if k else np.zeros(0, dtype=np.int64)
+
+    @property
     def obs_dim(self) -> int:
-        """The observation: the readings now, the ``history_steps`` readings before them and as many actions."""
-        return self.sensor_dim * (self.history_steps + 1) + self.history_steps
+        """The observation: the readings now, the ``history_steps`` readings before them and as many actions, and
+        the look-ahead's ``preview_dim`` road elevations."""
+        return self.sensor_dim * (self.history_steps + 1) + self.history_steps + self.preview_dim
 
     def sensor_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Bounds of one instant's readings (leaving them is a failure of the plant)."""
@@ -285,7 +332,14 @@ class EnvConfig:
         k = self.history_steps
         lo, hi = self.sensor_bounds()
         act = np.full(k, ACTION_BOUND, dtype=np.float32)
-        return np.concatenate([np.tile(lo, k + 1), -act]), np.concatenate([np.tile(hi, k + 1), act])
+        ahead = np.full(self.preview_dim, PREVIEW_BOUND_MM, dtype=np.float32)
+        return np.concatenate([np.tile(lo, k + 1), -act, -ahead]), np.concatenate([np.tile(hi, k + 1), act, ahead])
+
+
+def look_ahead_samples(preview_s: float, fs_hz: float) -> int:
+    """Plant samples of road a look-ahead of ``preview_s`` [s] has seen beyond the front wheels' current one, at
+    the plant rate ``fs_hz`` [Hz]: the env's ``preview_s`` and the preview MPC's both count it so."""
+    return int(preview_s * fs_hz + 1e-9)
 
 
 def check_options(options: dict | None, cfg: EnvConfig) -> dict:

@@ -58,6 +58,7 @@ class StateCopies:
         self.filter.state[:, :, rows] = src.filter.state[:, :, i : i + 1]
         self._sensors[rows] = src._sensors[i]
         self._past[rows] = src._past[i]
+        self._ahead_now[rows] = src._ahead_now[i]
         if n_road > self.road_len:
             raise ValueError(f"clone_from needs a core holding its whole road (road_window=None): {n_road} samples")
         if _road:  # (a twin's road is its core's, copied there)
@@ -79,6 +80,9 @@ class StateCopies:
                 if self.cfg.sensor_noise and src.cfg.sensor_noise:  # and the noise it has still to give
                     self._noise_rngs[r] = copy.deepcopy(src._noise_rngs[i])
                     self._noise_block[r], self._noise_next[r] = src._noise_block[i], src._noise_next[i]
+                if self._ahead_block.shape[1] and src._ahead_block.shape[1]:  # the look-ahead's noise too
+                    self._ahead_rngs[r] = copy.deepcopy(src._ahead_rngs[i])
+                    self._ahead_block[r], self._ahead_next[r] = src._ahead_block[i], src._ahead_next[i]
         if self.twin is not None:
             self.twin.clone_from(src.twin, i, rows, steps_ahead=steps_ahead, generators=generators, _road=False)
 
@@ -99,6 +103,7 @@ class StateCopies:
         self.filter.state[:, :, dst] = self.filter.state[:, :, src]
         self._sensors[dst] = self._sensors[src]
         self._past[dst] = self._past[src]
+        self._ahead_now[dst] = self._ahead_now[src]
         self.steps[dst] = self.steps[src]
         self._calm = 0
 

@@ -42,9 +42,11 @@ from .config import (  # the env's arguments and constants, also read from here
     WEIGHTED_FIELD,
     EnvConfig,
     check_options,
+    look_ahead_samples,
     valve_alpha,
 )
 from .copies import StateCopies
+from .look_ahead import LookAhead
 from .reference import ReferenceStep
 from .scenarios import Scenarios
 
@@ -61,7 +63,7 @@ __all__ = [
 NOISE_CHUNK = 50
 
 
-class SeatCore(Scenarios, StateCopies, ReferenceStep):
+class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
     """N NSS seats, each with its own scenario, road, valve and Wk filter.
 
     Two backends step it, held equal by ``tests/test_kernel.py``: the readable numpy reference
@@ -82,8 +84,11 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         n_samples = cfg.max_episode_steps * cfg.samples_per_step + 1
         if road_window == "auto":  # whole roads while they fit the budget, windows beyond
             road_window = None if self.n * n_samples * 4 * 8 <= ROAD_BUDGET_BYTES else ROAD_WINDOW
-        #: samples of road each plant holds: the episode's, or a window of it moved on as the plant drives
-        self.road_len = n_samples if road_window is None else min(n_samples, max(int(road_window), 64))
+        #: samples of road each plant holds: the episode's, or a window of it moved on as the plant drives (long
+        #: enough for a step's samples and the look-ahead beyond them)
+        reach = look_ahead_samples(cfg.preview_s, cfg.plant.fs_hz) if cfg.preview_dim else 0
+        least = max(64, reach + cfg.samples_per_step + 2)
+        self.road_len = n_samples if road_window is None else min(n_samples, max(int(road_window), least))
         check_memory(self.n, self.road_len, twin=cfg.reward_baseline == "passive")
         p = cfg.plant
         iso = p.isolator
@@ -130,10 +135,11 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         self._noise_block = np.zeros((self.n, NOISE_CHUNK, cfg.sensor_dim) if cfg.sensor_noise else (self.n, 0, 0))
         self._noise_next = np.full(self.n, NOISE_CHUNK)
         #: ``history_steps`` K: each plant's K readings before its last and its last K actions, newest first
-        self._past = np.zeros((self.n, cfg.obs_dim - cfg.sensor_dim), dtype=np.float32)
+        self._past = np.zeros((self.n, cfg.obs_dim - cfg.sensor_dim - cfg.preview_dim), dtype=np.float32)
         self._no_twin = np.zeros((2, self.n))
+        self._init_look_ahead()
         #: ``reward_baseline="passive"``: the same plants on the same roads at the fixed optimum pressure
-        self.twin = self._passive_twin(road_window) if cfg.reward_baseline == "passive" else None
+        self.twin = self._passive_twin() if cfg.reward_baseline == "passive" else None
         self.use_kernel = cfg.backend == "numba" or (cfg.backend == "auto" and kernel.jit_enabled())
         self._packed = kernel.pack(self.plant)
         self._obs_lo, self._obs_hi = cfg.sensor_bounds()  # fixed for the env's life: not rebuilt every step
@@ -146,7 +152,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         if self.use_kernel:
             self._kernel_call = self._kernel_arguments(threaded)
 
-    def _passive_twin(self, road_window) -> SeatCore:
+    def _passive_twin(self) -> SeatCore:
         """The passive twin: this core's plants at the fixed optimum pressure, on the same road windows (the same
         array: this core moves them for both)."""
         from dataclasses import replace
@@ -154,7 +160,9 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         cfg = replace(
             self.cfg, reward_baseline="none", peak_penalty=0.0, sensor_noise=False, guard=False, history_steps=0
         )
-        return SeatCore(self.n, cfg, eager_optimum=True, road_window=road_window, _roads=self.roads)
+        cfg = replace(cfg, preview_s=0.0, preview_noise_m=0.0)
+        window = None if self.road_len == self.n_samples else self.road_len  # the shared windows' length
+        return SeatCore(self.n, cfg, eager_optimum=True, road_window=window, _roads=self.roads)
 
     def _kernel_arguments(self, threaded: bool | None) -> tuple:
         """The compiled step and its arguments that stay the same arrays for the core's life (updated in place)."""
@@ -232,6 +240,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
             if self.cfg.sensor_noise:  # the episode's noise: one draw of the plant's generator, whatever its length
                 self._noise_rngs[i] = np.random.default_rng(int(rng.integers(2**63)))
                 self._noise_next[i] = NOISE_CHUNK
+            self._reset_look_ahead(i, rng)
             self._start(i, sc, self.road_stream(sc))
         self._started(idx)
         if self.twin is not None:  # the passive twin starts the same episode on the same road
@@ -282,6 +291,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         zs, zs_dot, acc, floor = self._readings()
         obs = self._observation(zs, zs_dot, acc, floor, self._draw_noise(mask))
         self._sensors[mask] = obs[mask]
+        self._look(mask)
         if self.cfg.history_steps:  # the seat stood still before its episode: its past readings are the first
             k, d = self.cfg.history_steps, self.cfg.sensor_dim
             self._past[mask, : k * d] = np.tile(obs[mask], k)
@@ -394,8 +404,8 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         self._trace_pos = (self._trace_pos + 1) % 250
         if before is not None:
             self._remember(before, a, act)
-            obs = self._with_past(obs)
-        return obs, out
+        self._look(act)
+        return self._with_past(obs), out
 
     def _remember(self, before: np.ndarray, a: np.ndarray, act: np.ndarray) -> None:
         """``history_steps``: the plants ``act`` (bool) push their readings before the step (``before``) and
@@ -408,8 +418,10 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep):
         actions[act, 0] = np.clip(a[act], -1.0, 1.0)
 
     def _with_past(self, readings: np.ndarray) -> np.ndarray:
-        """The observation (N x obs_dim, float32): the readings now, then the past (``history_steps``)."""
-        return np.concatenate([readings, self._past], axis=1) if self.cfg.history_steps else readings
+        """The observation (N x obs_dim, float32): the readings now, then the past (``history_steps``), then the
+        look-ahead's road (``preview_s``)."""
+        extra = ([self._past] if self.cfg.history_steps else []) + ([self._ahead_now] if self._ahead_now.size else [])
+        return np.concatenate([readings, *extra], axis=1) if extra else readings
 
     def _check_step(self, a: np.ndarray, act: np.ndarray) -> None:
         if not np.all(np.isfinite(a[act])):

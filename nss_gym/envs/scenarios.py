@@ -67,9 +67,10 @@ class Scenarios:
         return self.road_stream(sc).take(0, self.n_samples)
 
     def _refill_step(self, base: int) -> int:
-        """The first control step whose samples (k0 .. k0 + samples_per_step) a window at ``base`` lacks."""
+        """The first control step whose samples (k0 .. k0 + samples_per_step, and the look-ahead's reach beyond the
+        step's end, which its observation reads) a window at ``base`` lacks."""
         m = self.cfg.samples_per_step
-        return (base + self.road_len - 1 - m) // m + 1
+        return (base + self.road_len - 1 - m - self.look_ahead_reach) // m + 1
 
     def _move_windows(self) -> None:
         """Move on the road windows of the plants about to leave them (idle ones too: the numpy reference steps

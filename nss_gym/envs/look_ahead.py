@@ -1,0 +1,84 @@
+"""The road look-ahead sensor (``preview_s``): what a camera or lidar reading the road in front of the wheels gives
+the observation, and the road such a sensor has seen, which the preview MPC plans on (``agents.mpc``). Both read
+the plants' own road windows, so the env's look-ahead and the planner's are the same road data."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import look_ahead_samples
+
+#: Control steps of look-ahead noise drawn at a time per plant (as the sensor noise's chunks: 1 s at 50 Hz).
+PREVIEW_NOISE_CHUNK = 50
+
+
+class LookAhead:
+    """The look-ahead half of :class:`nss_gym.envs.core.SeatCore` (a mixin: its state is the core's).
+
+    With ``preview_s`` P > 0 the observation ends with ``preview_points`` K road elevations [mm] on the
+    front-left wheel's track (the driver's side: the seat sits 0.37 m left of the centreline), at the plant
+    samples ``cfg.preview_offsets`` ahead of the one under the wheel now (K points spread evenly over P seconds of
+    travel at the episode's speed, the last at P), each relative to the road under that wheel now, with the
+    sensor's Gaussian noise of ``preview_noise_m``. Past the episode's end the road's last sample is held.
+    """
+
+    def _init_look_ahead(self) -> None:
+        cfg = self.cfg
+        self._ahead_offsets = cfg.preview_offsets
+        #: plant samples beyond the front wheels' that the observation reads: a road window must reach them
+        self.look_ahead_reach = int(self._ahead_offsets[-1]) if self._ahead_offsets.size else 0
+        k, noisy = cfg.preview_dim, cfg.preview_dim > 0 and cfg.preview_noise_m > 0
+        self._ahead_now = np.zeros((self.n, k), dtype=np.float32)  # each plant's last look-ahead reading [mm]
+        self._ahead_rngs: list[np.random.Generator | None] = [None] * self.n
+        self._ahead_block = np.zeros((self.n, PREVIEW_NOISE_CHUNK, k) if noisy else (self.n, 0, 0))
+        self._ahead_next = np.full(self.n, PREVIEW_NOISE_CHUNK)
+
+    def _reset_look_ahead(self, i: int, rng: np.random.Generator) -> None:
+        """Plant ``i``'s episode starts: its look-ahead noise gets a generator of its own, one draw of the plant's
+        (only with noise, so that runs without it keep their generator's sequence)."""
+        if self._ahead_block.shape[1]:
+            self._ahead_rngs[i] = np.random.default_rng(int(rng.integers(2**63)))
+            self._ahead_next[i] = PREVIEW_NOISE_CHUNK
+
+    def _look(self, rows: np.ndarray) -> None:
+        """The look-ahead of the plants ``rows`` (bool) read now, at their current sample, into ``_ahead_now``."""
+        if not self._ahead_offsets.size:
+            return
+        i = np.flatnonzero(rows)
+        m = self.cfg.samples_per_step
+        under = self.steps[i] * m - self.road_base[i].astype(np.int64)  # the front wheels' sample, in the windows
+        at = np.minimum(under[:, None] + self._ahead_offsets[None, :], self.road_len - 1)
+        front_left = self.roads[i[:, None], at, 0] - self.roads[i, under, 0][:, None]  # [m]
+        self._ahead_now[i] = 1e3 * (front_left + self._ahead_noise(i))
+
+    def _ahead_noise(self, i: np.ndarray) -> np.ndarray:
+        """The look-ahead noise [m] (len(i) x K) of plants ``i`` for this reading: the next row of each one's block
+        (drawn anew every PREVIEW_NOISE_CHUNK readings); zeros without noise."""
+        block = self._ahead_block
+        if not block.shape[1]:
+            return np.zeros((i.size, self._ahead_offsets.size))
+        for j in i[self._ahead_next[i] >= PREVIEW_NOISE_CHUNK]:
+            block[j] = self._ahead_rngs[j].normal(0.0, self.cfg.preview_noise_m, block.shape[1:])
+            self._ahead_next[j] = 0
+        noise = block[i, self._ahead_next[i]]
+        self._ahead_next[i] += 1
+        return noise
+
+    def road_seen(self, i: int, preview_s: float, n: int) -> np.ndarray:
+        """Plant ``i``'s road (n x 4: fl, fr, rl, rr) [m] from its current sample on, as a look-ahead of
+        ``preview_s`` [s] has seen it: the road's samples (its last held past the episode's end), and beyond what
+        the sensor has seen each wheel's last seen elevation held: the front wheels' ``look_ahead_samples``, the
+        rear wheels' a wheelbase later at the episode's speed (they follow the front tracks). The env's
+        look-ahead reads the same samples of the front-left track (``tests/test_look_ahead.py``)."""
+        if not (isinstance(n, int | np.integer) and n >= 1):
+            raise ValueError(f"n must be a whole number of road samples >= 1, got {n!r}")
+        ahead = self.road_ahead(i, int(self.steps[i]) * self.cfg.samples_per_step, int(n))
+        out = np.empty((int(n), 4))
+        out[: ahead.shape[0]] = ahead
+        out[ahead.shape[0] :] = ahead[-1]
+        fs = self.cfg.plant.fs_hz
+        delay = self.cfg.plant.car.wheelbase_m / (self.scenario[i]["speed_kmh"] / 3.6) * fs  # rear behind [samples]
+        for cols, last in (((0, 1), look_ahead_samples(preview_s, fs)), ((2, 3), int(preview_s * fs + delay))):
+            if last + 1 < n:
+                out[last + 1 :, cols] = out[last : last + 1, cols]
+        return out
