@@ -18,5 +18,6 @@ ALGOS = tuple(ALGO_CLASSES)
 SHIPPED = ("ppo", "sac")
 #: What a run's judge (train.py's held-out EvalCallback and heldout.csv, rl-zoo3's evaluations through
 #: ``python -m agents.zoo eval-env-kwargs``) fixes whatever the training randomises: the nominal plant, the
-#: nominal valve, clean sensors, so that every evaluation of a run is on the same plants and its figures compare.
-JUDGED_ON = {"plant": "nominal", "valve_jitter": 0.0, "sensor_noise": False}
+#: nominal valve, clean sensors (the look-ahead's too), so that every evaluation of a run is on the same plants and
+#: its figures compare.
+JUDGED_ON = {"plant": "nominal", "valve_jitter": 0.0, "sensor_noise": False, "preview_noise_m": 0.0}
