@@ -46,6 +46,8 @@ META_FORMAT = 1
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 #: ``eval.py --policy NAME`` for the agents shipped in ``agents/pretrained/NAME-without-suffix``.
 PRETRAINED = {f"{a}-pretrained": PRETRAINED_DIR / a / "model.zip" for a in SHIPPED}
+#: the agent with the road look-ahead sensor (agents/hyperparams/ppo_preview.yml: preview_s 0.1)
+PRETRAINED["ppo-preview"] = PRETRAINED_DIR / "ppo-preview" / "model.zip"
 ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu")
 #: entries of a model zip SB3 pickles that loading does without (None: SB3 rebuilds them on the next learn())
 NOT_NEEDED = (

@@ -70,6 +70,27 @@ def test_one_figure_past_its_bound_misses_that_target_alone(which, tmp_path):
     assert targets.main([str(tmp_path / "r.json")]) == 1
 
 
+def test_the_look_ahead_agents_targets_are_its_own(tmp_path):
+    """``--preview``: mean <= -22 % and every cell <= -5 % (issue: the road look-ahead), end stops and bump peaks
+    as for the agents; the worst road and the held-out conditions are not its targets."""
+    doc = copy.deepcopy(PASSING)
+    assert [t for t, met, _ in targets.checks(doc, preview=True) if not met] == [
+        "12-cell mean <= -22.0 %",
+        "every cell <= -5.0 %",
+    ]
+    v = doc["vs_passive_optimum"]
+    v["mean_change_vs_passive_optimum_pct"], v["road"][1]["change_vs_passive_optimum_pct"] = -22.0, -5.0
+    v["worst_road"]["change_vs_passive_optimum_pct"], doc["held_out"][0]["change_vs_passive_optimum_pct"] = 9.0, 9.0
+    assert all(met for _, met, _ in targets.checks(doc, preview=True))
+    v["mean_change_vs_passive_optimum_pct"] = -21.99
+    (tmp_path / "r.json").write_text(json.dumps(doc))
+    assert targets.main(["--preview", str(tmp_path / "r.json")]) == 1
+    v["mean_change_vs_passive_optimum_pct"], v["road"][1]["end_stop_hits"] = -22.0, 3
+    assert [t for t, met, _ in targets.checks(doc, preview=True) if not met] == [
+        "end-stop contacts <= passive's in every cell"
+    ]
+
+
 def test_results_of_a_baseline_are_refused(tmp_path):
     (tmp_path / "r.json").write_text(json.dumps({"road": []}))
     with pytest.raises(SystemExit):
