@@ -53,7 +53,8 @@ def test_without_preview_the_observation_is_as_it_was_bit_for_bit(backend):
 def test_the_look_ahead_reads_the_front_left_track_ahead_relative_to_the_road_under_the_wheel(backend):
     """Slot -K + j is the front-left wheel's road (fl, the driver's side) at (j + 1) / K of ``preview_s`` ahead of
     the sample under it now, less that sample's elevation, in mm: checked against the scenario's road drawn whole
-    again (not the core's windows), across moves of the windows, after the reading slots and the history."""
+    again (not the core's windows), across moves of the windows and to the episode's end (where the road's last
+    sample is held), after the reading slots and the history."""
     k, p = 4, 0.2
     core = make_core(2, backend, road_window=256, preview_s=p, preview_points=k, **TRAINING_LIKE)
     d = core.cfg.obs_dim - k
@@ -63,14 +64,16 @@ def test_the_look_ahead_reads_the_front_left_track_ahead_relative_to_the_road_un
     roads = [core.make_road(core.scenario[i]) for i in range(2)]
     plain = make_core(2, backend, road_window=256, **TRAINING_LIKE)
     m = core.cfg.samples_per_step
-    for step, (got, ref) in enumerate(zip(drive(core, 120), drive(plain, 120), strict=True)):
+    last = core.n_samples - 1
+    for step, (got, ref) in enumerate(zip(drive(core, 300), drive(plain, 300), strict=True)):
         np.testing.assert_array_equal(got[:, :d], ref)  # the readings and the past: as without the look-ahead
         for i in range(2):
             k0 = step * m
-            want = 1e3 * (roads[i][k0 + offsets, 0] - roads[i][k0, 0])
+            want = 1e3 * (roads[i][np.minimum(k0 + offsets, last), 0] - roads[i][k0, 0])
             np.testing.assert_allclose(got[i, d:], want, rtol=1e-6, atol=1e-5)  # float32 of mm
-            right = 1e3 * (roads[i][k0 + offsets, 1] - roads[i][k0, 1])
-            assert step == 0 or not np.allclose(got[i, d:], right, atol=1e-3)  # the left track, not the right
+            right = 1e3 * (roads[i][np.minimum(k0 + offsets, last), 1] - roads[i][k0, 1])
+            assert step in (0, 300) or not np.allclose(got[i, d:], right, atol=1e-3)  # the left track, not the right
+    assert core.steps[0] == 300 and np.all(got[:, -1] == 0.0)  # at the end: the held last sample is under the wheel
     lo, hi = core.cfg.obs_bounds()
     assert np.all(hi[d:] == PREVIEW_BOUND_MM) and np.all(lo[d:] == -PREVIEW_BOUND_MM)
 
