@@ -121,6 +121,8 @@ class EnvConfig:
     #: travel on the front-left wheel's track (0: no look-ahead, the observation without it)
     preview_s: float = 0.0
     preview_points: int = 5
+    #: the wheel tracks the look-ahead reads: 1, the front-left's (the driver's side); 2, both front wheels'
+    preview_tracks: int = 1
     #: the look-ahead sensor's noise: Gaussian, this standard deviation [m], on each elevation it reads
     preview_noise_m: float = 0.0
     action_mode: str = "absolute"
@@ -246,6 +248,10 @@ class EnvConfig:
         if not (isinstance(k, int | np.integer) and not isinstance(k, bool) and 1 <= k <= MAX_PREVIEW_POINTS):
             raise ValueError(f"preview_points must be a whole number within [1, {MAX_PREVIEW_POINTS}], got {k!r}")
         set_(self, "preview_points", int(k))
+        t = self.preview_tracks
+        if not (isinstance(t, int | np.integer) and not isinstance(t, bool) and t in (1, 2)):
+            raise ValueError(f"preview_tracks must be 1 (the front-left wheel's) or 2 (both front wheels'), got {t!r}")
+        set_(self, "preview_tracks", int(t))
         if p > 0 and look_ahead_samples(p, self.plant.fs_hz) < k:
             raise ValueError(
                 f"preview_points must be at most preview_s x the plant rate (one road sample each: "
@@ -303,15 +309,16 @@ class EnvConfig:
 
     @property
     def preview_dim(self) -> int:
-        """The look-ahead's road elevations in the observation: ``preview_points``, none with ``preview_s`` 0."""
-        return self.preview_points if self.preview_s > 0 else 0
+        """The look-ahead's road elevations in the observation: ``preview_points`` per track read, none with
+        ``preview_s`` 0."""
+        return self.preview_points * self.preview_tracks if self.preview_s > 0 else 0
 
     @property
     def preview_offsets(self) -> np.ndarray:
         """Where the look-ahead reads the road: plant samples ahead of the front wheels' current one, the
         ``preview_points`` spread evenly over ``preview_s`` (the last at preview_s), as integers; empty without."""
         n = look_ahead_samples(self.preview_s, self.plant.fs_hz)
-        k = self.preview_dim
+        k = self.preview_points if self.preview_dim else 0
         return np.round(np.arange(1, k + 1) * (n / k)).astype(np.int64) if k else np.zeros(0, dtype=np.int64)
 
     @property

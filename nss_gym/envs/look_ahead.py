@@ -16,10 +16,11 @@ class LookAhead:
     """The look-ahead half of :class:`nss_gym.envs.core.SeatCore` (a mixin: its state is the core's).
 
     With ``preview_s`` P > 0 the observation ends with ``preview_points`` K road elevations [mm] on the
-    front-left wheel's track (the driver's side: the seat sits 0.37 m left of the centreline), at the plant
-    samples ``cfg.preview_offsets`` ahead of the one under the wheel now (K points spread evenly over P seconds of
-    travel at the episode's speed, the last at P), each relative to the road under that wheel now, with the
-    sensor's Gaussian noise of ``preview_noise_m``. Past the episode's end the road's last sample is held.
+    front-left wheel's track (the driver's side: the seat sits 0.37 m left of the centreline), then, with
+    ``preview_tracks=2``, K more on the front-right's, at the plant samples ``cfg.preview_offsets`` ahead of the
+    one under the wheel now (K points spread evenly over P seconds of travel at the episode's speed, the last at
+    P), each relative to the road under that wheel now, with the sensor's Gaussian noise of ``preview_noise_m``.
+    Past the episode's end the road's last sample is held.
     """
 
     def _init_look_ahead(self) -> None:
@@ -48,15 +49,17 @@ class LookAhead:
         m = self.cfg.samples_per_step
         under = self.steps[i] * m - self.road_base[i].astype(np.int64)  # the front wheels' sample, in the windows
         at = np.minimum(under[:, None] + self._ahead_offsets[None, :], self.road_len - 1)
-        front_left = self.roads[i[:, None], at, 0] - self.roads[i, under, 0][:, None]  # [m]
-        self._ahead_now[i] = 1e3 * (front_left + self._ahead_noise(i))
+        tracks = [
+            self.roads[i[:, None], at, c] - self.roads[i, under, c][:, None] for c in range(self.cfg.preview_tracks)
+        ]
+        self._ahead_now[i] = 1e3 * (np.concatenate(tracks, axis=1) + self._ahead_noise(i))  # fl (, fr) [mm]
 
     def _ahead_noise(self, i: np.ndarray) -> np.ndarray:
         """The look-ahead noise [m] (len(i) x K) of plants ``i`` for this reading: the next row of each one's block
         (drawn anew every PREVIEW_NOISE_CHUNK readings); zeros without noise."""
         block = self._ahead_block
         if not block.shape[1]:
-            return np.zeros((i.size, self._ahead_offsets.size))
+            return np.zeros((i.size, self.cfg.preview_dim))
         for j in i[self._ahead_next[i] >= PREVIEW_NOISE_CHUNK]:
             block[j] = self._ahead_rngs[j].normal(0.0, self.cfg.preview_noise_m, block.shape[1:])
             self._ahead_next[j] = 0

@@ -82,10 +82,11 @@ class NSSSeatEnv(gym.Env):
 
     With ``preview_s=P`` > 0 (a road look-ahead sensor: a camera or lidar reading the road in front of the
     wheels) the observation ends with ``preview_points`` K road elevations [mm] on the front-left wheel's track
-    (the driver's side), at P / K, 2 P / K, ..., P seconds of travel ahead at the episode's speed, each relative
-    to the road under that wheel now (so a bump ahead reads positive, and the flat road beyond it negative while
-    the wheel is on it); bounds +-1000 mm; Gaussian noise of std ``preview_noise_m`` [m] on each. Past the
-    episode's end the road's last elevation is held. The preview MPC (``agents.PreviewMPC(preview_s=P)``) plans
+    (the driver's side), and with ``preview_tracks=2`` K more on the front-right's, at P / K, 2 P / K, ..., P
+    seconds of travel ahead at the episode's speed, each relative to the road under that wheel now (so a bump
+    ahead reads positive, and the flat road beyond it negative while the wheel is on it); bounds +-1000 mm;
+    Gaussian noise of std ``preview_noise_m`` [m] on each. Past the episode's end the road's last elevation is
+    held. The preview MPC (``agents.PreviewMPC(preview_s=P)``) plans
     on the same road data (``SeatCore.road_seen``).
 
     ## Rewards
@@ -161,6 +162,7 @@ class NSSSeatEnv(gym.Env):
     | preview_s | float | 0.0 | road look-ahead [s], within [0, 1]; 0: none (the observation without it) |
     | preview_points | int | 5 | road elevations the look-ahead adds, spread over preview_s, 1-50 (one plant |
     | | | | sample each at least) [-] |
+    | preview_tracks | int | 1 | the tracks the look-ahead reads: 1, the front-left wheel's; 2, both front wheels' [-] |
     | preview_noise_m | float | 0.0 | the look-ahead sensor's noise, std of each elevation, within [0, 0.05] [m] |
     | plant | str or PlantParams | "nominal" | "nominal": the calibrated plant; "ensemble": each episode on a member |
     | | | | of the plausible-plant ensemble (:mod:`nss_gym.ensemble`: the seat's damping, guide friction and |
@@ -181,8 +183,8 @@ class NSSSeatEnv(gym.Env):
       (default 0: the observation as before); then ``guard_shock`` (default True: the guard as before); then
       an ``episode_s`` that is not a whole number of control steps refused (it was rounded half to even), and a
       refused step no longer draws the sensor noise (the episode after it is the one without it); then the road
-      look-ahead, ``preview_s``, ``preview_points`` and ``preview_noise_m`` (default ``preview_s=0``: the
-      observation as before, bit for bit).
+      look-ahead, ``preview_s``, ``preview_points``, ``preview_tracks`` and ``preview_noise_m`` (default
+      ``preview_s=0``: the observation as before, bit for bit).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
