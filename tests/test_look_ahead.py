@@ -14,7 +14,8 @@ from nss_gym.envs import NSSSeatSB3VecEnv, NSSSeatVectorEnv
 from nss_gym.envs.config import PREVIEW_BOUND_MM, EnvConfig
 from nss_gym.envs.core import SeatCore
 
-BACKENDS = ["numpy", pytest.param("numba", marks=pytest.mark.skipif(not kernel.HAVE_NUMBA, reason="no numba"))]
+NEEDS_NUMBA = pytest.mark.skipif(not kernel.HAVE_NUMBA, reason="no numba")
+BACKENDS = ["numpy", pytest.param("numba", marks=NEEDS_NUMBA)]
 #: the training env's kind of options: noisy sensors, history, residual actions, the passive twin
 TRAINING_LIKE = {"action_mode": "residual", "reward_baseline": "passive", "sensor_noise": True, "weighted_obs": True,
                  "history_steps": 2, "peak_penalty": 30.0, "bump_probability": 0.5}  # fmt: skip
@@ -49,16 +50,20 @@ def test_without_preview_the_observation_is_as_it_was_bit_for_bit(backend):
     assert plain.rngs[0].random() == asked.rngs[0].random()
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_the_look_ahead_reads_the_front_left_track_ahead_relative_to_the_road_under_the_wheel(backend):
-    """Slot -K + j is the front-left wheel's road (fl, the driver's side) at (j + 1) / K of ``preview_s`` ahead of
-    the sample under it now, less that sample's elevation, in mm: checked against the scenario's road drawn whole
-    again (not the core's windows), across moves of the windows and to the episode's end (where the road's last
-    sample is held), after the reading slots and the history."""
+@pytest.mark.parametrize(
+    "backend, tracks", [("numpy", 1), *(pytest.param("numba", t, marks=NEEDS_NUMBA) for t in (1, 2))]
+)
+def test_the_look_ahead_reads_the_front_tracks_ahead_relative_to_the_road_under_the_wheel(backend, tracks):
+    """Slot d + j is the front-left wheel's road (fl, the driver's side) at (j + 1) / K of ``preview_s`` ahead of
+    the sample under it now, less that sample's elevation, in mm, and with ``preview_tracks=2`` slot d + K + j the
+    front-right's: checked against the scenario's road drawn whole again (not the core's windows), across moves
+    of the windows and to the episode's end (where the road's last sample is held), after the reading slots and
+    the history."""
     k, p = 4, 0.2
-    core = make_core(2, backend, road_window=256, preview_s=p, preview_points=k, **TRAINING_LIKE)
-    d = core.cfg.obs_dim - k
-    assert core.cfg.obs_dim == 7 * 3 + 2 + k
+    kw = {"preview_s": p, "preview_points": k, "preview_tracks": tracks}
+    core = make_core(2, backend, road_window=256, **kw, **TRAINING_LIKE)
+    d = core.cfg.obs_dim - k * tracks
+    assert core.cfg.obs_dim == 7 * 3 + 2 + k * tracks
     offsets = np.array([50, 100, 150, 200])  # p / k = 0.05 s = 50 samples at 1 kHz
     np.testing.assert_array_equal(core.cfg.preview_offsets, offsets)
     roads = [core.make_road(core.scenario[i]) for i in range(2)]
@@ -69,10 +74,9 @@ def test_the_look_ahead_reads_the_front_left_track_ahead_relative_to_the_road_un
         np.testing.assert_array_equal(got[:, :d], ref)  # the readings and the past: as without the look-ahead
         for i in range(2):
             k0 = step * m
-            want = 1e3 * (roads[i][np.minimum(k0 + offsets, last), 0] - roads[i][k0, 0])
-            np.testing.assert_allclose(got[i, d:], want, rtol=1e-6, atol=1e-5)  # float32 of mm
-            right = 1e3 * (roads[i][np.minimum(k0 + offsets, last), 1] - roads[i][k0, 1])
-            assert step in (0, 300) or not np.allclose(got[i, d:], right, atol=1e-3)  # the left track, not the right
+            want = [1e3 * (roads[i][np.minimum(k0 + offsets, last), c] - roads[i][k0, c]) for c in (0, 1)]
+            np.testing.assert_allclose(got[i, d:], np.concatenate(want[:tracks]), rtol=1e-6, atol=1e-5)  # mm, float32
+            assert step in (0, 300) or not np.allclose(got[i, d : d + k], want[1], atol=1e-3)  # left first, not right
     assert core.steps[0] == 300 and np.all(got[:, -1] == 0.0)  # at the end: the held last sample is under the wheel
     lo, hi = core.cfg.obs_bounds()
     assert np.all(hi[d:] == PREVIEW_BOUND_MM) and np.all(lo[d:] == -PREVIEW_BOUND_MM)
@@ -100,15 +104,16 @@ def test_a_bump_enters_the_look_ahead_preview_s_before_the_front_wheels_meet_it(
 def test_the_look_ahead_noise_is_the_sensors_own_and_reproducible():
     """``preview_noise_m``: Gaussian noise of that standard deviation [m] on each elevation read, its own generator
     per episode (the same seed, the same noise; the readings before it untouched); none with 0."""
-    sigma, k = 0.004, 5
-    clean = drive(make_core(3, preview_s=0.1, preview_points=k), 150)
-    noisy = drive(make_core(3, preview_s=0.1, preview_points=k, preview_noise_m=sigma), 150)
-    again = drive(make_core(3, preview_s=0.1, preview_points=k, preview_noise_m=sigma), 150)
+    sigma, k = 0.004, 10
+    kw = {"preview_s": 0.1, "preview_points": 5, "preview_tracks": 2}
+    clean = drive(make_core(3, **kw), 150)
+    noisy = drive(make_core(3, **kw, preview_noise_m=sigma), 150)
+    again = drive(make_core(3, **kw, preview_noise_m=sigma), 150)
     err = 1e-3 * np.array([n[:, -k:] - c[:, -k:] for n, c in zip(noisy, clean, strict=True)])  # [m]
     for n, c, a in zip(noisy, clean, again, strict=True):
         np.testing.assert_array_equal(n[:, :-k], c[:, :-k])
         np.testing.assert_array_equal(n, a)
-    # 3 plants x 151 readings x 5 points: the sample std within 5 % (its own spread is 1.5 %)
+    # 3 plants x 151 readings x 10 elevations: the sample std within 5 % (its own spread is 1 %)
     assert np.std(err) == pytest.approx(sigma, rel=0.05) and abs(np.mean(err)) < 3 * sigma / np.sqrt(err.size)
     assert np.std(err[:, 0]) > 0.5 * sigma and np.std(err[:, :, 0]) > 0.5 * sigma  # every plant, every point
 
@@ -148,6 +153,8 @@ def test_vector_and_sb3_envs_carry_the_look_ahead_as_the_single_env_does():
         ({"preview_s": 0.1, "preview_points": 2.5}, r"preview_points must be a whole number"),
         ({"preview_s": 0.1, "preview_points": True}, r"preview_points must be a whole number"),
         ({"preview_s": 0.003, "preview_points": 5}, r"preview_points must be at most preview_s x the plant rate"),
+        ({"preview_s": 0.1, "preview_tracks": 3}, r"preview_tracks must be 1 \(the front-left wheel's\) or 2"),
+        ({"preview_s": 0.1, "preview_tracks": 2.0}, r"preview_tracks must be 1"),
         ({"preview_s": 0.1, "preview_noise_m": -0.001}, r"preview_noise_m must be within \[0, 0.05\] m"),
         ({"preview_s": 0.1, "preview_noise_m": 0.1}, r"preview_noise_m must be within \[0, 0.05\] m"),
     ],
