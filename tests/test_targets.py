@@ -1,4 +1,5 @@
-"""benchmarks/targets.py: each target of the agents' issue is read off eval.py's results.json as it says."""
+"""benchmarks/targets.py and compare_cells.py: each target of the agents' issue is read off eval.py's results.json
+as it says, and two agents set side by side."""
 
 import copy
 import importlib.util
@@ -95,3 +96,27 @@ def test_results_of_a_baseline_are_refused(tmp_path):
     (tmp_path / "r.json").write_text(json.dumps({"road": []}))
     with pytest.raises(SystemExit):
         targets.main([str(tmp_path / "r.json")])
+
+
+def test_compare_cells_sets_two_agents_side_by_side_on_the_same_roads_only(tmp_path, capsys):
+    """benchmarks/compare_cells.py: per cell the first's change, the second's and their difference; runs on other
+    roads (passive-optimum's rms differs) are refused."""
+    spec = importlib.util.spec_from_file_location("compare_cells", ROOT / "benchmarks" / "compare_cells.py")
+    cc = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cc)
+
+    def run(changes, passive=0.3):
+        road = [{"road_class": c, "mass_kg": 75.0, "change_vs_passive_optimum_pct": x, "passive_optimum_rms": passive}
+                for c, x in zip("AB", changes, strict=True)]  # fmt: skip
+        return {"vs_passive_optimum": {"road": road, "mean_change_vs_passive_optimum_pct": sum(changes) / 2}}
+
+    paths = []
+    for name, doc in (("a", run([-20.0, -10.0])), ("b", run([-15.0, -12.5])), ("c", run([-15.0, -12.5], 0.31))):
+        paths.append(tmp_path / f"{name}.json")
+        paths[-1].write_text(json.dumps(doc))
+    assert cc.main([str(paths[0]), str(paths[1]), "--labels", "preview", "none"]) == 0
+    out = capsys.readouterr().out
+    assert "| A 75 kg | -20.00 % | -15.00 % | -5.00 |" in out and "| B 75 kg | -10.00 % | -12.50 % | +2.50 |" in out
+    assert "| 12-cell mean | -15.00 % | -13.75 % | -1.25 |" in out and "| cell | preview | none |" in out
+    with pytest.raises(SystemExit):
+        cc.main([str(paths[0]), str(paths[2])])
