@@ -185,3 +185,10 @@ def test_the_env_look_ahead_and_the_preview_mpc_plan_on_the_same_road():
         assert np.all(road[offsets[-1] : 25 * 20 + 1, :2] == road[offsets[-1], :2])  # nothing seen beyond P
     with pytest.raises(ValueError, match="n must be a whole number of road samples"):
         core.road_seen(0, p, 0)
+    with pytest.raises(ValueError, match=r"i must be a plant index within \[0, 1\]"):
+        core.road_seen(2, p, 10)
+    with pytest.raises(ValueError, match="preview_s must be within"):
+        core.road_seen(0, -0.1, 10)
+    other = make_core(2, "numpy", action_mode="absolute", preview_s=p, preview_points=k, preview_tracks=2)
+    with pytest.raises(ValueError, match="clone_from needs cores with the same plant parameters"):
+        other.clone_from(core, 0, [0])

@@ -40,7 +40,8 @@ class StateCopies:
         if not (isinstance(src_row, int | np.integer) and 0 <= src_row < src.n):
             raise ValueError(f"src_row must be an integer within [0, {src.n - 1}], got {src_row!r}")
         a, b = self.cfg, src.cfg
-        if a.plant != b.plant or a.samples_per_step != b.samples_per_step or a.obs_dim != b.obs_dim:
+        same_obs = a.obs_dim == b.obs_dim and a.preview_dim == b.preview_dim
+        if a.plant != b.plant or a.samples_per_step != b.samples_per_step or not same_obs:
             raise ValueError("clone_from needs cores with the same plant parameters, control rate and observation")
         if self.twin is not None and src.twin is None:
             raise ValueError("this core has a passive twin and src has none to clone it from")

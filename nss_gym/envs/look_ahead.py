@@ -4,8 +4,11 @@ the plants' own road windows, so the env's look-ahead and the planner's are the 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from .checks import real
 from .config import look_ahead_samples
 
 #: Control steps of look-ahead noise drawn at a time per plant (as the sensor noise's chunks: 1 s at 50 Hz).
@@ -73,6 +76,9 @@ class LookAhead:
         the sensor has seen each wheel's last seen elevation held: the front wheels' ``look_ahead_samples``, the
         rear wheels' a wheelbase later at the episode's speed (they follow the front tracks). The env's
         look-ahead reads the same samples of the front-left track (``tests/test_look_ahead.py``)."""
+        if not (isinstance(i, int | np.integer) and 0 <= i < self.n):
+            raise ValueError(f"i must be a plant index within [0, {self.n - 1}], got {i!r}")
+        real("preview_s", preview_s, 0.0, math.inf, unit="s")
         if not (isinstance(n, int | np.integer) and n >= 1):
             raise ValueError(f"n must be a whole number of road samples >= 1, got {n!r}")
         ahead = self.road_ahead(i, int(self.steps[i]) * self.cfg.samples_per_step, int(n))
