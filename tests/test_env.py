@@ -648,7 +648,8 @@ def test_sensor_noise_is_the_episode_s_own_stream_with_the_stated_spread():
     """Each episode's noise comes from a generator of its own, drawn NOISE_CHUNK steps at a time: the plant's
     generator gives it one number, so the next episode's scenario is the same however long this one ran; each
     reading's noise has the std ``NOISE_STD`` says, and no row of a block is given twice."""
-    from nss_gym.envs.core import NOISE_CHUNK, NOISE_STD, EnvConfig, SeatCore
+    from nss_gym.envs.core import NOISE_STD, EnvConfig, SeatCore
+    from nss_gym.envs.noise import NOISE_CHUNK
 
     scenarios = []
     for episode_s in (6.0, 7.3):

@@ -322,6 +322,13 @@ class EnvConfig:
         return np.round(np.arange(1, k + 1) * (n / k)).astype(np.int64) if k else np.zeros(0, dtype=np.int64)
 
     @property
+    def preview_reach(self) -> int:
+        """Plant samples beyond the front wheels' current one that the observation's look-ahead reads (0 without):
+        a road window must hold them."""
+        offsets = self.preview_offsets
+        return int(offsets[-1]) if offsets.size else 0
+
+    @property
     def obs_dim(self) -> int:
         """The observation: the readings now, the ``history_steps`` readings before them and as many actions, and
         the look-ahead's ``preview_dim`` road elevations."""

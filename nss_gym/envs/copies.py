@@ -78,12 +78,8 @@ class StateCopies:
             self.scenario[r] = dict(src.scenario[i])
             if generators:
                 self.rngs[r] = None if src.rngs[i] is None else copy.deepcopy(src.rngs[i])
-                if self.cfg.sensor_noise and src.cfg.sensor_noise:  # and the noise it has still to give
-                    self._noise_rngs[r] = copy.deepcopy(src._noise_rngs[i])
-                    self._noise_block[r], self._noise_next[r] = src._noise_block[i], src._noise_next[i]
-                if self._ahead_block.shape[1] and src._ahead_block.shape[1]:  # the look-ahead's noise too
-                    self._ahead_rngs[r] = copy.deepcopy(src._ahead_rngs[i])
-                    self._ahead_block[r], self._ahead_next[r] = src._ahead_block[i], src._ahead_next[i]
+                self._sensor_noise.copy_row(src._sensor_noise, i, r)  # and the noise it has still to give
+                self._look_ahead_noise.copy_row(src._look_ahead_noise, i, r)
         if self.twin is not None:
             self.twin.clone_from(src.twin, i, rows, steps_ahead=steps_ahead, generators=generators, _road=False)
 

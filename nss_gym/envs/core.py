@@ -42,11 +42,11 @@ from .config import (  # the env's arguments and constants, also read from here
     WEIGHTED_FIELD,
     EnvConfig,
     check_options,
-    look_ahead_samples,
     valve_alpha,
 )
 from .copies import StateCopies
 from .look_ahead import LookAhead
+from .noise import NoiseBlocks
 from .reference import ReferenceStep
 from .scenarios import Scenarios
 
@@ -56,11 +56,6 @@ __all__ = [
     "REFERENCE_RANGE_M_S2", "REWARD_BASELINES", "ROAD_BUDGET_BYTES", "ROAD_REFERENCE_M_S2", "ROAD_WINDOW",
     "WEIGHTED_FIELD", "EnvConfig", "SeatCore", "info_from_row",
 ]  # fmt: skip
-
-
-#: Control steps of sensor noise drawn at a time per plant (chosen: 1 s at 50 Hz, 2.8 kB a plant; a draw per
-#: plant per step cost a third of the compiled step's time).
-NOISE_CHUNK = 50
 
 
 class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
@@ -86,8 +81,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
             road_window = None if self.n * n_samples * 4 * 8 <= ROAD_BUDGET_BYTES else ROAD_WINDOW
         #: samples of road each plant holds: the episode's, or a window of it moved on as the plant drives (long
         #: enough for a step's samples and the look-ahead beyond them)
-        reach = look_ahead_samples(cfg.preview_s, cfg.plant.fs_hz) if cfg.preview_dim else 0
-        least = max(64, reach + cfg.samples_per_step + 2)
+        least = max(64, cfg.preview_reach + cfg.samples_per_step + 2)
         self.road_len = n_samples if road_window is None else min(n_samples, max(int(road_window), least))
         check_memory(self.n, self.road_len, twin=cfg.reward_baseline == "passive")
         p = cfg.plant
@@ -129,11 +123,9 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         self._sensors = np.zeros((self.n, cfg.sensor_dim), dtype=np.float32)  # the sensors' last readings
         self._no_noise = np.zeros((self.n, cfg.sensor_dim))
         #: ``sensor_noise``: each plant's episode has a noise generator of its own (seeded from the plant's at its
-        #: reset), drawn NOISE_CHUNK steps at a time into ``_noise_block``; ``_noise_next`` is the next row to use
-        self._noise_rngs: list[np.random.Generator | None] = [None] * self.n
-        self._noise_std = np.array(NOISE_STD + ((0.02,) if cfg.weighted_obs else ()))
-        self._noise_block = np.zeros((self.n, NOISE_CHUNK, cfg.sensor_dim) if cfg.sensor_noise else (self.n, 0, 0))
-        self._noise_next = np.full(self.n, NOISE_CHUNK)
+        #: reset), drawn NOISE_CHUNK steps at a time
+        std = np.array(NOISE_STD + ((0.02,) if cfg.weighted_obs else ()))
+        self._sensor_noise = NoiseBlocks(self.n, cfg.sensor_dim, std, cfg.sensor_noise)
         #: ``history_steps`` K: each plant's K readings before its last and its last K actions, newest first
         self._past = np.zeros((self.n, cfg.obs_dim - cfg.sensor_dim - cfg.preview_dim), dtype=np.float32)
         self._no_twin = np.zeros((2, self.n))
@@ -158,9 +150,9 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         from dataclasses import replace
 
         cfg = replace(
-            self.cfg, reward_baseline="none", peak_penalty=0.0, sensor_noise=False, guard=False, history_steps=0
-        )
-        cfg = replace(cfg, preview_s=0.0, preview_noise_m=0.0)
+            self.cfg, reward_baseline="none", peak_penalty=0.0, sensor_noise=False, guard=False, history_steps=0,
+            preview_s=0.0, preview_noise_m=0.0,
+        )  # fmt: skip
         window = None if self.road_len == self.n_samples else self.road_len  # the shared windows' length
         return SeatCore(self.n, cfg, eager_optimum=True, road_window=window, _roads=self.roads)
 
@@ -237,10 +229,8 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
             if rng is None:
                 raise RuntimeError("seed the plant's generator before resetting it")
             sc = self.draw_scenario(rng, opts)
-            if self.cfg.sensor_noise:  # the episode's noise: one draw of the plant's generator, whatever its length
-                self._noise_rngs[i] = np.random.default_rng(int(rng.integers(2**63)))
-                self._noise_next[i] = NOISE_CHUNK
-            self._reset_look_ahead(i, rng)
+            self._sensor_noise.start(i, rng)  # the episode's noise: one draw of the plant's generator, if on
+            self._look_ahead_noise.start(i, rng)
             self._start(i, sc, self.road_stream(sc))
         self._started(idx)
         if self.twin is not None:  # the passive twin starts the same episode on the same road
@@ -405,7 +395,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         if before is not None:
             self._remember(before, a, act)
         self._look(act)
-        return self._with_past(obs), out
+        return self._full_observation(obs), out
 
     def _remember(self, before: np.ndarray, a: np.ndarray, act: np.ndarray) -> None:
         """``history_steps``: the plants ``act`` (bool) push their readings before the step (``before``) and
@@ -417,7 +407,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         actions[act, 1:] = actions[act, :-1]
         actions[act, 0] = np.clip(a[act], -1.0, 1.0)
 
-    def _with_past(self, readings: np.ndarray) -> np.ndarray:
+    def _full_observation(self, readings: np.ndarray) -> np.ndarray:
         """The observation (N x obs_dim, float32): the readings now, then the past (``history_steps``), then the
         look-ahead's road (``preview_s``)."""
         extra = ([self._past] if self.cfg.history_steps else []) + ([self._ahead_now] if self._ahead_now.size else [])
@@ -435,12 +425,8 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         if not self.cfg.sensor_noise:
             return self._no_noise
         i = np.flatnonzero(rows)
-        for j in i[self._noise_next[i] >= NOISE_CHUNK]:
-            self._noise_block[j] = self._noise_rngs[j].normal(0.0, self._noise_std, self._noise_block.shape[1:])
-            self._noise_next[j] = 0
         noise = np.zeros_like(self._no_noise)
-        noise[i] = self._noise_block[i, self._noise_next[i]]
-        self._noise_next[i] += 1
+        noise[i] = self._sensor_noise.draw(i)
         return noise
 
     def _readings(self):
@@ -461,7 +447,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
 
     def observe(self) -> np.ndarray:
         """Each plant's last observation (N x d, float32; a fresh array): that of its last step or reset."""
-        return self._with_past(self._sensors.copy())
+        return self._full_observation(self._sensors.copy())
 
     @property
     def trace(self) -> np.ndarray:

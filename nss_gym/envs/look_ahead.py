@@ -10,9 +10,7 @@ import numpy as np
 
 from .checks import real
 from .config import look_ahead_samples
-
-#: Control steps of look-ahead noise drawn at a time per plant (as the sensor noise's chunks: 1 s at 50 Hz).
-PREVIEW_NOISE_CHUNK = 50
+from .noise import NoiseBlocks
 
 
 class LookAhead:
@@ -28,21 +26,12 @@ class LookAhead:
 
     def _init_look_ahead(self) -> None:
         cfg = self.cfg
-        self._ahead_offsets = cfg.preview_offsets
+        self._ahead_offsets = cfg.preview_offsets  # (kept: read every step)
         #: plant samples beyond the front wheels' that the observation reads: a road window must reach them
-        self.look_ahead_reach = int(self._ahead_offsets[-1]) if self._ahead_offsets.size else 0
-        k, noisy = cfg.preview_dim, cfg.preview_dim > 0 and cfg.preview_noise_m > 0
-        self._ahead_now = np.zeros((self.n, k), dtype=np.float32)  # each plant's last look-ahead reading [mm]
-        self._ahead_rngs: list[np.random.Generator | None] = [None] * self.n
-        self._ahead_block = np.zeros((self.n, PREVIEW_NOISE_CHUNK, k) if noisy else (self.n, 0, 0))
-        self._ahead_next = np.full(self.n, PREVIEW_NOISE_CHUNK)
-
-    def _reset_look_ahead(self, i: int, rng: np.random.Generator) -> None:
-        """Plant ``i``'s episode starts: its look-ahead noise gets a generator of its own, one draw of the plant's
-        (only with noise, so that runs without it keep their generator's sequence)."""
-        if self._ahead_block.shape[1]:
-            self._ahead_rngs[i] = np.random.default_rng(int(rng.integers(2**63)))
-            self._ahead_next[i] = PREVIEW_NOISE_CHUNK
+        self.look_ahead_reach = cfg.preview_reach
+        self._ahead_now = np.zeros((self.n, cfg.preview_dim), dtype=np.float32)  # each plant's last reading [mm]
+        noisy = cfg.preview_dim > 0 and cfg.preview_noise_m > 0  # (no generator drawn without a look-ahead)
+        self._look_ahead_noise = NoiseBlocks(self.n, cfg.preview_dim, cfg.preview_noise_m, noisy)
 
     def _look(self, rows: np.ndarray) -> None:
         """The look-ahead of the plants ``rows`` (bool) read now, at their current sample, into ``_ahead_now``."""
@@ -55,20 +44,7 @@ class LookAhead:
         tracks = [
             self.roads[i[:, None], at, c] - self.roads[i, under, c][:, None] for c in range(self.cfg.preview_tracks)
         ]
-        self._ahead_now[i] = 1e3 * (np.concatenate(tracks, axis=1) + self._ahead_noise(i))  # fl (, fr) [mm]
-
-    def _ahead_noise(self, i: np.ndarray) -> np.ndarray:
-        """The look-ahead noise [m] (len(i) x K) of plants ``i`` for this reading: the next row of each one's block
-        (drawn anew every PREVIEW_NOISE_CHUNK readings); zeros without noise."""
-        block = self._ahead_block
-        if not block.shape[1]:
-            return np.zeros((i.size, self.cfg.preview_dim))
-        for j in i[self._ahead_next[i] >= PREVIEW_NOISE_CHUNK]:
-            block[j] = self._ahead_rngs[j].normal(0.0, self.cfg.preview_noise_m, block.shape[1:])
-            self._ahead_next[j] = 0
-        noise = block[i, self._ahead_next[i]]
-        self._ahead_next[i] += 1
-        return noise
+        self._ahead_now[i] = 1e3 * (np.concatenate(tracks, axis=1) + self._look_ahead_noise.draw(i))  # fl (, fr) [mm]
 
     def road_seen(self, i: int, preview_s: float, n: int) -> np.ndarray:
         """Plant ``i``'s road (n x 4: fl, fr, rl, rr) [m] from its current sample on, as a look-ahead of
