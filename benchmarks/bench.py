@@ -312,7 +312,7 @@ def kernel_breakdown(n_calls: int) -> dict:
     def many(n, c, ps0):  # independent evaluations: the throughput a batch of plants sees
         s = 0.0
         for k in range(n):
-            s += seat(0.005 + 1e-9 * k, 0.01, 6e5, ps0, 75.0, True, c)
+            s += seat(0.005 + 1e-9 * k, 0.01, 6e5, ps0, 75.0, True, c[5], c[12], c[15], c)
         return s
 
     ps0 = float(core.ps0[0])

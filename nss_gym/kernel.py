@@ -169,18 +169,20 @@ PLANT_ROWS = ("mass_kg", "ps0_pa", "p_opt_pa", "a_ref_m_s2", "pla_pressure_pa", 
 SEAT_ROWS = slice(P_EPS_S, P_EPS_2 + 1)  #: the plant rows of the seat parameters (as sim.Batch.seat)
 
 
-def env_constants(packed, cfg_vector, sos, obs_lo, obs_hi) -> np.ndarray:
+def env_constants(packed, cfg_vector, sos, obs_lo, obs_hi, threads: int = 1) -> np.ndarray:
     """Everything ``env_step`` reads and never writes, in one flat float64 array (one argument, not nine):
-    [GT (24 x 24), Gf, Gs (4 x 24 each), J_b (7), seat scalars, CFG_FIELDS, Wk sections (n x 6), obs low, high]."""
+    [GT (24 x 24), Gf, Gs (4 x 24 each), J_b (7), seat scalars, CFG_FIELDS, Wk sections (n x 6), obs low, high,
+    threads], ``threads`` the threads the parallel step spreads its blocks over (:func:`threads`)."""
     gt, gf, gs, jb, seat = packed
     if jb.shape != (7,) or seat.shape != (N_SEAT,) or cfg_vector.shape != (len(CFG_FIELDS),):
         raise ValueError("env_constants: unexpected shapes")
-    parts = (gt, gf, gs, jb, seat, cfg_vector, sos, obs_lo, obs_hi)
+    parts = (gt, gf, gs, jb, seat, cfg_vector, sos, obs_lo, obs_hi, [threads])
     return np.concatenate([np.asarray(v, dtype=np.float64).ravel() for v in parts])
 
 
 def _unpack_constants(k, n_sections, d):
-    """Views of :func:`env_constants`' parts (the obs bounds as float32, the observation's own type)."""
+    """Views of :func:`env_constants`' parts (the obs bounds as float32, the observation's own type; the threads
+    as an int)."""
     o = 0
     gt = k[o : o + N_W * N_W].reshape((N_W, N_W))
     o += N_W * N_W
@@ -198,11 +200,13 @@ def _unpack_constants(k, n_sections, d):
     o += 6 * n_sections
     lo = k[o : o + d].astype(np.float32)
     hi = k[o + d : o + 2 * d].astype(np.float32)
-    return gt, gf, gs, jb, c, cfg, sos, lo, hi
+    return gt, gf, gs, jb, c, cfg, sos, lo, hi, int(k[o + 2 * d])
 
 
-def _seat_force(zs, zsd, p0, ps0, m, nss, c):
+def _seat_force(zs, zsd, p0, ps0, m, nss, cs, e2, guide, c):
     """Force on the seat [N] (sim.seat_force for one plant): the suspension, the guide's friction, the end stops.
+    ``cs``, ``e2`` and ``guide`` are the plant's seat parameters (pack's c[5], c[12], c[15], or an ensemble
+    member's: :data:`SEAT_ROWS`).
 
     The same expressions as :mod:`nss_gym.pneumatics`, rearranged for speed where exact arithmetic agrees:
     (V0/V)^n as exp(-n log1p((V - V0)/V0)), divisions by constants as products with their reciprocals (c[23:]),
@@ -210,8 +214,8 @@ def _seat_force(zs, zsd, p0, ps0, m, nss, c):
     """
     sgn_v = math.tanh(zsd * c[26])  # c[26] = 1 / v_f
     if nss:
-        a0, a1, a2, ns, cs, pa, g = c[0], c[1], c[2], c[4], c[5], c[6], c[7]
-        ap, n, c1, e2, l0 = c[8], c[10], c[11], c[12], c[14]
+        a0, a1, a2, ns, pa, g = c[0], c[1], c[2], c[4], c[6], c[7]
+        ap, n, c1, l0 = c[8], c[10], c[11], c[14]
         third, inv_v0, inv_d0 = c[23], c[24], c[25]  # 1/3, 1/V0, 1/d0
         area = a0 * (1.0 + a1 * zs + a2 * zs * zs)
         dv = a0 * (zs + a1 * zs * zs * 0.5 + a2 * zs * zs * zs * third)  # V - V0
@@ -227,7 +231,7 @@ def _seat_force(zs, zsd, p0, ps0, m, nss, c):
         f = f_s + f_nss - m * g  # -F_r, Eq 11
     else:
         f = -(c[21] * zs + c[22] * zsd)
-    f -= c[15] * sgn_v  # the guide's friction (both seats)
+    f -= guide * sgn_v  # the guide's friction (both seats)
     over = abs(zs) - c[17]
     if over > 0.0:
         side = 1.0 if zs > 0 else -1.0
@@ -248,103 +252,162 @@ def _travel(x, jb):
     return zs, zsd
 
 
-def _force_coefficients(gf, gs, m):
-    """The stage-force coefficients of a plant of mass ``m`` [kg]: Gf + Gs / m (4 x 24)."""
-    inv_m = 1.0 / m
-    out = np.empty((4, N_W))
-    for q in range(4):
-        for r in range(N_W):
-            out[q, r] = gf[q, r] + inv_m * gs[q, r]
-    return out
+BLOCK = 64  #: plants a block (_Block): its map input and output, 2 x 24 x 64 float64 = 24 kB, stay in the L1 cache
 
 
-def _rk4_sample(w, o, gt, fc, p, ps0, m, nss, jb, c):
-    """One RK4 step of one plant by the maps: ``w`` = [x, z0_k, z0_k+1] in, x_{k+1} written to w[:16].
+def _travel_all(w, jb, zs, zsd):
+    """:func:`_travel` of every plant of a block (column b of w), plants innermost (SIMD across plants)."""
+    nb = w.shape[1]
+    for b in range(nb):
+        zs[b] = w[7, b]
+        zsd[b] = w[15, b]
+    for q in range(7):
+        j = jb[q]
+        for b in range(nb):
+            zs[b] -= j * w[q, b]
+            zsd[b] -= j * w[8 + q, b]
 
-    Returns f_1, the seat force at the step's start; o[ROW_FLOOR] + fc[0, ROW_FLOOR] f_1 is then the floor
-    acceleration there.
-    """
-    for r in range(N_W):
-        o[r] = 0.0
-    for q in range(N_W):
-        wq = w[q]
-        for r in range(N_W):
-            o[r] += gt[q, r] * wq
-    zs, zsd = _travel(w, jb)
-    f1 = _seat_force(zs, zsd, p, ps0, m, nss, c)
-    f2 = _seat_force(o[16] + fc[0, 16] * f1, o[17] + fc[0, 17] * f1, p, ps0, m, nss, c)
-    f3 = _seat_force(
-        o[18] + fc[0, 18] * f1 + fc[1, 18] * f2, o[19] + fc[0, 19] * f1 + fc[1, 19] * f2, p, ps0, m, nss, c
-    )
-    f4 = _seat_force(
-        o[20] + fc[0, 20] * f1 + fc[1, 20] * f2 + fc[2, 20] * f3,
-        o[21] + fc[0, 21] * f1 + fc[1, 21] * f2 + fc[2, 21] * f3,
-        p, ps0, m, nss, c,
-    )  # fmt: skip
+
+def _map_rows(gt, w, o, n_rows):
+    """o[:n_rows] = rows 0 .. n_rows - 1 of the map of every plant's w (column b), plants innermost."""
+    nb = w.shape[1]
+    for r in range(n_rows):
+        for b in range(nb):
+            o[r, b] = 0.0
+        for q in range(N_W):
+            g = gt[q, r]
+            for b in range(nb):
+                o[r, b] += g * w[q, b]
+
+
+def _fc(gf, gs, q, r, inv_m):
+    """Stage force f_q's coefficient in row r of the maps, for a plant of mass 1 / inv_m: Gf + Gs / m."""
+    return gf[q, r] + inv_m * gs[q, r]
+
+
+def _block_forces(f, k, zs, zsd, p, ps0, m, nss, seat, c):
+    """f[k, b] = the seat force of each plant b of a block at travel zs[b], rate zsd[b] (seat: rows cs, e2, guide)."""
+    for b in range(zs.shape[0]):
+        f[k, b] = _seat_force(zs[b], zsd[b], p[b], ps0[b], m[b], nss[b], seat[0, b], seat[1, b], seat[2, b], c)
+
+
+def _rk4_block(w, o, f, zs, zsd, n_rows, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat):
+    """One RK4 step of a block of plants by the maps (column b is a plant): ``w`` = [x, z0_k, z0_k+1] in, x_{k+1}
+    written to w[:16]. f[0] gets f_1, the seat force at the step's start, and zs, zsd the travel there; o holds
+    the map's first ``n_rows`` rows (o[ROW_FLOOR] + fc(0, ROW_FLOOR) f_1 is the floor acceleration, if computed)."""
+    nb = w.shape[1]
+    _map_rows(gt, w, o, n_rows)
+    _travel_all(w, jb, zs, zsd)
+    _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c)
+    y, yd = np.empty(nb), np.empty(nb)
+    for b in range(nb):
+        f1 = f[0, b]
+        y[b] = o[16, b] + _fc(gf, gs, 0, 16, inv_m[b]) * f1
+        yd[b] = o[17, b] + _fc(gf, gs, 0, 17, inv_m[b]) * f1
+    _block_forces(f, 1, y, yd, p, ps0, m, nss, seat, c)
+    for b in range(nb):
+        f1, f2 = f[0, b], f[1, b]
+        y[b] = o[18, b] + _fc(gf, gs, 0, 18, inv_m[b]) * f1 + _fc(gf, gs, 1, 18, inv_m[b]) * f2
+        yd[b] = o[19, b] + _fc(gf, gs, 0, 19, inv_m[b]) * f1 + _fc(gf, gs, 1, 19, inv_m[b]) * f2
+    _block_forces(f, 2, y, yd, p, ps0, m, nss, seat, c)
+    for b in range(nb):
+        f1, f2, f3 = f[0, b], f[1, b], f[2, b]
+        im = inv_m[b]
+        y[b] = o[20, b] + _fc(gf, gs, 0, 20, im) * f1 + _fc(gf, gs, 1, 20, im) * f2 + _fc(gf, gs, 2, 20, im) * f3
+        yd[b] = o[21, b] + _fc(gf, gs, 0, 21, im) * f1 + _fc(gf, gs, 1, 21, im) * f2 + _fc(gf, gs, 2, 21, im) * f3
+    _block_forces(f, 3, y, yd, p, ps0, m, nss, seat, c)
     for r in range(16):
-        w[r] = o[r] + fc[0, r] * f1 + fc[1, r] * f2 + fc[2, r] * f3 + fc[3, r] * f4
-    return f1
+        for b in range(nb):
+            im = inv_m[b]
+            w[r, b] = (o[r, b] + _fc(gf, gs, 0, r, im) * f[0, b] + _fc(gf, gs, 1, r, im) * f[1, b]
+                       + _fc(gf, gs, 2, r, im) * f[2, b] + _fc(gf, gs, 3, r, im) * f[3, b])  # fmt: skip
 
 
-def _readings(w, o, gt, fc, z_now, z_prev, p, ps0, m, nss, jb, c, out4):
-    """What the sensors read at state w[:16] on road sample ``z_now`` (rate from ``z_prev``): z_s, z_s', z_p'',
-    floor acceleration (SeatCore's observation; sim.outputs). Overwrites w[16:] and o."""
-    for q in range(4):
-        w[16 + q] = z_now[q]
-        w[20 + q] = 2.0 * z_now[q] - z_prev[q]  # so the map's road rate is (z_now - z_prev) * fs
-    acc_floor = 0.0
+def _block_readings(w, o, f, zs, zsd, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings):
+    """What the sensors read at the block's states w[:16] on the road rows w[16:] (the rate from the sample before,
+    as 2 z_now - z_prev in w[20:]): readings[b] = z_s, z_s', z_p'', floor acceleration (sim.outputs)."""
+    nb = w.shape[1]
+    for b in range(nb):
+        o[ROW_FLOOR, b] = 0.0
     for q in range(N_W):
-        acc_floor += gt[q, ROW_FLOOR] * w[q]
-    zs, zsd = _travel(w, jb)
-    f = _seat_force(zs, zsd, p, ps0, m, nss, c)
-    out4[0] = zs
-    out4[1] = zsd
-    out4[2] = f / m
-    out4[3] = acc_floor + fc[0, ROW_FLOOR] * f
+        g = gt[q, ROW_FLOOR]
+        for b in range(nb):
+            o[ROW_FLOOR, b] += g * w[q, b]
+    _travel_all(w, jb, zs, zsd)
+    _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c)
+    for b in range(nb):
+        readings[b, 0] = zs[b]
+        readings[b, 1] = zsd[b]
+        readings[b, 2] = f[0, b] / m[b]
+        readings[b, 3] = o[ROW_FLOOR, b] + _fc(gf, gs, 0, ROW_FLOOR, inv_m[b]) * f[0, b]
 
 
-def _env_plant(i, x, roads, k0, n_sub, pressure, cmd, sos, fst, m, ps0, nss, gt, gf, gs, jb, c, alpha, rec, record,
-               out4):  # fmt: skip
-    """Plant i over one control step (the valve, RK4 and Wk per sample). Returns (sum a_w^2, peak |z_p''|,
-    samples on an end stop, a_w); the sensors' readings at the new state go to out4."""
-    fc = _force_coefficients(gf, gs, m)
-    w = np.empty(N_W)
-    o = np.empty(N_W)
-    for q in range(16):
-        w[q] = x[i, q]
-    p = pressure[i]
+def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c, rec, record, res, readings):
+    """Plants ``ids`` (a block) over one control step: the valve, RK4 and the Wk filter per sample, as
+    structure-of-arrays (column b of each array is plant ids[b]). k0[b] is its step's first road sample in its
+    window, cmd[b] its pressure command [Pa]. res[:, b] gets (sum a_w^2, peak |z_p''|, samples on an end stop,
+    a_w), readings[b] the sensors' readings at the new state."""
+    nb = ids.shape[0]
+    n_sec = sos.shape[0]
+    w, o = np.empty((N_W, nb)), np.empty((N_W, nb))
+    f, zs, zsd = np.empty((4, nb)), np.empty(nb), np.empty(nb)
+    p, ps0, m, inv_m, alpha = np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb)
+    nss, seat, fs = np.empty(nb, dtype=np.bool_), np.empty((3, nb)), np.empty((n_sec, 2, nb))
+    for b in range(nb):
+        i = ids[b]
+        for q in range(16):
+            w[q, b] = x[i, q]
+        p[b], ps0[b], m[b] = plant[P_PRESSURE, i], plant[P_PS0, i], plant[P_MASS, i]
+        inv_m[b] = 1.0 / m[b]
+        alpha[b] = plant[P_ALPHA, i]
+        nss[b] = plant[P_NSS, i] != 0.0
+        seat[0, b] = plant[P_EPS_S, i] * c[13]  # pack's layout: c[5] = eps_s / (2 pi f), c[13] = 1 / (2 pi f)
+        seat[1, b] = plant[P_EPS_2, i]
+        seat[2, b] = plant[P_GUIDE, i]
+        for s in range(n_sec):
+            fs[s, 0, b] = fst[s, 0, i]
+            fs[s, 1, b] = fst[s, 1, i]
+        for k in range(4):
+            res[k, b] = 0.0
     lim = c[17]
-    s_sq = 0.0
-    s_peak = 0.0
-    s_contact = 0.0
-    y = 0.0
     for j in range(n_sub):
-        p += alpha * (cmd - p)
+        for b in range(nb):
+            p[b] += alpha[b] * (cmd[b] - p[b])
+            i, k = ids[b], k0[b] + j
+            for q in range(4):
+                w[16 + q, b] = roads[i, k, q]
+                w[20 + q, b] = roads[i, k + 1, q]
+        _rk4_block(w, o, f, zs, zsd, ROW_FLOOR, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
+        _travel_all(w, jb, zs, zsd)
+        for b in range(nb):
+            acc_in = f[0, b] / m[b]  # z_p'' at the sample's start
+            y = acc_in  # streaming Wk (transposed direct form II, comfort.StreamingFilter)
+            for s in range(n_sec):
+                out = sos[s, 0] * y + fs[s, 0, b]
+                fs[s, 0, b] = sos[s, 1] * y - sos[s, 4] * out + fs[s, 1, b]
+                fs[s, 1, b] = sos[s, 2] * y - sos[s, 5] * out
+                y = out
+            res[0, b] += y * y
+            if abs(acc_in) > res[1, b]:
+                res[1, b] = abs(acc_in)
+            if abs(zs[b]) > lim:
+                res[2, b] += 1.0
+            res[3, b] = y
+            if record:
+                rec[0, ids[b], j] = acc_in
+                rec[1, ids[b], j] = y
+    for b in range(nb):
+        i, kn = ids[b], k0[b] + n_sub
+        for q in range(16):
+            x[i, q] = w[q, b]
+        plant[P_PRESSURE, i] = p[b]
+        for s in range(n_sec):
+            fst[s, 0, i] = fs[s, 0, b]
+            fst[s, 1, i] = fs[s, 1, b]
         for q in range(4):
-            w[16 + q] = roads[i, k0 + j, q]
-            w[20 + q] = roads[i, k0 + j + 1, q]
-        acc_in = _rk4_sample(w, o, gt, fc, p, ps0, m, nss, jb, c) / m  # z_p'' at the sample's start
-        # streaming Wk (transposed direct form II, comfort.StreamingFilter)
-        y = acc_in
-        for s in range(sos.shape[0]):
-            out = sos[s, 0] * y + fst[s, 0, i]
-            fst[s, 0, i] = sos[s, 1] * y - sos[s, 4] * out + fst[s, 1, i]
-            fst[s, 1, i] = sos[s, 2] * y - sos[s, 5] * out
-            y = out
-        s_sq += y * y
-        if abs(acc_in) > s_peak:
-            s_peak = abs(acc_in)
-        if abs(_travel(w, jb)[0]) > lim:
-            s_contact += 1.0
-        if record:
-            rec[0, i, j] = acc_in
-            rec[1, i, j] = y
-    for q in range(16):
-        x[i, q] = w[q]
-    pressure[i] = p
-    kn = k0 + n_sub
-    _readings(w, o, gt, fc, roads[i, kn], roads[i, kn - 1], p, ps0, m, nss, jb, c, out4)
-    return s_sq, s_peak, s_contact, y
+            w[16 + q, b] = roads[i, kn, q]
+            w[20 + q, b] = 2.0 * roads[i, kn, q] - roads[i, kn - 1, q]  # so the map's road rate is z_now - z_prev
+    _block_readings(w, o, f, zs, zsd, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings)
 
 
 def _command(i, action, plant, sensors, cfg):
@@ -423,43 +486,46 @@ def _reward(i, sq, peak, contact, zs, twin, plant, cfg, n_sub, a_ref):
     return comfort, stop
 
 
-def _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant, sensors, trace,
-             rec, gt, gf, gs, jb, c, cfg, sos, lo, hi):  # fmt: skip
-    """SeatCore.step for plant i: command, plant step, observation, reward and info row (OUT_FIELDS)."""
-    d = obs.shape[1]
+def _idle_row(i, obs, out, x, plant, sensors, jb):
+    """A plant not stepped (just reset): the observation of its reset, an idle info row."""
+    for q in range(obs.shape[1]):
+        obs[i, q] = sensors[i, q]
+    for k in range(out.shape[1]):
+        out[i, k] = 0.0
+    out[i, OUT_ZS] = _travel(x[i], jb)[0]
+    out[i, OUT_PRESSURE] = plant[P_PRESSURE, i] / 1e5
+    out[i, OUT_COMMAND] = plant[P_PRESSURE, i] / 1e5
+    out[i, OUT_AW] = plant[P_AW, i]
+
+
+def _env_rows(ids, action, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant, sensors, trace,
+              rec, gt, gf, gs, jb, c, cfg, sos, lo, hi):  # fmt: skip
+    """SeatCore.step for the block of plants ``ids``: command, plant step (_env_block), observation, reward and
+    info row (OUT_FIELDS)."""
+    nb = ids.shape[0]
     n_sub = rec.shape[2]
-    m, ps0, a_ref = plant[P_MASS, i], plant[P_PS0, i], plant[P_AREF, i]
-    if not active[i]:  # not stepped (just reset): the observation of its reset, an idle info row
-        for q in range(d):
-            obs[i, q] = sensors[i, q]
-        for k in range(out.shape[1]):
-            out[i, k] = 0.0
-        out[i, OUT_ZS] = _travel(x[i], jb)[0]
-        out[i, OUT_PRESSURE] = plant[P_PRESSURE, i] / 1e5
-        out[i, OUT_COMMAND] = plant[P_PRESSURE, i] / 1e5
-        out[i, OUT_AW] = plant[P_AW, i]
-        return
-    p, guard_active = _command(i, action, plant, sensors, cfg)
-    out4 = np.empty(4)
-    nss = plant[P_NSS, i] != 0.0
-    ci = c.copy()  # this plant's seat parameters (pack's layout: c[5] = eps_s / (2 pi f), c[13] = 1 / (2 pi f))
-    ci[5] = plant[P_EPS_S, i] * c[13]
-    ci[12] = plant[P_EPS_2, i]
-    ci[15] = plant[P_GUIDE, i]
-    k0 = steps[i] * n_sub - int(plant[P_BASE, i])  # the step's first road sample, in the plant's road window
-    sq, peak, contact, y = _env_plant(i, x, roads, k0, n_sub, plant[P_PRESSURE], p, sos, fst, m, ps0, nss,
-                                      gt, gf, gs, jb, ci, plant[P_ALPHA, i], rec, record, out4)  # fmt: skip
-    plant[P_AW, i] = y
-    steps[i] += 1
-    trace[i, trace_pos] = y
-    failed = _observe(i, x, out4, y, plant[P_PRESSURE, i], ps0, noise, obs, sensors, lo, hi)
-    comfort, stop = _reward(i, sq, peak, contact, out4[0], twin, plant, cfg, n_sub, a_ref)
-    reward = cfg[C_FAILURE] if failed else -(comfort + stop)
-    vals_out = (reward, 1.0 if failed else 0.0, 1.0 if steps[i] >= cfg[C_MAX_STEPS] else 0.0, math.sqrt(sq / n_sub),
-                peak, comfort, sq, stop, 1.0 if contact > 0 else 0.0, out4[0], plant[P_PRESSURE, i] / 1e5, p / 1e5,
-                guard_active, y)  # fmt: skip
-    for k in range(len(vals_out)):
-        out[i, k] = vals_out[k]
+    cmd, guard_active, k0 = np.empty(nb), np.empty(nb), np.empty(nb, dtype=np.int64)
+    for b in range(nb):
+        i = ids[b]
+        cmd[b], guard_active[b] = _command(i, action, plant, sensors, cfg)
+        k0[b] = steps[i] * n_sub - int(plant[P_BASE, i])  # the step's first road sample, in the plant's road window
+    res, readings = np.empty((4, nb)), np.empty((nb, 4))
+    _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c, rec, record, res, readings)
+    for b in range(nb):
+        i = ids[b]
+        sq, peak, contact, y = res[0, b], res[1, b], res[2, b], res[3, b]
+        ps0, a_ref = plant[P_PS0, i], plant[P_AREF, i]
+        plant[P_AW, i] = y
+        steps[i] += 1
+        trace[i, trace_pos] = y
+        failed = _observe(i, x, readings[b], y, plant[P_PRESSURE, i], ps0, noise, obs, sensors, lo, hi)
+        comfort, stop = _reward(i, sq, peak, contact, readings[b, 0], twin, plant, cfg, n_sub, a_ref)
+        reward = cfg[C_FAILURE] if failed else -(comfort + stop)
+        vals_out = (reward, 1.0 if failed else 0.0, 1.0 if steps[i] >= cfg[C_MAX_STEPS] else 0.0,
+                    math.sqrt(sq / n_sub), peak, comfort, sq, stop, 1.0 if contact > 0 else 0.0, readings[b, 0],
+                    plant[P_PRESSURE, i] / 1e5, cmd[b] / 1e5, guard_active[b], y)  # fmt: skip
+        for k in range(len(vals_out)):
+            out[i, k] = vals_out[k]
 
 
 def _env_check(action, active, steps, max_steps):
@@ -473,77 +539,129 @@ def _env_check(action, active, steps, max_steps):
     return 0
 
 
+def _split(active, x, plant, sensors, obs, out, jb, threads):
+    """The active plants' indices, and the block size that gives each of ``threads`` threads at least one block
+    (at most BLOCK); the idle plants' rows written (_idle_row)."""
+    n = active.shape[0]
+    ids = np.empty(n, dtype=np.int64)
+    n_act = 0
+    for i in range(n):
+        if active[i]:
+            ids[n_act] = i
+            n_act += 1
+        else:
+            _idle_row(i, obs, out, x, plant, sensors, jb)
+    size = max(1, min(BLOCK, (n_act + threads - 1) // threads))
+    return ids[:n_act], size
+
+
 def _env_step_serial(action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant, sensors,
                      trace, rec, consts):  # fmt: skip
-    """SeatCore.step of every plant (see _env_row); returns _env_check's status, and steps nothing unless 0."""
-    gt, gf, gs, jb, c, cfg, sos, lo, hi = _unpack_constants(consts, fst.shape[0], obs.shape[1])
+    """SeatCore.step of every plant, a block of plants at a time (_env_rows); returns _env_check's status, and
+    steps nothing unless 0."""
+    gt, gf, gs, jb, c, cfg, sos, lo, hi, _ = _unpack_constants(consts, fst.shape[0], obs.shape[1])
     status = _env_check(action, active, steps, cfg[C_MAX_STEPS])
     if status:
         return status
-    for i in range(action.shape[0]):
-        _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant, sensors,
-                 trace, rec, gt, gf, gs, jb, c, cfg, sos, lo, hi)  # fmt: skip
+    ids, size = _split(active, x, plant, sensors, obs, out, jb, 1)
+    for b0 in range(0, ids.shape[0], size):
+        _env_rows(ids[b0 : b0 + size], action, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant,
+                  sensors, trace, rec, gt, gf, gs, jb, c, cfg, sos, lo, hi)  # fmt: skip
     return 0
-
-
-def _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, jb, c,
-                    zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
-    """sim.simulate for one plant at a constant pressure: RK4 over the whole road, observables per sample."""
-    r = road_index[i]
-    n_t = roads.shape[1]
-    fc = _force_coefficients(gf, gs, mass[i])
-    w = np.empty(N_W)
-    o = np.empty(N_W)
-    out4 = np.empty(4)
-    m = mass[i]
-    lim = c[17]
-    for q in range(16):
-        w[q] = x0[i, q]
-    for k in range(n_t):
-        if k + 1 >= n_t:  # the last sample: its readings only (the road's rate from the sample before)
-            _readings(w, o, gt, fc, roads[r, k], roads[r, k - 1], p0[i], ps0[i], m, nss[i], jb, c, out4)
-            zs_rec[i, k], zsd_rec[i, k], acc_rec[i, k], floor_rec[i, k] = out4[0], out4[1], out4[2], out4[3]
-            stop_rec[i, k] = abs(out4[0]) > lim
-            break
-        for q in range(4):
-            w[16 + q] = roads[r, k, q]
-            w[20 + q] = roads[r, k + 1, q]
-        zs, zsd = _travel(w, jb)
-        zs_rec[i, k] = zs
-        zsd_rec[i, k] = zsd
-        stop_rec[i, k] = abs(zs) > lim
-        f1 = _rk4_sample(w, o, gt, fc, p0[i], ps0[i], m, nss[i], jb, c)
-        acc_rec[i, k] = f1 / m
-        floor_rec[i, k] = o[ROW_FLOOR] + fc[0, ROW_FLOOR] * f1
-    for q in range(16):
-        x0[i, q] = w[q]
-
-
-def _simulate_serial(x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, jb, c,
-                     zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
-    for i in range(x0.shape[0]):
-        _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, jb, c,
-                        zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec)  # fmt: skip
 
 
 def _env_step_parallel(action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant,
                        sensors, trace, rec, consts):  # fmt: skip
-    """:func:`_env_step_serial` with the plants spread over threads (``prange``)."""
-    gt, gf, gs, jb, c, cfg, sos, lo, hi = _unpack_constants(consts, fst.shape[0], obs.shape[1])
+    """:func:`_env_step_serial` with the blocks spread over threads (``prange``)."""
+    gt, gf, gs, jb, c, cfg, sos, lo, hi, threads = _unpack_constants(consts, fst.shape[0], obs.shape[1])
     status = _env_check(action, active, steps, cfg[C_MAX_STEPS])
     if status:
         return status
-    for i in prange(action.shape[0]):
-        _env_row(i, action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant, sensors,
-                 trace, rec, gt, gf, gs, jb, c, cfg, sos, lo, hi)  # fmt: skip
+    ids, size = _split(active, x, plant, sensors, obs, out, jb, threads)
+    n_blocks = (ids.shape[0] + size - 1) // size
+    for k in prange(n_blocks):
+        b0 = k * size
+        _env_rows(ids[b0 : b0 + size], action, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant,
+                  sensors, trace, rec, gt, gf, gs, jb, c, cfg, sos, lo, hi)  # fmt: skip
     return 0
 
 
-def _simulate_parallel(x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, jb, c,
-                       zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
-    for i in prange(x0.shape[0]):
-        _simulate_plant(i, x0, roads, road_index, p0, fs, ps0, mass, nss, gt, gf, gs, jb, c,
+def _simulate_block(ids, x0, roads, road_index, p0, ps0_all, mass, nss_all, gt, gf, gs, jb, c,
+                    zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
+    """sim.simulate for the block of plants ``ids`` at constant pressures: RK4 over the whole road, observables
+    per sample, structure-of-arrays as _env_block."""
+    nb = ids.shape[0]
+    n_t = roads.shape[1]
+    w, o = np.empty((N_W, nb)), np.empty((N_W, nb))
+    f, zs, zsd = np.empty((4, nb)), np.empty(nb), np.empty(nb)
+    p, ps0, m, inv_m = np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb)
+    nss, seat, readings = np.empty(nb, dtype=np.bool_), np.empty((3, nb)), np.empty((nb, 4))
+    for b in range(nb):
+        i = ids[b]
+        for q in range(16):
+            w[q, b] = x0[i, q]
+        p[b], ps0[b], m[b], nss[b] = p0[i], ps0_all[i], mass[i], nss_all[i]
+        inv_m[b] = 1.0 / m[b]
+        seat[0, b], seat[1, b], seat[2, b] = c[5], c[12], c[15]
+    lim = c[17]
+    for k in range(n_t - 1):
+        for b in range(nb):
+            r = road_index[ids[b]]
+            for q in range(4):
+                w[16 + q, b] = roads[r, k, q]
+                w[20 + q, b] = roads[r, k + 1, q]
+        _rk4_block(w, o, f, zs, zsd, ROW_FLOOR + 1, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
+        for b in range(nb):
+            i = ids[b]
+            zs_rec[i, k] = zs[b]
+            zsd_rec[i, k] = zsd[b]
+            stop_rec[i, k] = abs(zs[b]) > lim
+            acc_rec[i, k] = f[0, b] / m[b]
+            floor_rec[i, k] = o[ROW_FLOOR, b] + _fc(gf, gs, 0, ROW_FLOOR, inv_m[b]) * f[0, b]
+    k = n_t - 1  # the last sample: its readings only (the road's rate from the sample before)
+    for b in range(nb):
+        r = road_index[ids[b]]
+        for q in range(4):
+            w[16 + q, b] = roads[r, k, q]
+            w[20 + q, b] = 2.0 * roads[r, k, q] - roads[r, k - 1, q]
+    _block_readings(w, o, f, zs, zsd, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings)
+    for b in range(nb):
+        i = ids[b]
+        zs_rec[i, k], zsd_rec[i, k], acc_rec[i, k], floor_rec[i, k] = readings[b, 0], readings[b, 1], \
+            readings[b, 2], readings[b, 3]  # fmt: skip
+        stop_rec[i, k] = abs(readings[b, 0]) > lim
+        for q in range(16):
+            x0[i, q] = w[q, b]
+
+
+def _simulate_serial(x0, roads, road_index, p0, threads, ps0, mass, nss, gt, gf, gs, jb, c,
+                     zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
+    """sim.simulate at constant pressures for every plant, a block of plants at a time (_simulate_block); the
+    ``threads`` argument is the parallel entry's, unused here."""
+    ids = np.arange(x0.shape[0])
+    for b0 in range(0, ids.shape[0], BLOCK):
+        _simulate_block(ids[b0 : b0 + BLOCK], x0, roads, road_index, p0, ps0, mass, nss, gt, gf, gs, jb, c,
                         zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec)  # fmt: skip
+
+
+def _simulate_parallel(x0, roads, road_index, p0, threads, ps0, mass, nss, gt, gf, gs, jb, c,
+                       zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
+    """:func:`_simulate_serial` with blocks spread over ``threads`` threads (``prange``)."""
+    ids = np.arange(x0.shape[0])
+    size = max(1, min(BLOCK, (ids.shape[0] + threads - 1) // threads))
+    for k in prange((ids.shape[0] + size - 1) // size):
+        _simulate_block(ids[k * size : (k + 1) * size], x0, roads, road_index, p0, ps0, mass, nss, gt, gf, gs, jb,
+                        c, zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec)  # fmt: skip
+
+
+def threads() -> int:
+    """The threads numba's parallel loops use now (1 without numba): how many the parallel entry points split
+    their plants' blocks between."""
+    if not jit_enabled():
+        return 1
+    import numba
+
+    return int(numba.get_num_threads())
 
 
 def jit_enabled() -> bool:
@@ -557,9 +675,10 @@ def jit_enabled() -> bool:
 
 
 #: what :func:`compiled` jits: helpers inlined, inner functions, and the entry points (name: (body, parallel))
-_HELPERS = ("_seat_force", "_travel", "_command", "_observe", "_reward")
-_INNER = ("_force_coefficients", "_rk4_sample", "_readings", "_env_plant", "_env_row", "_env_check",
-          "_unpack_constants", "_simulate_plant")  # fmt: skip
+_HELPERS = ("_seat_force", "_travel", "_command", "_observe", "_reward", "_fc", "_travel_all", "_map_rows",
+            "_block_forces")  # fmt: skip
+_INNER = ("_rk4_block", "_block_readings", "_env_block", "_idle_row", "_env_rows", "_env_check", "_split",
+          "_unpack_constants", "_simulate_block")  # fmt: skip
 _ENTRY = {
     "env_step_serial": ("_env_step_serial", False),
     "env_step_parallel": ("_env_step_parallel", True),

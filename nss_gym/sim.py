@@ -376,7 +376,7 @@ def _simulate_kernel(road, road_index, p0, x, plant: Plant, progress) -> dict:
     packed = kernel.pack(plant)
     k = kernel.compiled()
     fn = k.simulate_parallel if n >= 2 else k.simulate_serial
-    kernel.call(fn, x, np.ascontiguousarray(road), road_index, p0, plant.params.fs_hz,
+    kernel.call(fn, x, np.ascontiguousarray(road), road_index, p0, kernel.threads(),
                 np.asarray(plant.batch.ps0_pa, float), np.asarray(plant.batch.mass_kg, float),
                 np.asarray(plant.batch.nss, bool), *packed, rec["zs_m"], rec["zs_dot_m_s"], rec["seat_acc_m_s2"],
                 rec["floor_acc_m_s2"], rec["end_stop"])  # fmt: skip

@@ -170,9 +170,10 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
             "max_steps": cfg.max_episode_steps, "failure_reward": FAILURE_REWARD,
         }  # fmt: skip
         values = np.array([float(cfg_values[k]) for k in kernel.CFG_FIELDS])
-        consts = kernel.env_constants(self._packed, values, self.filter.sos, self._obs_lo, self._obs_hi)
         k = kernel.compiled()
         threaded = self.n >= kernel.PARALLEL_FROM if threaded is None else bool(threaded)
+        consts = kernel.env_constants(self._packed, values, self.filter.sos, self._obs_lo, self._obs_hi,
+                                      kernel.threads() if threaded else 1)  # fmt: skip
         fn = k.env_step_parallel if threaded else k.env_step_serial
         fixed = (self.x, self.roads, self.steps, self.filter.state, self._plant_values, self._sensors, self._trace,
                  self._recorded, consts)  # fmt: skip
