@@ -654,6 +654,61 @@ def _simulate_parallel(x0, roads, road_index, p0, threads, ps0, mass, nss, gt, g
                         c, zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec)  # fmt: skip
 
 
+def _interp_ring(xv, ring, t, a, n_grid, dx, j):
+    """np.interp(xv, grid, tracks[t]) with grid[g] = (a + g) dx and tracks[t][g] the ring's sample a + g (column
+    (a + g) % R): numpy's search (grid[j] <= xv < grid[j + 1]) and arithmetic, so bit for bit RoadStream.take's.
+    ``j`` is a guess of the index; returns (value, index)."""
+    r = ring.shape[1]
+    j = min(max(j, 0), n_grid - 1)
+    while j > 0 and (a + j) * dx > xv:
+        j -= 1
+    while j < n_grid - 1 and (a + j + 1) * dx <= xv:
+        j += 1
+    if xv < a * dx:
+        return ring[t, a % r], 0
+    if j == n_grid - 1:  # at the grid's last point or past it: its value (np.interp's right)
+        return ring[t, (a + j) % r], j
+    x0 = (a + j) * dx
+    y0, y1 = ring[t, (a + j) % r], ring[t, (a + j + 1) % r]
+    if x0 == xv:
+        return y0, j
+    slope = (y1 - y0) / ((a + j + 1) * dx - x0)
+    v = slope * (xv - x0) + y0
+    if math.isnan(v):  # numpy's: if nan in one direction, try the other
+        v = slope * (xv - (a + j + 1) * dx) + y1
+        if math.isnan(v) and y0 == y1:
+            v = y0
+    return v, j
+
+
+def _fill_windows(roads, due, old, new, end, rings, dx, wheelbase):
+    """The road windows of plants ``due`` moved on (SeatCore._move_windows): window i now starts at road sample
+    new[k] (it started at old[k]); what it kept moves to its start, wheel inputs [old + L, end) come from the
+    plant's ring of tracks as RoadStream.take makes them (fl, fr by np.interp a wheelbase ahead; rl, rr on the
+    grid; the bump is added by the caller), and the rest, past the episode's end, holds the last sample."""
+    n_win = roads.shape[1]
+    for k in prange(due.shape[0]):
+        i, o, nw, e = due[k], old[k], new[k], end[k]
+        keep = n_win - (nw - o)
+        for r in range(keep):  # forward: the source is ahead of the destination
+            for q in range(4):
+                roads[i, r, q] = roads[i, nw - o + r, q]
+        a, d = o + n_win, dx[i]
+        n_grid = e + math.ceil(wheelbase / d) + 2 - a
+        rr = rings.shape[2]
+        j0 = j1 = 0
+        for kk in range(a, e):
+            row = keep + kk - a
+            xv = kk * d + wheelbase
+            roads[i, row, 0], j0 = _interp_ring(xv, rings[i], 0, a, n_grid, d, j0)
+            roads[i, row, 1], j1 = _interp_ring(xv, rings[i], 1, a, n_grid, d, j1)
+            roads[i, row, 2] = rings[i, 0, kk % rr]
+            roads[i, row, 3] = rings[i, 1, kk % rr]
+        for r in range(e - nw, n_win):  # past the episode's end: never read
+            for q in range(4):
+                roads[i, r, q] = roads[i, e - nw - 1, q]
+
+
 def threads() -> int:
     """The threads numba's parallel loops use now (1 without numba): how many the parallel entry points split
     their plants' blocks between."""
@@ -676,7 +731,7 @@ def jit_enabled() -> bool:
 
 #: what :func:`compiled` jits: helpers inlined, inner functions, and the entry points (name: (body, parallel))
 _HELPERS = ("_seat_force", "_travel", "_command", "_observe", "_reward", "_fc", "_travel_all", "_map_rows",
-            "_block_forces")  # fmt: skip
+            "_block_forces", "_interp_ring")  # fmt: skip
 _INNER = ("_rk4_block", "_block_readings", "_env_block", "_idle_row", "_env_rows", "_env_check", "_split",
           "_unpack_constants", "_simulate_block")  # fmt: skip
 _ENTRY = {
@@ -684,6 +739,7 @@ _ENTRY = {
     "env_step_parallel": ("_env_step_parallel", True),
     "simulate_serial": ("_simulate_serial", False),
     "simulate_parallel": ("_simulate_parallel", True),
+    "fill_windows": ("_fill_windows", True),
 }
 _COMPILED: SimpleNamespace | None = None
 #: why the kernel compiles without a disk cache, if it does (None: it caches)

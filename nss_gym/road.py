@@ -230,8 +230,11 @@ class RoadStream:
     at the start of every :data:`PIECE` samples of each track; a piece is then regenerated from them when a
     window needs it. Memory per plant is those states (a few kB), whatever the road's length;
     ``cache_blocks`` keeps the block's tracks too (64 kB a plant), so that a window costs no regeneration.
-    ``flat``: no roughness (the generator is not used). ``bump_at_s``: the front wheels meet the bump then
-    (:func:`bump_road`).
+    ``ring`` (2 x R float64, R > NOISE_BLOCK): the tracks are kept there instead, sample j at column j % R, each
+    block written once when drawn (no states kept, nothing regenerated); a take may then span at most
+    R - NOISE_BLOCK track samples (:meth:`ring_span`), and the ring's owner can read the tracks in place
+    (a batch of plants' rings, :func:`nss_gym.kernel.fill_windows`). ``flat``: no roughness (the generator
+    is not used). ``bump_at_s``: the front wheels meet the bump then (:func:`bump_road`).
     """
 
     def __init__(
@@ -248,6 +251,7 @@ class RoadStream:
         bump_at_s: float | None = None,
         bump_form: str = "literal",
         cache_blocks: bool = False,
+        ring: np.ndarray | None = None,
     ):
         check_class(road_class)
         self.v = check_speed(speed_kmh) / 3.6
@@ -260,6 +264,12 @@ class RoadStream:
         self.rng = rng
         self.bump_at_s, self.bump_form = bump_at_s, bump_form
         self.cache_blocks = bool(cache_blocks)
+        self.ring = ring
+        if ring is not None:
+            if ring.ndim != 2 or ring.shape[0] != 2 or ring.shape[1] <= NOISE_BLOCK:
+                raise ValueError(f"ring must be 2 x R with R > {NOISE_BLOCK}, got {ring.shape}")
+            if not self.noises:
+                ring[:] = 0.0  # a flat road's tracks, for whoever reads the ring in place
         #: the next block to draw, and the generator's and the integrators' state (noise, track, stage) at its start
         self.next_block = 0
         self.next_state = rng.bit_generator.state
@@ -283,16 +293,31 @@ class RoadStream:
             zf.append(z)
         return w, stages, zf
 
+    def ring_span(self, b: int) -> int:
+        """Track samples a take that ends at wheel input ``b`` reads: from its start to the front wheels' farthest."""
+        return b + int(np.ceil(self.wheelbase / self.dx)) + 2
+
+    @property
+    def drawn(self) -> int:
+        """Track samples drawn so far (whole blocks)."""
+        return self.next_block * NOISE_BLOCK
+
+    def draw_until(self, j: int) -> None:
+        """Draw blocks until track samples [0, j) are drawn (held in the ring, in ring mode)."""
+        while self.noises and self.next_block * NOISE_BLOCK < j:
+            self._draw_block()
+
     def _draw_block(self) -> None:
         """Draw the next block once, keeping the generator's state at each piece's start per track, and each
-        integrator's state there (and the block's tracks, if caching)."""
+        integrator's state there (and the block's tracks, if caching; only the tracks, into the ring, in ring
+        mode)."""
         b, rng = self.next_block, self.rng
         rng.bit_generator.state = self.next_state
         n_pieces = NOISE_BLOCK // PIECE
         kept, tracks = [], np.zeros((2, NOISE_BLOCK))
         for k, (scale, _) in enumerate(self.noises):
             states = [[None] * n_pieces for _ in range(2)]
-            if self.cache_blocks:  # the tracks are kept: no piece will be regenerated, no state is needed
+            if self.cache_blocks or self.ring is not None:  # tracks kept: no piece will be regenerated, no state needed
                 u = rng.standard_normal((2, NOISE_BLOCK))  # _white_noise's order: track 0's block, then track 1's
             else:
                 u = np.empty((2, NOISE_BLOCK))
@@ -302,12 +327,20 @@ class RoadStream:
                         u[t, p * PIECE : (p + 1) * PIECE] = rng.standard_normal(PIECE)
             zi = self.next_zi[k]
             w, stages, zf = self._filter(u, scale, zi)
-            starts = [np.concatenate([zi[q][:, :, None], y[:, PIECE::PIECE, None]], axis=1) for q, y in
-                      enumerate(stages)]  # fmt: skip
-            kept.append((states, np.stack(starts) if starts else np.zeros((0, 2, n_pieces, 1))))
+            if self.ring is None:  # the integrators' states at each piece's start (a ring keeps none)
+                starts = [np.concatenate([zi[q][:, :, None], y[:, PIECE::PIECE, None]], axis=1) for q, y in
+                          enumerate(stages)]  # fmt: skip
+                kept.append((states, np.stack(starts) if starts else np.zeros((0, 2, n_pieces, 1))))
             self.next_zi[k] = np.stack(zf) if zf else zi
             tracks += w
-        self.blocks[b] = (kept, tracks if self.cache_blocks else None)
+        if self.ring is not None:  # columns (b NOISE_BLOCK + j) % R, as two slices where it wraps
+            r = self.ring.shape[1]
+            s0 = b * NOISE_BLOCK % r
+            first = min(NOISE_BLOCK, r - s0)
+            self.ring[:, s0 : s0 + first] = tracks[:, :first]
+            self.ring[:, : NOISE_BLOCK - first] = tracks[:, first:]
+        else:
+            self.blocks[b] = (kept, tracks if self.cache_blocks else None)
         self.next_block, self.next_state = b + 1, rng.bit_generator.state
 
     def _run(self, b: int, p0: int, p1: int) -> np.ndarray:
@@ -328,6 +361,12 @@ class RoadStream:
         """Track samples [j0, j1) (2, j1 - j0); blocks before j0's are let go (no later call goes back)."""
         if not self.noises:
             return np.zeros((2, j1 - j0))
+        if self.ring is not None:
+            r = self.ring.shape[1]
+            if j1 - j0 > r - NOISE_BLOCK:
+                raise ValueError(f"a take of {j1 - j0} track samples is more than this ring holds ({r - NOISE_BLOCK})")
+            self.draw_until(j1)
+            return self.ring[:, np.arange(j0, j1) % r]
         for b in [b for b in self.blocks if b < j0 // NOISE_BLOCK]:
             del self.blocks[b]
         while self.next_block * NOISE_BLOCK < j1:
@@ -345,6 +384,10 @@ class RoadStream:
         if not (self.last_a <= a < b <= self.n_samples):
             raise ValueError(f"take needs {self.last_a} <= a < b <= {self.n_samples}, got {a}, {b}")
         self.last_a = a
+        if self.ring is not None and self.noises:  # a ring holds R - NOISE_BLOCK track samples: longer takes in parts
+            most = self.ring.shape[1] - NOISE_BLOCK - self.ring_span(0)
+            if b - a > most:
+                return np.concatenate([self.take(c, min(c + most, b)) for c in range(a, b, most)])
         dx = self.dx
         j1 = b + int(np.ceil(self.wheelbase / dx)) + 2  # the front wheels' look-ahead
         tracks = self._tracks(a, j1)
@@ -355,8 +398,19 @@ class RoadStream:
         out[:, 1] = np.interp(x + self.wheelbase, grid, tracks[1])
         out[:, 2:] = tracks[:, : b - a].T
         if self.bump_at_s is not None:
-            t = np.arange(a, b) / self.fs
-            front = bump_elevation(self.v * (t - self.bump_at_s), form=self.bump_form)
-            rear = bump_elevation(self.v * (t - self.bump_at_s) - self.wheelbase, form=self.bump_form)
-            out = out + np.stack([front, front, rear, rear], axis=-1)
+            out = out + self.bump_part(a, b)
         return out
+
+    def bump_part(self, a: int, b: int) -> np.ndarray:
+        """The bump's wheel inputs [a, b) (b - a, 4) [m] (Eq 17 under the front wheels, a wheelbase later under
+        the rear), which :meth:`take` adds."""
+        t = np.arange(a, b) / self.fs
+        front = bump_elevation(self.v * (t - self.bump_at_s), form=self.bump_form)
+        rear = bump_elevation(self.v * (t - self.bump_at_s) - self.wheelbase, form=self.bump_form)
+        return np.stack([front, front, rear, rear], axis=-1)
+
+    def bump_reaches(self, a: int, b: int) -> bool:
+        """Whether the bump is under a wheel at any of the samples [a, b) (with a sample's margin)."""
+        span = BUMP_LENGTH_M if self.bump_form == "full-length" else BUMP_LENGTH_M / 2.0
+        t0, t1 = self.bump_at_s, self.bump_at_s + (span + self.wheelbase) / self.v
+        return (a - 1) / self.fs <= t1 and (b + 1) / self.fs >= t0

@@ -235,3 +235,27 @@ def test_road_windows_step_as_whole_roads(backend):
         for key in out_w[4]:
             np.testing.assert_array_equal(out_w[4][key], out_s[4][key], err_msg=key)
     assert windowed.road_base.min() > 1500 and np.array_equal(windowed.twin.road_base, windowed.road_base)
+
+
+def test_a_plant_too_slow_for_its_ring_moves_its_window_alone_and_steps_as_its_whole_road():
+    """A core's plants keep their road tracks in rings sized for the slowest speed its config draws, and move their
+    windows together (kernel.fill_windows); a plant reset slower than that (3 km/h: its front wheels read ~3,000
+    track samples ahead of the rear) has no ring and moves its window by its own stream. Both ride their whole
+    roads bit for bit."""
+    cores = []
+    for window in (None, 256):
+        core = SeatCore(3, EnvConfig(episode_s=6.0, road_classes="AD", bump_probability=0.5), road_window=window)
+        for i in range(3):
+            core.rngs[i] = np.random.default_rng(60 + i)
+        core.reset_plants(np.arange(1, 3))
+        core.reset_plants(np.array([0]), {"speed_kmh": 3.0})
+        cores.append(core)
+    whole, windowed = cores
+    assert windowed._in_ring.tolist() == [False, True, True] and whole._rings is None
+    rng = np.random.default_rng(4)
+    for _ in range(150):
+        a = rng.uniform(-1, 1, (3, 1))
+        out_w, out_s = whole.step(a), windowed.step(a)
+        np.testing.assert_array_equal(out_w[0], out_s[0])
+        np.testing.assert_array_equal(whole.x, windowed.x)
+    assert windowed.road_base.min() > 2500

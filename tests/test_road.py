@@ -99,3 +99,26 @@ def test_a_road_stream_is_the_whole_road_taken_in_pieces(road_class, speed_kmh, 
     np.testing.assert_array_equal(np.concatenate(parts), full[:n])
     with pytest.raises(ValueError, match="take needs"):
         stream.take(0, 10)  # a stream does not go back
+
+
+@pytest.mark.parametrize("ring_len", [4096 + 300, 4096 + 2500])
+def test_a_road_stream_with_a_ring_is_the_whole_road_taken_in_pieces(ring_len):
+    """In ring mode (its tracks kept in a 2 x R array, as a windowed core's plants keep them) a stream gives
+    random_road bit for bit, takes longer than the ring holds included (made in parts); the ring holds the tracks
+    drawn last, which the compiled window move reads in place."""
+    n = 20001
+    full = road.random_road("D", 60.0, 20.0, 1000.0, 2.6, np.random.default_rng(7))
+    ring = np.full((2, ring_len), np.nan)
+    stream = road.RoadStream("D", 60.0, n, 1000.0, 2.6, np.random.default_rng(7), ring=ring)
+    sizes = np.random.default_rng(2)
+    parts, a = [], 0
+    while a < n:
+        b = min(n, a + int(sizes.integers(1, 3000)))
+        parts.append(stream.take(a, b))
+        a = b
+    np.testing.assert_array_equal(np.concatenate(parts), full[:n])
+    tracks = road.generate_profile(stream.drawn, stream.dx, road.iso8608_constants("D"), np.random.default_rng(7), 2)
+    last = np.arange(stream.drawn - ring_len, stream.drawn)
+    np.testing.assert_array_equal(ring[:, last % ring_len], tracks[:, last])
+    with pytest.raises(ValueError, match="ring must be 2 x R"):
+        road.RoadStream("D", 60.0, n, 1000.0, 2.6, np.random.default_rng(7), ring=np.zeros((2, 4096)))

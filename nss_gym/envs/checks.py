@@ -65,11 +65,11 @@ def available_memory_bytes() -> int | None:
     return None
 
 
-def check_memory(n: int, road_len: int, *, twin: bool) -> int:
-    """The memory [bytes] a core of ``n`` plants with road windows of ``road_len`` samples will take (a twin
-    shares the windows, its state doubles the rest); ValueError, before anything is allocated, if it is more
-    than the machine has available."""
-    need = n * (road_len * 4 * 8 + PLANT_OVERHEAD_BYTES * (2 if twin else 1))
+def check_memory(n: int, road_len: int, *, twin: bool, ring_len: int = 0) -> int:
+    """The memory [bytes] a core of ``n`` plants with road windows of ``road_len`` samples and rings of
+    ``ring_len`` track samples will take (a twin shares the windows, its state doubles the rest); ValueError,
+    before anything is allocated, if it is more than the machine has available."""
+    need = n * (road_len * 4 * 8 + ring_len * 2 * 8 + PLANT_OVERHEAD_BYTES * (2 if twin else 1))
     avail = available_memory_bytes()
     if avail is not None and need > avail:
         raise ValueError(

@@ -83,7 +83,9 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         #: enough for a step's samples and the look-ahead beyond them)
         least = max(64, cfg.preview_reach + cfg.samples_per_step + 2)
         self.road_len = n_samples if road_window is None else min(n_samples, max(int(road_window), least))
-        check_memory(self.n, self.road_len, twin=cfg.reward_baseline == "passive")
+        self.n_samples = n_samples
+        ring_len = self.ring_length() if _roads is None else 0  # (a twin rides on its core's windows)
+        check_memory(self.n, self.road_len, twin=cfg.reward_baseline == "passive", ring_len=ring_len)
         p = cfg.plant
         iso = p.isolator
         self.pa = iso.ambient_pressure_pa
@@ -105,10 +107,16 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         self._p_opt_stale = np.zeros(self.n, dtype=bool)
         self._eager_optimum = eager_optimum or cfg.action_mode == "residual"
         self.a_ref[:] = cfg.reward_reference_m_s2  # the reward's a_ref per plant [m/s^2]
-        self.n_samples = n_samples
         #: each plant's road window (N x road_len x 4) [m]: samples road_base .. road_base + road_len of its episode
         self.roads = np.zeros((self.n, self.road_len, 4)) if _roads is None else _roads
         self.streams: list[road.RoadStream | None] = [None] * self.n
+        #: with road windows, each plant's ring of road tracks (N x 2 x ring_length), which its stream fills and
+        #: the compiled window move reads; per plant, whether its stream uses it, its road's sample spacing [m]
+        #: and the track samples its stream has drawn
+        self._rings = np.zeros((self.n, 2, ring_len)) if ring_len else None
+        self._in_ring = np.zeros(self.n, dtype=bool)
+        self._dx = np.ones(self.n)
+        self._drawn = np.zeros(self.n, dtype=np.int64)
         #: the control step at which each plant's window must move on (never, for a core holding whole roads)
         self._refill_at = np.full(self.n, np.iinfo(np.int64).max)
         self._calm = 0  # calls of _move_windows left before it must look (each moves a plant one step at most)
@@ -232,7 +240,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
             sc = self.draw_scenario(rng, opts)
             self._sensor_noise.start(i, rng)  # the episode's noise: one draw of the plant's generator, if on
             self._look_ahead_noise.start(i, rng)
-            self._start(i, sc, self.road_stream(sc))
+            self._start(i, sc, self.road_stream(sc, self._ring_for(i, sc)))
         self._started(idx)
         if self.twin is not None:  # the passive twin starts the same episode on the same road
             self.twin.start_like(self, idx)
@@ -262,8 +270,11 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         self.road_base[i] = 0.0
         self._calm = 0
         self.streams[i] = stream
+        self._in_ring[i] = stream is not None and stream.ring is not None
         if stream is not None:
             self.roads[i] = stream.take(0, self.road_len)
+            self._dx[i] = stream.dx
+            self._drawn[i] = stream.drawn if stream.noises else np.iinfo(np.int64).max
             if self.road_len < self.n_samples:
                 self._refill_at[i] = self._refill_step(0)
         self.x[i] = static_state(self.roads[i, :1], self.plant.car)[0]  # at rest on the road under it
