@@ -85,6 +85,104 @@ def vector_env(sizes, n_calls: int) -> dict:
     return out
 
 
+def _with_kernel_before(core) -> None:
+    """Step ``core`` (and its twin) with the kernel as it was before the structure-of-arrays rewrite."""
+    import kernel_before
+
+    from nss_gym import kernel
+
+    k, kb = kernel.compiled(), kernel_before.compiled()
+    for c in (core, core.twin) if core.twin is not None else (core,):
+        fn, fixed = c._kernel_call
+        c._kernel_call = (kb.env_step_parallel if fn is k.env_step_parallel else kb.env_step_serial, fixed)
+
+
+def _vector_env(n: int, before: bool):
+    """``gym.make_vec("NSSSeat-v0", num_envs=n)``; ``before``: as it stepped before the structure-of-arrays
+    kernel and the rings (the old kernel, and windows moved a plant at a time by streams without rings)."""
+    import gymnasium as gym
+
+    import nss_gym  # noqa: F401
+    from nss_gym.envs.scenarios import Scenarios
+
+    ring_length = Scenarios.ring_length
+    if before:
+        Scenarios.ring_length = lambda self: 0
+    try:
+        venv = gym.make_vec("NSSSeat-v0", num_envs=n)
+    finally:
+        Scenarios.ring_length = ring_length
+    if before:
+        _with_kernel_before(venv.unwrapped.core)
+    return venv
+
+
+def step_cost(sizes, n_calls: int) -> dict:
+    """The vector env's cost per plant and control step [us] at each size, now and as it stepped before the
+    structure-of-arrays kernel and the rings, measured in turn in this run (each timing spans a window move of
+    every plant where the core has windows), and the largest difference of their rewards over the timed steps."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    out = {}
+    for n in sizes:
+        row, rewards = {}, {}
+        for which in ("now", "before"):
+            venv = _vector_env(n, which == "before")
+            venv.reset(seed=0)
+            a = np.full((n, 1), 0.41, dtype=np.float32)
+            core = venv.unwrapped.core
+            calls = max(3, n_calls // max(1, n // 64))
+            if core.road_len < core.n_samples:
+                calls = max(calls, core.road_len // core.cfg.samples_per_step + 1)
+            got = []
+            row[which] = 1e6 / (n * timed_steps(lambda venv=venv, a=a, got=got: got.append(venv.step(a)[1]), calls))
+            rewards[which] = np.concatenate(got)
+            venv.close()
+        row["speed_up"] = row["before"] / row["now"]
+        row["max_reward_difference"] = float(np.max(np.abs(rewards["now"] - rewards["before"])))
+        out[n] = row
+    return out
+
+
+def mpc_step_cost(n_steps: int) -> dict:
+    """The preview MPC of the shipped bound (1.0 s horizon, its other settings the defaults) driving 4 plants:
+    seconds per control step, now and with the kernel before the structure-of-arrays rewrite, in turn."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from agents.mpc import PreviewMPC
+    from nss_gym.envs.core import EnvConfig, SeatCore
+
+    out = {}
+    for which in ("now", "before"):
+        core = SeatCore(4, EnvConfig(action_mode="absolute", road_classes="D"))
+        for i in range(4):
+            core.rngs[i] = np.random.default_rng(i)
+        core.reset_plants(np.arange(4))
+        mpc = PreviewMPC(horizon_s=1.0)
+        mpc.bind(core)
+        if which == "before":
+            for planner in (mpc.planner, mpc.jacobian_planner):
+                _with_kernel_before(planner)
+        obs = core.observe()
+        core.step(core.action_from_pressure(mpc.act(obs)))  # warm-up (and compile)
+        t0 = time.perf_counter()
+        for _ in range(n_steps):
+            core.step(core.action_from_pressure(mpc.act(core.observe())))
+        out[which] = (time.perf_counter() - t0) / n_steps
+    out["speed_up"] = out["before"] / out["now"]
+    return out
+
+
+def blas() -> list:
+    """Which BLAS numpy runs here (threadpoolctl's report: library, version, kernel, threads), with
+    OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE as set in this process's environment."""
+    import threadpoolctl
+
+    info = [
+        {k: d.get(k) for k in ("internal_api", "version", "architecture", "num_threads")}
+        for d in threadpoolctl.threadpool_info()
+    ]
+    return [*info, {k: os.environ.get(k) for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")}]
+
+
 def ppo(total: int, n_envs: int) -> dict:
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
@@ -359,8 +457,9 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, help="also write the figures as JSON")
     args = ap.parse_args(argv)
     q = args.quick
-    res = {"machine": machine()}
+    res = {"machine": machine(), "blas": blas()}
     print("machine:", res["machine"])
+    print("BLAS (threadpoolctl; the kernel's own loops use none):", res["blas"])
     res["first_call_s"] = first_call()
     f = res["first_call_s"]
     print(
@@ -382,6 +481,21 @@ def main(argv=None) -> int:
     for k, x in v.items():
         print(f"     {k:18s} {x:14,.0f}")
     print(f"     N=1024 / N=64      {v['NSSSeat N=1024'] / v['NSSSeat N=64']:14.3f}")
+    res["step_cost_us"] = c = step_cost((1, 64, 1024, 4096), 50 if q else 300)
+    print(
+        "2b. the step's cost per plant [us], now and as it stepped before the structure-of-arrays kernel and the "
+        "rings (old kernel, windows moved one plant at a time), in turn (target at N=1024: before / now >= 5):"
+    )
+    for n, row in c.items():
+        print(
+            f"     N={n:<5d} now {row['now']:8.2f}   before {row['before']:8.2f}   before / now {row['speed_up']:6.2f}"
+            f"   rewards differ by at most {row['max_reward_difference']:.1e}"
+        )
+    res["mpc_step_s"] = mp = mpc_step_cost(2 if q else 5)
+    print(
+        f"2c. the preview MPC (1.0 s horizon) driving 4 plants, per control step: now {mp['now']:.3f} s, before "
+        f"{mp['before']:.3f} s, before / now {mp['speed_up']:.2f}   target >= 3"
+    )
     res["ppo_steps_per_s"] = ppo(2048 if q else 8192, 4)
     p = res["ppo_steps_per_s"]
     print(

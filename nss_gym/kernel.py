@@ -256,74 +256,100 @@ BLOCK = 64  #: plants a block (_Block): its map input and output, 2 x 24 x 64 fl
 
 
 def _travel_all(w, jb, zs, zsd):
-    """:func:`_travel` of every plant of a block (column b of w), plants innermost (SIMD across plants)."""
-    nb = w.shape[1]
-    for b in range(nb):
-        zs[b] = w[7, b]
-        zsd[b] = w[15, b]
-    for q in range(7):
-        j = jb[q]
-        for b in range(nb):
-            zs[b] -= j * w[q, b]
-            zsd[b] -= j * w[8 + q, b]
+    """:func:`_travel` of every plant of a block (column b of w), plants innermost once the sum over the 7 body
+    coordinates is unrolled (SIMD across plants)."""
+    for b in range(w.shape[1]):
+        s = w[7, b]
+        sd = w[15, b]
+        for q in range(7):
+            s -= jb[q] * w[q, b]
+            sd -= jb[q] * w[8 + q, b]
+        zs[b] = s
+        zsd[b] = sd
 
 
 def _map_rows(gt, w, o, n_rows):
-    """o[:n_rows] = rows 0 .. n_rows - 1 of the map of every plant's w (column b), plants innermost."""
+    """o[:n_rows] = rows 0 .. n_rows - 1 of the map of every plant's w (column b), plants innermost once the sum
+    over the map's 24 inputs is unrolled (numba sees N_W as a constant): SIMD across plants."""
     nb = w.shape[1]
+    if nb == 1:  # one plant (the single env): SIMD across the map's rows instead, the same sums in the same order
+        w1, o1 = w.reshape(N_W), o.reshape(N_W)
+        for r in range(n_rows):
+            o1[r] = 0.0
+        for q in range(N_W):
+            g = w1[q]
+            for r in range(n_rows):
+                o1[r] += gt[q, r] * g
+        return
     for r in range(n_rows):
         for b in range(nb):
-            o[r, b] = 0.0
-        for q in range(N_W):
-            g = gt[q, r]
-            for b in range(nb):
-                o[r, b] += g * w[q, b]
+            acc = 0.0
+            for q in range(N_W):
+                acc += gt[q, r] * w[q, b]
+            o[r, b] = acc
 
 
-def _fc(gf, gs, q, r, inv_m):
-    """Stage force f_q's coefficient in row r of the maps, for a plant of mass 1 / inv_m: Gf + Gs / m."""
-    return gf[q, r] + inv_m * gs[q, r]
+def _block_coefficients(gf, gs, inv_m, fc):
+    """The stage-force coefficients of a block's plants into fc (4 x 24 x nb): fc[q, r, b] = Gf + Gs / m of plant b
+    (mass 1 / inv_m[b])."""
+    for q in range(4):
+        for r in range(N_W):
+            for b in range(inv_m.shape[0]):
+                fc[q, r, b] = gf[q, r] + inv_m[b] * gs[q, r]
 
 
-def _block_forces(f, k, zs, zsd, p, ps0, m, nss, seat, c):
-    """f[k, b] = the seat force of each plant b of a block at travel zs[b], rate zsd[b] (seat: rows cs, e2, guide)."""
-    for b in range(zs.shape[0]):
-        f[k, b] = _seat_force(zs[b], zsd[b], p[b], ps0[b], m[b], nss[b], seat[0, b], seat[1, b], seat[2, b], c)
+def _plant_force(f, k, zs, zsd, b, p, ps0, m, nss, seat, c):
+    """f[k, b] = the seat force of plant b of a block at travel zs, rate zsd (seat: rows cs, e2, guide)."""
+    f[k, b] = _seat_force(zs, zsd, p[b], ps0[b], m[b], nss[b], seat[0, b], seat[1, b], seat[2, b], c)
 
 
-def _rk4_block(w, o, f, zs, zsd, n_rows, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat):
+def _stages(w, o, f, fc, b, p, ps0, m, nss, seat, c):
+    """Plant b's RK4 stages 2-4: their seat forces f[1..3, b], each at the travel and rate the maps give it (rows
+    14 + 2k, 15 + 2k of o plus the terms of the stage forces before it: y_i of the module doc)."""
+    for k in range(1, 4):
+        r = 14 + 2 * k
+        zs, zsd = o[r, b], o[r + 1, b]
+        for j in range(k):
+            zs += fc[j, r, b] * f[j, b]
+            zsd += fc[j, r + 1, b] * f[j, b]
+        _plant_force(f, k, zs, zsd, b, p, ps0, m, nss, seat, c)
+
+
+def _rk4_block(w, o, f, zs, zsd, ys, yds, n_rows, gt, fc, jb, c, p, ps0, m, nss, seat):
     """One RK4 step of a block of plants by the maps (column b is a plant): ``w`` = [x, z0_k, z0_k+1] in, x_{k+1}
-    written to w[:16]. f[0] gets f_1, the seat force at the step's start, and zs, zsd the travel there; o holds
-    the map's first ``n_rows`` rows (o[ROW_FLOOR] + fc(0, ROW_FLOOR) f_1 is the floor acceleration, if computed)."""
+    written to w[:16]. f gets the stage forces f_1 .. f_4 (f_1 the seat force at the step's start) and zs, zsd the
+    travel and its rate there (ys, yds: scratch, nb each); o holds
+    the map's first ``n_rows`` rows (o[ROW_FLOOR] + fc[0, ROW_FLOOR] f_1 is the floor acceleration, if computed).
+    fc[q, r, b] is plant b's stage-force coefficients (:func:`_block_coefficients`)."""
     nb = w.shape[1]
     _map_rows(gt, w, o, n_rows)
     _travel_all(w, jb, zs, zsd)
-    _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c)
-    y, yd = np.empty(nb), np.empty(nb)
+    if nb == 1:  # one plant (the single env): at index 0, since a loop of one costs more than the forces, measured
+        _plant_force(f, 0, zs[0], zsd[0], 0, p, ps0, m, nss, seat, c)
+        _stages(w, o, f, fc, 0, p, ps0, m, nss, seat, c)
+        for r in range(16):
+            w[r, 0] = (o[r, 0] + fc[0, r, 0] * f[0, 0] + fc[1, r, 0] * f[1, 0]
+                       + fc[2, r, 0] * f[2, 0] + fc[3, r, 0] * f[3, 0])  # fmt: skip
+        return
     for b in range(nb):
-        f1 = f[0, b]
-        y[b] = o[16, b] + _fc(gf, gs, 0, 16, inv_m[b]) * f1
-        yd[b] = o[17, b] + _fc(gf, gs, 0, 17, inv_m[b]) * f1
-    _block_forces(f, 1, y, yd, p, ps0, m, nss, seat, c)
-    for b in range(nb):
-        f1, f2 = f[0, b], f[1, b]
-        y[b] = o[18, b] + _fc(gf, gs, 0, 18, inv_m[b]) * f1 + _fc(gf, gs, 1, 18, inv_m[b]) * f2
-        yd[b] = o[19, b] + _fc(gf, gs, 0, 19, inv_m[b]) * f1 + _fc(gf, gs, 1, 19, inv_m[b]) * f2
-    _block_forces(f, 2, y, yd, p, ps0, m, nss, seat, c)
-    for b in range(nb):
-        f1, f2, f3 = f[0, b], f[1, b], f[2, b]
-        im = inv_m[b]
-        y[b] = o[20, b] + _fc(gf, gs, 0, 20, im) * f1 + _fc(gf, gs, 1, 20, im) * f2 + _fc(gf, gs, 2, 20, im) * f3
-        yd[b] = o[21, b] + _fc(gf, gs, 0, 21, im) * f1 + _fc(gf, gs, 1, 21, im) * f2 + _fc(gf, gs, 2, 21, im) * f3
-    _block_forces(f, 3, y, yd, p, ps0, m, nss, seat, c)
-    for r in range(16):
+        _plant_force(f, 0, zs[b], zsd[b], b, p, ps0, m, nss, seat, c)
+    for k in range(1, 4):  # stage k + 1: its travel and rate across the plants (SIMD), then its forces
+        r = 14 + 2 * k
         for b in range(nb):
-            im = inv_m[b]
-            w[r, b] = (o[r, b] + _fc(gf, gs, 0, r, im) * f[0, b] + _fc(gf, gs, 1, r, im) * f[1, b]
-                       + _fc(gf, gs, 2, r, im) * f[2, b] + _fc(gf, gs, 3, r, im) * f[3, b])  # fmt: skip
+            y, yd = o[r, b], o[r + 1, b]
+            for j in range(k):
+                y += fc[j, r, b] * f[j, b]
+                yd += fc[j, r + 1, b] * f[j, b]
+            ys[b], yds[b] = y, yd
+        for b in range(nb):
+            _plant_force(f, k, ys[b], yds[b], b, p, ps0, m, nss, seat, c)
+    for b in range(nb):  # SIMD across plants
+        for r in range(16):
+            w[r, b] = (o[r, b] + fc[0, r, b] * f[0, b] + fc[1, r, b] * f[1, b]
+                       + fc[2, r, b] * f[2, b] + fc[3, r, b] * f[3, b])  # fmt: skip
 
 
-def _block_readings(w, o, f, zs, zsd, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings):
+def _block_readings(w, o, f, zs, zsd, gt, fc, jb, c, p, ps0, m, nss, seat, readings):
     """What the sensors read at the block's states w[:16] on the road rows w[16:] (the rate from the sample before,
     as 2 z_now - z_prev in w[20:]): readings[b] = z_s, z_s', z_p'', floor acceleration (sim.outputs)."""
     nb = w.shape[1]
@@ -334,12 +360,12 @@ def _block_readings(w, o, f, zs, zsd, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, 
         for b in range(nb):
             o[ROW_FLOOR, b] += g * w[q, b]
     _travel_all(w, jb, zs, zsd)
-    _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c)
     for b in range(nb):
+        _plant_force(f, 0, zs[b], zsd[b], b, p, ps0, m, nss, seat, c)
         readings[b, 0] = zs[b]
         readings[b, 1] = zsd[b]
         readings[b, 2] = f[0, b] / m[b]
-        readings[b, 3] = o[ROW_FLOOR, b] + _fc(gf, gs, 0, ROW_FLOOR, inv_m[b]) * f[0, b]
+        readings[b, 3] = o[ROW_FLOOR, b] + fc[0, ROW_FLOOR, b] * f[0, b]
 
 
 def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c, rec, record, res, readings):
@@ -349,10 +375,13 @@ def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c
     a_w), readings[b] the sensors' readings at the new state."""
     nb = ids.shape[0]
     n_sec = sos.shape[0]
-    w, o = np.empty((N_W, nb)), np.empty((N_W, nb))
-    f, zs, zsd = np.empty((4, nb)), np.empty(nb), np.empty(nb)
-    p, ps0, m, inv_m, alpha = np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb)
-    nss, seat, fs = np.empty(nb, dtype=np.bool_), np.empty((3, nb)), np.empty((n_sec, 2, nb))
+    buf = np.empty((2 * N_W + 17 + 4 * N_W, nb))  # one allocation, rows as arrays (a small block pays per array)
+    w, o, f = buf[:N_W], buf[N_W : 2 * N_W], buf[2 * N_W : 2 * N_W + 4]
+    k = 2 * N_W + 4
+    zs, zsd, p, ps0, m, inv_m, alpha = buf[k], buf[k + 1], buf[k + 2], buf[k + 3], buf[k + 4], buf[k + 5], buf[k + 6]
+    nss, acc, y = buf[k + 7], buf[k + 8], buf[k + 9]
+    seat, fc = buf[2 * N_W + 14 : 2 * N_W + 17], buf[2 * N_W + 17 :].reshape((4, N_W, nb))
+    fs = np.empty((n_sec, 2, nb))
     for b in range(nb):
         i = ids[b]
         for q in range(16):
@@ -360,7 +389,7 @@ def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c
         p[b], ps0[b], m[b] = plant[P_PRESSURE, i], plant[P_PS0, i], plant[P_MASS, i]
         inv_m[b] = 1.0 / m[b]
         alpha[b] = plant[P_ALPHA, i]
-        nss[b] = plant[P_NSS, i] != 0.0
+        nss[b] = plant[P_NSS, i]
         seat[0, b] = plant[P_EPS_S, i] * c[13]  # pack's layout: c[5] = eps_s / (2 pi f), c[13] = 1 / (2 pi f)
         seat[1, b] = plant[P_EPS_2, i]
         seat[2, b] = plant[P_GUIDE, i]
@@ -369,6 +398,7 @@ def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c
             fs[s, 1, b] = fst[s, 1, i]
         for k in range(4):
             res[k, b] = 0.0
+    _block_coefficients(gf, gs, inv_m, fc)
     lim = c[17]
     for j in range(n_sub):
         for b in range(nb):
@@ -377,25 +407,28 @@ def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c
             for q in range(4):
                 w[16 + q, b] = roads[i, k, q]
                 w[20 + q, b] = roads[i, k + 1, q]
-        _rk4_block(w, o, f, zs, zsd, ROW_FLOOR, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
+        _rk4_block(w, o, f, zs, zsd, acc, y, ROW_FLOOR, gt, fc, jb, c, p, ps0, m, nss, seat)  # (acc, y: scratch)
         _travel_all(w, jb, zs, zsd)
         for b in range(nb):
-            acc_in = f[0, b] / m[b]  # z_p'' at the sample's start
-            y = acc_in  # streaming Wk (transposed direct form II, comfort.StreamingFilter)
-            for s in range(n_sec):
-                out = sos[s, 0] * y + fs[s, 0, b]
-                fs[s, 0, b] = sos[s, 1] * y - sos[s, 4] * out + fs[s, 1, b]
-                fs[s, 1, b] = sos[s, 2] * y - sos[s, 5] * out
-                y = out
-            res[0, b] += y * y
-            if abs(acc_in) > res[1, b]:
-                res[1, b] = abs(acc_in)
+            acc[b] = f[0, b] / m[b]  # z_p'' at the sample's start
+            y[b] = acc[b]
+        for s in range(n_sec):  # streaming Wk (transposed direct form II, comfort.StreamingFilter), SIMD across plants
+            b0, b1, b2, a1, a2 = sos[s, 0], sos[s, 1], sos[s, 2], sos[s, 4], sos[s, 5]
+            for b in range(nb):
+                out = b0 * y[b] + fs[s, 0, b]
+                fs[s, 0, b] = b1 * y[b] - a1 * out + fs[s, 1, b]
+                fs[s, 1, b] = b2 * y[b] - a2 * out
+                y[b] = out
+        for b in range(nb):
+            res[0, b] += y[b] * y[b]
+            if abs(acc[b]) > res[1, b]:
+                res[1, b] = abs(acc[b])
             if abs(zs[b]) > lim:
                 res[2, b] += 1.0
-            res[3, b] = y
+            res[3, b] = y[b]
             if record:
-                rec[0, ids[b], j] = acc_in
-                rec[1, ids[b], j] = y
+                rec[0, ids[b], j] = acc[b]
+                rec[1, ids[b], j] = y[b]
     for b in range(nb):
         i, kn = ids[b], k0[b] + n_sub
         for q in range(16):
@@ -407,7 +440,7 @@ def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c
         for q in range(4):
             w[16 + q, b] = roads[i, kn, q]
             w[20 + q, b] = 2.0 * roads[i, kn, q] - roads[i, kn - 1, q]  # so the map's road rate is z_now - z_prev
-    _block_readings(w, o, f, zs, zsd, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings)
+    _block_readings(w, o, f, zs, zsd, gt, fc, jb, c, p, ps0, m, nss, seat, readings)
 
 
 def _command(i, action, plant, sensors, cfg):
@@ -596,6 +629,7 @@ def _simulate_block(ids, x0, roads, road_index, p0, ps0_all, mass, nss_all, gt, 
     f, zs, zsd = np.empty((4, nb)), np.empty(nb), np.empty(nb)
     p, ps0, m, inv_m = np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb)
     nss, seat, readings = np.empty(nb, dtype=np.bool_), np.empty((3, nb)), np.empty((nb, 4))
+    ys, yds = np.empty(nb), np.empty(nb)
     for b in range(nb):
         i = ids[b]
         for q in range(16):
@@ -603,6 +637,8 @@ def _simulate_block(ids, x0, roads, road_index, p0, ps0_all, mass, nss_all, gt, 
         p[b], ps0[b], m[b], nss[b] = p0[i], ps0_all[i], mass[i], nss_all[i]
         inv_m[b] = 1.0 / m[b]
         seat[0, b], seat[1, b], seat[2, b] = c[5], c[12], c[15]
+    fc = np.empty((4, N_W, nb))
+    _block_coefficients(gf, gs, inv_m, fc)
     lim = c[17]
     for k in range(n_t - 1):
         for b in range(nb):
@@ -610,21 +646,21 @@ def _simulate_block(ids, x0, roads, road_index, p0, ps0_all, mass, nss_all, gt, 
             for q in range(4):
                 w[16 + q, b] = roads[r, k, q]
                 w[20 + q, b] = roads[r, k + 1, q]
-        _rk4_block(w, o, f, zs, zsd, ROW_FLOOR + 1, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
+        _rk4_block(w, o, f, zs, zsd, ys, yds, ROW_FLOOR + 1, gt, fc, jb, c, p, ps0, m, nss, seat)
         for b in range(nb):
             i = ids[b]
             zs_rec[i, k] = zs[b]
             zsd_rec[i, k] = zsd[b]
             stop_rec[i, k] = abs(zs[b]) > lim
             acc_rec[i, k] = f[0, b] / m[b]
-            floor_rec[i, k] = o[ROW_FLOOR, b] + _fc(gf, gs, 0, ROW_FLOOR, inv_m[b]) * f[0, b]
+            floor_rec[i, k] = o[ROW_FLOOR, b] + fc[0, ROW_FLOOR, b] * f[0, b]
     k = n_t - 1  # the last sample: its readings only (the road's rate from the sample before)
     for b in range(nb):
         r = road_index[ids[b]]
         for q in range(4):
             w[16 + q, b] = roads[r, k, q]
             w[20 + q, b] = 2.0 * roads[r, k, q] - roads[r, k - 1, q]
-    _block_readings(w, o, f, zs, zsd, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings)
+    _block_readings(w, o, f, zs, zsd, gt, fc, jb, c, p, ps0, m, nss, seat, readings)
     for b in range(nb):
         i = ids[b]
         zs_rec[i, k], zsd_rec[i, k], acc_rec[i, k], floor_rec[i, k] = readings[b, 0], readings[b, 1], \
@@ -730,10 +766,10 @@ def jit_enabled() -> bool:
 
 
 #: what :func:`compiled` jits: helpers inlined, inner functions, and the entry points (name: (body, parallel))
-_HELPERS = ("_seat_force", "_travel", "_command", "_observe", "_reward", "_fc", "_travel_all", "_map_rows",
-            "_block_forces", "_interp_ring")  # fmt: skip
-_INNER = ("_rk4_block", "_block_readings", "_env_block", "_idle_row", "_env_rows", "_env_check", "_split",
-          "_unpack_constants", "_simulate_block")  # fmt: skip
+_HELPERS = ("_seat_force", "_travel", "_command", "_observe", "_reward", "_travel_all", "_map_rows",
+            "_plant_force", "_stages", "_interp_ring")  # fmt: skip
+_INNER = ("_block_coefficients", "_rk4_block", "_block_readings", "_env_block", "_idle_row", "_env_rows",
+          "_env_check", "_split", "_unpack_constants", "_simulate_block")  # fmt: skip
 _ENTRY = {
     "env_step_serial": ("_env_step_serial", False),
     "env_step_parallel": ("_env_step_parallel", True),
