@@ -12,6 +12,8 @@ vector env seeded ``s`` follows exactly the single env seeded ``s + i``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .. import comfort, kernel, members, road
@@ -77,6 +79,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
             flag("threaded", threaded)
         self.n, self.cfg = int(n), cfg
         n_samples = cfg.max_episode_steps * cfg.samples_per_step + 1
+        self._max_steps = cfg.max_episode_steps
         if road_window == "auto":  # whole roads while they fit the budget, windows beyond
             road_window = None if self.n * n_samples * 4 * 8 <= ROAD_BUDGET_BYTES else ROAD_WINDOW
         #: samples of road each plant holds: the episode's, or a window of it moved on as the plant drives (long
@@ -426,9 +429,14 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         return np.concatenate([readings, *extra], axis=1) if extra else readings
 
     def _check_step(self, a: np.ndarray, act: np.ndarray) -> None:
-        if not np.all(np.isfinite(a[act])):
+        if self.n == 1:  # the single env: in scalars (numpy's reductions cost it ~9 us a step, measured)
+            finite, past = math.isfinite(a[0]) or not act[0], act[0] and self.steps[0] >= self._max_steps
+        else:
+            finite = np.isfinite(a[act]).all()
+            past = (act & (self.steps >= self._max_steps)).any()
+        if not finite:
             raise ValueError(f"action must be finite, got {a!r}")
-        if np.any(act & (self.steps >= self.cfg.max_episode_steps)):
+        if past:
             raise RuntimeError("a plant past the end of its episode was stepped; reset it first")
 
     def _draw_noise(self, rows: np.ndarray) -> np.ndarray:
