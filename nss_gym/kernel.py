@@ -19,6 +19,18 @@ seat-force evaluations per plant sample, instead of four 16-state derivative eva
 the passenger mass only through the seat row of Eq 7 (z_p'' = f / m), so the f-coefficients are stored as
 ``car part + (1/m) * seat part`` and combined per plant.
 
+**Blocks of plants, structure-of-arrays.** The env step (:func:`_env_step_serial`, ``_parallel``) and the
+constant-pressure simulation (:func:`_simulate_serial`, ``_parallel``) take the plants a block of up to
+:data:`BLOCK` at a time, gathered into arrays whose column b is the block's plant b: the map, the travel, the
+stage forces' coefficients, the state update and the Wk filter are loops with the plants innermost, which the
+compiler turns into SIMD across plants (AVX2: four at a time); the seat force, whose exp, log1p and tanh are
+libm's scalar calls, is a loop of scalar calls. Every sum is taken in the same order as one plant at a time, so
+a plant steps bit for bit as it would alone, in any block (``tests/test_kernel.py``; the kernel before this
+layout, kept in ``benchmarks/kernel_before.py``, steps bit for bit the same). A block of one plant (the single
+env) runs at constant index 0 with the map across its rows, as its loops of one cost more than their bodies.
+The threaded entry points spread the blocks over the threads (each at least one block).
+:func:`_fill_windows` moves a batch of plants' road windows at once, from the tracks their streams keep in rings.
+
 **Compiled on first use.** Importing this module imports no numba: the layouts and the pure-Python bodies
 below are all it defines. :func:`compiled` jits them the first time a compiled backend steps (so
 ``backend="numpy"`` never touches numba), caching the machine code on disk when numba can. Where it cannot
@@ -256,16 +268,16 @@ BLOCK = 64  #: plants a block (_Block): its map input and output, 2 x 24 x 64 fl
 
 
 def _travel_all(w, jb, zs, zsd):
-    """:func:`_travel` of every plant of a block (column b of w), plants innermost once the sum over the 7 body
-    coordinates is unrolled (SIMD across plants)."""
-    for b in range(w.shape[1]):
-        s = w[7, b]
-        sd = w[15, b]
-        for q in range(7):
-            s -= jb[q] * w[q, b]
-            sd -= jb[q] * w[8 + q, b]
-        zs[b] = s
-        zsd[b] = sd
+    """:func:`_travel` of every plant of a block (column b of w), plants innermost (SIMD across plants)."""
+    nb = w.shape[1]
+    for b in range(nb):
+        zs[b] = w[7, b]
+        zsd[b] = w[15, b]
+    for q in range(7):
+        j = jb[q]
+        for b in range(nb):
+            zs[b] -= j * w[q, b]
+            zsd[b] -= j * w[8 + q, b]
 
 
 def _map_rows(gt, w, o, n_rows):
@@ -333,18 +345,23 @@ def _rk4_block(w, o, f, zs, zsd, ys, yds, n_rows, gt, fc, jb, c, p, ps0, m, nss,
         return
     for b in range(nb):
         _plant_force(f, 0, zs[b], zsd[b], b, p, ps0, m, nss, seat, c)
-    for k in range(1, 4):  # stage k + 1: its travel and rate across the plants (SIMD), then its forces
-        r = 14 + 2 * k
-        for b in range(nb):
-            y, yd = o[r, b], o[r + 1, b]
-            for j in range(k):
-                y += fc[j, r, b] * f[j, b]
-                yd += fc[j, r + 1, b] * f[j, b]
-            ys[b], yds[b] = y, yd
-        for b in range(nb):
-            _plant_force(f, k, ys[b], yds[b], b, p, ps0, m, nss, seat, c)
-    for b in range(nb):  # SIMD across plants
-        for r in range(16):
+    for b in range(nb):  # each stage's travel and rate across the plants (SIMD), then its forces
+        ys[b] = o[16, b] + fc[0, 16, b] * f[0, b]
+        yds[b] = o[17, b] + fc[0, 17, b] * f[0, b]
+    for b in range(nb):
+        _plant_force(f, 1, ys[b], yds[b], b, p, ps0, m, nss, seat, c)
+    for b in range(nb):
+        ys[b] = o[18, b] + fc[0, 18, b] * f[0, b] + fc[1, 18, b] * f[1, b]
+        yds[b] = o[19, b] + fc[0, 19, b] * f[0, b] + fc[1, 19, b] * f[1, b]
+    for b in range(nb):
+        _plant_force(f, 2, ys[b], yds[b], b, p, ps0, m, nss, seat, c)
+    for b in range(nb):
+        ys[b] = o[20, b] + fc[0, 20, b] * f[0, b] + fc[1, 20, b] * f[1, b] + fc[2, 20, b] * f[2, b]
+        yds[b] = o[21, b] + fc[0, 21, b] * f[0, b] + fc[1, 21, b] * f[1, b] + fc[2, 21, b] * f[2, b]
+    for b in range(nb):
+        _plant_force(f, 3, ys[b], yds[b], b, p, ps0, m, nss, seat, c)
+    for r in range(16):
+        for b in range(nb):  # SIMD across plants
             w[r, b] = (o[r, b] + fc[0, r, b] * f[0, b] + fc[1, r, b] * f[1, b]
                        + fc[2, r, b] * f[2, b] + fc[3, r, b] * f[3, b])  # fmt: skip
 
@@ -375,12 +392,10 @@ def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c
     a_w), readings[b] the sensors' readings at the new state."""
     nb = ids.shape[0]
     n_sec = sos.shape[0]
-    buf = np.empty((2 * N_W + 17 + 4 * N_W, nb))  # one allocation, rows as arrays (a small block pays per array)
-    w, o, f = buf[:N_W], buf[N_W : 2 * N_W], buf[2 * N_W : 2 * N_W + 4]
-    k = 2 * N_W + 4
-    zs, zsd, p, ps0, m, inv_m, alpha = buf[k], buf[k + 1], buf[k + 2], buf[k + 3], buf[k + 4], buf[k + 5], buf[k + 6]
-    nss, acc, y = buf[k + 7], buf[k + 8], buf[k + 9]
-    seat, fc = buf[2 * N_W + 14 : 2 * N_W + 17], buf[2 * N_W + 17 :].reshape((4, N_W, nb))
+    w, o, f = np.empty((N_W, nb)), np.empty((N_W, nb)), np.empty((4, nb))
+    zs, zsd, p, ps0, m, inv_m = np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb)
+    alpha, nss, acc, y = np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb)
+    seat, fc = np.empty((3, nb)), np.empty((4, N_W, nb))
     fs = np.empty((n_sec, 2, nb))
     for b in range(nb):
         i = ids[b]
