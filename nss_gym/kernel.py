@@ -22,7 +22,7 @@ the passenger mass only through the seat row of Eq 7 (z_p'' = f / m), so the f-c
 **Blocks of plants, structure-of-arrays.** The env step (:func:`_env_step_serial`, ``_parallel``) and the
 constant-pressure simulation (:func:`_simulate_serial`, ``_parallel``) take the plants a block of up to
 :data:`BLOCK` at a time, gathered into arrays whose column b is the block's plant b: the map, the travel, the
-stage forces' coefficients, the state update and the Wk filter are loops with the plants innermost, which the
+stage forces' arguments, the state update and the Wk filter are loops with the plants innermost, which the
 compiler turns into SIMD across plants (AVX2: four at a time); the seat force, whose exp, log1p and tanh are
 libm's scalar calls, is a loop of scalar calls. Every sum is taken in the same order as one plant at a time, so
 a plant steps bit for bit as it would alone, in any block (``tests/test_kernel.py``; the kernel before this
@@ -281,8 +281,7 @@ def _travel_all(w, jb, zs, zsd):
 
 
 def _map_rows(gt, w, o, n_rows):
-    """o[:n_rows] = rows 0 .. n_rows - 1 of the map of every plant's w (column b), plants innermost once the sum
-    over the map's 24 inputs is unrolled (numba sees N_W as a constant): SIMD across plants."""
+    """o[:n_rows] = rows 0 .. n_rows - 1 of the map of every plant's w (column b), plants innermost."""
     nb = w.shape[1]
     if nb == 1:  # one plant (the single env): SIMD across the map's rows instead, the same sums in the same order
         w1, o1 = w.reshape(N_W), o.reshape(N_W)
@@ -301,72 +300,72 @@ def _map_rows(gt, w, o, n_rows):
             o[r, b] = acc
 
 
-def _block_coefficients(gf, gs, inv_m, fc):
-    """The stage-force coefficients of a block's plants into fc (4 x 24 x nb): fc[q, r, b] = Gf + Gs / m of plant b
-    (mass 1 / inv_m[b])."""
-    for q in range(4):
-        for r in range(N_W):
-            for b in range(inv_m.shape[0]):
-                fc[q, r, b] = gf[q, r] + inv_m[b] * gs[q, r]
+def _fc(gf, gs, q, r, inv_m):
+    """Stage force f_q's coefficient in row r of the maps, for a plant of mass 1 / inv_m: Gf + Gs / m."""
+    return gf[q, r] + inv_m * gs[q, r]
 
 
-def _plant_force(f, k, zs, zsd, b, p, ps0, m, nss, seat, c):
-    """f[k, b] = the seat force of plant b of a block at travel zs, rate zsd (seat: rows cs, e2, guide)."""
-    f[k, b] = _seat_force(zs, zsd, p[b], ps0[b], m[b], nss[b], seat[0, b], seat[1, b], seat[2, b], c)
+def _block_forces(f, k, zs, zsd, p, ps0, m, nss, seat, c):
+    """f[k, b] = the seat force of each plant b of a block at travel zs[b], rate zsd[b] (seat: rows cs, e2, guide)."""
+    nb = zs.shape[0]
+    if nb == 1:  # a block of one (the single env): at index 0, as its loop of one costs more than the force
+        f[k, 0] = _seat_force(zs[0], zsd[0], p[0], ps0[0], m[0], nss[0], seat[0, 0], seat[1, 0], seat[2, 0], c)
+        return
+    for b in range(nb):
+        f[k, b] = _seat_force(zs[b], zsd[b], p[b], ps0[b], m[b], nss[b], seat[0, b], seat[1, b], seat[2, b], c)
 
 
-def _stages(w, o, f, fc, b, p, ps0, m, nss, seat, c):
-    """Plant b's RK4 stages 2-4: their seat forces f[1..3, b], each at the travel and rate the maps give it (rows
-    14 + 2k, 15 + 2k of o plus the terms of the stage forces before it: y_i of the module doc)."""
+def _one_plant_stages(w, o, f, gf, gs, im, p, ps0, m, nss, seat, c):
+    """_rk4_block's stages 2-4 and new state for a block of one plant (index 0; im its 1 / mass)."""
     for k in range(1, 4):
         r = 14 + 2 * k
-        zs, zsd = o[r, b], o[r + 1, b]
+        y, yd = o[r, 0], o[r + 1, 0]
         for j in range(k):
-            zs += fc[j, r, b] * f[j, b]
-            zsd += fc[j, r + 1, b] * f[j, b]
-        _plant_force(f, k, zs, zsd, b, p, ps0, m, nss, seat, c)
+            y += _fc(gf, gs, j, r, im) * f[j, 0]
+            yd += _fc(gf, gs, j, r + 1, im) * f[j, 0]
+        f[k, 0] = _seat_force(y, yd, p[0], ps0[0], m[0], nss[0], seat[0, 0], seat[1, 0], seat[2, 0], c)
+    f1, f2, f3, f4 = f[0, 0], f[1, 0], f[2, 0], f[3, 0]
+    for r in range(16):
+        w[r, 0] = (o[r, 0] + _fc(gf, gs, 0, r, im) * f1 + _fc(gf, gs, 1, r, im) * f2 + _fc(gf, gs, 2, r, im) * f3
+                   + _fc(gf, gs, 3, r, im) * f4)  # fmt: skip
 
 
-def _rk4_block(w, o, f, zs, zsd, ys, yds, n_rows, gt, fc, jb, c, p, ps0, m, nss, seat):
+def _rk4_block(w, o, f, zs, zsd, n_rows, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat):
     """One RK4 step of a block of plants by the maps (column b is a plant): ``w`` = [x, z0_k, z0_k+1] in, x_{k+1}
-    written to w[:16]. f gets the stage forces f_1 .. f_4 (f_1 the seat force at the step's start) and zs, zsd the
-    travel and its rate there (ys, yds: scratch, nb each); o holds
-    the map's first ``n_rows`` rows (o[ROW_FLOOR] + fc[0, ROW_FLOOR] f_1 is the floor acceleration, if computed).
-    fc[q, r, b] is plant b's stage-force coefficients (:func:`_block_coefficients`)."""
+    written to w[:16]. f[0] gets f_1, the seat force at the step's start, and zs, zsd the travel there; o holds
+    the map's first ``n_rows`` rows (o[ROW_FLOOR] + fc(0, ROW_FLOOR) f_1 is the floor acceleration, if computed)."""
     nb = w.shape[1]
     _map_rows(gt, w, o, n_rows)
     _travel_all(w, jb, zs, zsd)
-    if nb == 1:  # one plant (the single env): at index 0, since a loop of one costs more than the forces, measured
-        _plant_force(f, 0, zs[0], zsd[0], 0, p, ps0, m, nss, seat, c)
-        _stages(w, o, f, fc, 0, p, ps0, m, nss, seat, c)
-        for r in range(16):
-            w[r, 0] = (o[r, 0] + fc[0, r, 0] * f[0, 0] + fc[1, r, 0] * f[1, 0]
-                       + fc[2, r, 0] * f[2, 0] + fc[3, r, 0] * f[3, 0])  # fmt: skip
+    _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c)
+    if nb == 1:  # one plant (the single env): at index 0, since its loops of one cost more than their bodies
+        _one_plant_stages(w, o, f, gf, gs, inv_m[0], p, ps0, m, nss, seat, c)
         return
+    y, yd = np.empty(nb), np.empty(nb)
     for b in range(nb):
-        _plant_force(f, 0, zs[b], zsd[b], b, p, ps0, m, nss, seat, c)
-    for b in range(nb):  # each stage's travel and rate across the plants (SIMD), then its forces
-        ys[b] = o[16, b] + fc[0, 16, b] * f[0, b]
-        yds[b] = o[17, b] + fc[0, 17, b] * f[0, b]
+        f1 = f[0, b]
+        y[b] = o[16, b] + _fc(gf, gs, 0, 16, inv_m[b]) * f1
+        yd[b] = o[17, b] + _fc(gf, gs, 0, 17, inv_m[b]) * f1
+    _block_forces(f, 1, y, yd, p, ps0, m, nss, seat, c)
     for b in range(nb):
-        _plant_force(f, 1, ys[b], yds[b], b, p, ps0, m, nss, seat, c)
+        f1, f2 = f[0, b], f[1, b]
+        y[b] = o[18, b] + _fc(gf, gs, 0, 18, inv_m[b]) * f1 + _fc(gf, gs, 1, 18, inv_m[b]) * f2
+        yd[b] = o[19, b] + _fc(gf, gs, 0, 19, inv_m[b]) * f1 + _fc(gf, gs, 1, 19, inv_m[b]) * f2
+    _block_forces(f, 2, y, yd, p, ps0, m, nss, seat, c)
     for b in range(nb):
-        ys[b] = o[18, b] + fc[0, 18, b] * f[0, b] + fc[1, 18, b] * f[1, b]
-        yds[b] = o[19, b] + fc[0, 19, b] * f[0, b] + fc[1, 19, b] * f[1, b]
-    for b in range(nb):
-        _plant_force(f, 2, ys[b], yds[b], b, p, ps0, m, nss, seat, c)
-    for b in range(nb):
-        ys[b] = o[20, b] + fc[0, 20, b] * f[0, b] + fc[1, 20, b] * f[1, b] + fc[2, 20, b] * f[2, b]
-        yds[b] = o[21, b] + fc[0, 21, b] * f[0, b] + fc[1, 21, b] * f[1, b] + fc[2, 21, b] * f[2, b]
-    for b in range(nb):
-        _plant_force(f, 3, ys[b], yds[b], b, p, ps0, m, nss, seat, c)
+        f1, f2, f3 = f[0, b], f[1, b], f[2, b]
+        im = inv_m[b]
+        y[b] = o[20, b] + _fc(gf, gs, 0, 20, im) * f1 + _fc(gf, gs, 1, 20, im) * f2 + _fc(gf, gs, 2, 20, im) * f3
+        yd[b] = o[21, b] + _fc(gf, gs, 0, 21, im) * f1 + _fc(gf, gs, 1, 21, im) * f2 + _fc(gf, gs, 2, 21, im) * f3
+    _block_forces(f, 3, y, yd, p, ps0, m, nss, seat, c)
     for r in range(16):
-        for b in range(nb):  # SIMD across plants
-            w[r, b] = (o[r, b] + fc[0, r, b] * f[0, b] + fc[1, r, b] * f[1, b]
-                       + fc[2, r, b] * f[2, b] + fc[3, r, b] * f[3, b])  # fmt: skip
+        for b in range(nb):
+            im = inv_m[b]
+            w[r, b] = (o[r, b] + _fc(gf, gs, 0, r, im) * f[0, b] + _fc(gf, gs, 1, r, im) * f[1, b]
+                       + _fc(gf, gs, 2, r, im) * f[2, b] + _fc(gf, gs, 3, r, im) * f[3, b])  # fmt: skip
 
 
-def _block_readings(w, o, f, zs, zsd, gt, fc, jb, c, p, ps0, m, nss, seat, readings):
+def _block_readings(w, o, f, zs, zsd, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings):
     """What the sensors read at the block's states w[:16] on the road rows w[16:] (the rate from the sample before,
     as 2 z_now - z_prev in w[20:]): readings[b] = z_s, z_s', z_p'', floor acceleration (sim.outputs)."""
     nb = w.shape[1]
@@ -377,12 +376,12 @@ def _block_readings(w, o, f, zs, zsd, gt, fc, jb, c, p, ps0, m, nss, seat, readi
         for b in range(nb):
             o[ROW_FLOOR, b] += g * w[q, b]
     _travel_all(w, jb, zs, zsd)
+    _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c)
     for b in range(nb):
-        _plant_force(f, 0, zs[b], zsd[b], b, p, ps0, m, nss, seat, c)
         readings[b, 0] = zs[b]
         readings[b, 1] = zsd[b]
         readings[b, 2] = f[0, b] / m[b]
-        readings[b, 3] = o[ROW_FLOOR, b] + fc[0, ROW_FLOOR, b] * f[0, b]
+        readings[b, 3] = o[ROW_FLOOR, b] + _fc(gf, gs, 0, ROW_FLOOR, inv_m[b]) * f[0, b]
 
 
 def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c, rec, record, res, readings):
@@ -392,11 +391,11 @@ def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c
     a_w), readings[b] the sensors' readings at the new state."""
     nb = ids.shape[0]
     n_sec = sos.shape[0]
-    w, o, f = np.empty((N_W, nb)), np.empty((N_W, nb)), np.empty((4, nb))
-    zs, zsd, p, ps0, m, inv_m = np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb)
-    alpha, nss, acc, y = np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb)
-    seat, fc = np.empty((3, nb)), np.empty((4, N_W, nb))
-    fs = np.empty((n_sec, 2, nb))
+    w, o = np.empty((N_W, nb)), np.empty((N_W, nb))
+    f, zs, zsd = np.empty((4, nb)), np.empty(nb), np.empty(nb)
+    p, ps0, m, inv_m, alpha = np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb)
+    nss, seat, fs = np.empty(nb, dtype=np.bool_), np.empty((3, nb)), np.empty((n_sec, 2, nb))
+    acc, yy = np.empty(nb), np.empty(nb)
     for b in range(nb):
         i = ids[b]
         for q in range(16):
@@ -404,7 +403,7 @@ def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c
         p[b], ps0[b], m[b] = plant[P_PRESSURE, i], plant[P_PS0, i], plant[P_MASS, i]
         inv_m[b] = 1.0 / m[b]
         alpha[b] = plant[P_ALPHA, i]
-        nss[b] = plant[P_NSS, i]
+        nss[b] = plant[P_NSS, i] != 0.0
         seat[0, b] = plant[P_EPS_S, i] * c[13]  # pack's layout: c[5] = eps_s / (2 pi f), c[13] = 1 / (2 pi f)
         seat[1, b] = plant[P_EPS_2, i]
         seat[2, b] = plant[P_GUIDE, i]
@@ -413,7 +412,6 @@ def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c
             fs[s, 1, b] = fst[s, 1, i]
         for k in range(4):
             res[k, b] = 0.0
-    _block_coefficients(gf, gs, inv_m, fc)
     lim = c[17]
     for j in range(n_sub):
         for b in range(nb):
@@ -422,28 +420,28 @@ def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c
             for q in range(4):
                 w[16 + q, b] = roads[i, k, q]
                 w[20 + q, b] = roads[i, k + 1, q]
-        _rk4_block(w, o, f, zs, zsd, acc, y, ROW_FLOOR, gt, fc, jb, c, p, ps0, m, nss, seat)  # (acc, y: scratch)
+        _rk4_block(w, o, f, zs, zsd, ROW_FLOOR, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
         _travel_all(w, jb, zs, zsd)
         for b in range(nb):
             acc[b] = f[0, b] / m[b]  # z_p'' at the sample's start
-            y[b] = acc[b]
-        for s in range(n_sec):  # streaming Wk (transposed direct form II, comfort.StreamingFilter), SIMD across plants
+            yy[b] = acc[b]
+        for s in range(n_sec):  # streaming Wk (transposed direct form II, comfort.StreamingFilter), across plants
             b0, b1, b2, a1, a2 = sos[s, 0], sos[s, 1], sos[s, 2], sos[s, 4], sos[s, 5]
             for b in range(nb):
-                out = b0 * y[b] + fs[s, 0, b]
-                fs[s, 0, b] = b1 * y[b] - a1 * out + fs[s, 1, b]
-                fs[s, 1, b] = b2 * y[b] - a2 * out
-                y[b] = out
+                out = b0 * yy[b] + fs[s, 0, b]
+                fs[s, 0, b] = b1 * yy[b] - a1 * out + fs[s, 1, b]
+                fs[s, 1, b] = b2 * yy[b] - a2 * out
+                yy[b] = out
         for b in range(nb):
-            res[0, b] += y[b] * y[b]
+            res[0, b] += yy[b] * yy[b]
             if abs(acc[b]) > res[1, b]:
                 res[1, b] = abs(acc[b])
             if abs(zs[b]) > lim:
                 res[2, b] += 1.0
-            res[3, b] = y[b]
+            res[3, b] = yy[b]
             if record:
                 rec[0, ids[b], j] = acc[b]
-                rec[1, ids[b], j] = y[b]
+                rec[1, ids[b], j] = yy[b]
     for b in range(nb):
         i, kn = ids[b], k0[b] + n_sub
         for q in range(16):
@@ -455,7 +453,7 @@ def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c
         for q in range(4):
             w[16 + q, b] = roads[i, kn, q]
             w[20 + q, b] = 2.0 * roads[i, kn, q] - roads[i, kn - 1, q]  # so the map's road rate is z_now - z_prev
-    _block_readings(w, o, f, zs, zsd, gt, fc, jb, c, p, ps0, m, nss, seat, readings)
+    _block_readings(w, o, f, zs, zsd, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings)
 
 
 def _command(i, action, plant, sensors, cfg):
@@ -644,7 +642,6 @@ def _simulate_block(ids, x0, roads, road_index, p0, ps0_all, mass, nss_all, gt, 
     f, zs, zsd = np.empty((4, nb)), np.empty(nb), np.empty(nb)
     p, ps0, m, inv_m = np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb)
     nss, seat, readings = np.empty(nb, dtype=np.bool_), np.empty((3, nb)), np.empty((nb, 4))
-    ys, yds = np.empty(nb), np.empty(nb)
     for b in range(nb):
         i = ids[b]
         for q in range(16):
@@ -652,8 +649,6 @@ def _simulate_block(ids, x0, roads, road_index, p0, ps0_all, mass, nss_all, gt, 
         p[b], ps0[b], m[b], nss[b] = p0[i], ps0_all[i], mass[i], nss_all[i]
         inv_m[b] = 1.0 / m[b]
         seat[0, b], seat[1, b], seat[2, b] = c[5], c[12], c[15]
-    fc = np.empty((4, N_W, nb))
-    _block_coefficients(gf, gs, inv_m, fc)
     lim = c[17]
     for k in range(n_t - 1):
         for b in range(nb):
@@ -661,21 +656,21 @@ def _simulate_block(ids, x0, roads, road_index, p0, ps0_all, mass, nss_all, gt, 
             for q in range(4):
                 w[16 + q, b] = roads[r, k, q]
                 w[20 + q, b] = roads[r, k + 1, q]
-        _rk4_block(w, o, f, zs, zsd, ys, yds, ROW_FLOOR + 1, gt, fc, jb, c, p, ps0, m, nss, seat)
+        _rk4_block(w, o, f, zs, zsd, ROW_FLOOR + 1, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
         for b in range(nb):
             i = ids[b]
             zs_rec[i, k] = zs[b]
             zsd_rec[i, k] = zsd[b]
             stop_rec[i, k] = abs(zs[b]) > lim
             acc_rec[i, k] = f[0, b] / m[b]
-            floor_rec[i, k] = o[ROW_FLOOR, b] + fc[0, ROW_FLOOR, b] * f[0, b]
+            floor_rec[i, k] = o[ROW_FLOOR, b] + _fc(gf, gs, 0, ROW_FLOOR, inv_m[b]) * f[0, b]
     k = n_t - 1  # the last sample: its readings only (the road's rate from the sample before)
     for b in range(nb):
         r = road_index[ids[b]]
         for q in range(4):
             w[16 + q, b] = roads[r, k, q]
             w[20 + q, b] = 2.0 * roads[r, k, q] - roads[r, k - 1, q]
-    _block_readings(w, o, f, zs, zsd, gt, fc, jb, c, p, ps0, m, nss, seat, readings)
+    _block_readings(w, o, f, zs, zsd, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings)
     for b in range(nb):
         i = ids[b]
         zs_rec[i, k], zsd_rec[i, k], acc_rec[i, k], floor_rec[i, k] = readings[b, 0], readings[b, 1], \
@@ -781,10 +776,10 @@ def jit_enabled() -> bool:
 
 
 #: what :func:`compiled` jits: helpers inlined, inner functions, and the entry points (name: (body, parallel))
-_HELPERS = ("_seat_force", "_travel", "_command", "_observe", "_reward", "_travel_all", "_map_rows",
-            "_plant_force", "_stages", "_interp_ring")  # fmt: skip
-_INNER = ("_block_coefficients", "_rk4_block", "_block_readings", "_env_block", "_idle_row", "_env_rows",
-          "_env_check", "_split", "_unpack_constants", "_simulate_block")  # fmt: skip
+_HELPERS = ("_seat_force", "_travel", "_command", "_observe", "_reward", "_fc", "_travel_all", "_map_rows",
+            "_block_forces", "_interp_ring", "_one_plant_stages")  # fmt: skip
+_INNER = ("_rk4_block", "_block_readings", "_env_block", "_idle_row", "_env_rows", "_env_check", "_split",
+          "_unpack_constants", "_simulate_block")  # fmt: skip
 _ENTRY = {
     "env_step_serial": ("_env_step_serial", False),
     "env_step_parallel": ("_env_step_parallel", True),
