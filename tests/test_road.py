@@ -81,6 +81,17 @@ def test_a_shorter_road_is_the_prefix_of_a_longer_one_with_the_same_seed(road_cl
     assert not np.allclose(other, short)
 
 
+def taken_in_pieces(stream: road.RoadStream, n: int, seed: int) -> np.ndarray:
+    """Wheel inputs [0, n) of ``stream``, taken in windows of random sizes (1-2999 samples)."""
+    sizes = np.random.default_rng(seed)
+    parts, a = [], 0
+    while a < n:
+        b = min(n, a + int(sizes.integers(1, 3000)))
+        parts.append(stream.take(a, b))
+        a = b
+    return np.concatenate(parts)
+
+
 @pytest.mark.parametrize(("road_class", "speed_kmh", "bump_at_s"), [("A", 120.0, None), ("D", 60.0, 3.3),
                                                                      ("H", 20.0, None), ("C", 200.0, 0.5)])  # fmt: skip
 def test_a_road_stream_is_the_whole_road_taken_in_pieces(road_class, speed_kmh, bump_at_s):
@@ -90,13 +101,7 @@ def test_a_road_stream_is_the_whole_road_taken_in_pieces(road_class, speed_kmh, 
     if bump_at_s is not None:
         full = full + road.bump_road(speed_kmh, 20.0, 1000.0, 2.6, lead_s=bump_at_s)
     stream = road.RoadStream(road_class, speed_kmh, n, 1000.0, 2.6, np.random.default_rng(7), bump_at_s=bump_at_s)
-    sizes = np.random.default_rng(1)
-    parts, a = [], 0
-    while a < n:
-        b = min(n, a + int(sizes.integers(1, 3000)))
-        parts.append(stream.take(a, b))
-        a = b
-    np.testing.assert_array_equal(np.concatenate(parts), full[:n])
+    np.testing.assert_array_equal(taken_in_pieces(stream, n, seed=1), full[:n])
     with pytest.raises(ValueError, match="take needs"):
         stream.take(0, 10)  # a stream does not go back
 
@@ -110,13 +115,7 @@ def test_a_road_stream_with_a_ring_is_the_whole_road_taken_in_pieces(ring_len):
     full = road.random_road("D", 60.0, 20.0, 1000.0, 2.6, np.random.default_rng(7))
     ring = np.full((2, ring_len), np.nan)
     stream = road.RoadStream("D", 60.0, n, 1000.0, 2.6, np.random.default_rng(7), ring=ring)
-    sizes = np.random.default_rng(2)
-    parts, a = [], 0
-    while a < n:
-        b = min(n, a + int(sizes.integers(1, 3000)))
-        parts.append(stream.take(a, b))
-        a = b
-    np.testing.assert_array_equal(np.concatenate(parts), full[:n])
+    np.testing.assert_array_equal(taken_in_pieces(stream, n, seed=2), full[:n])
     tracks = road.generate_profile(stream.drawn, stream.dx, road.iso8608_constants("D"), np.random.default_rng(7), 2)
     last = np.arange(stream.drawn - ring_len, stream.drawn)
     np.testing.assert_array_equal(ring[:, last % ring_len], tracks[:, last])
