@@ -232,7 +232,7 @@ class RoadStream:
     ``cache_blocks`` keeps the block's tracks too (64 kB a plant), so that a window costs no regeneration.
     ``ring`` (2 x R float64, R > NOISE_BLOCK): the tracks are kept there instead, sample j at column j % R, each
     block written once when drawn (no states kept, nothing regenerated); a take may then span at most
-    R - NOISE_BLOCK track samples (:meth:`ring_span`), and the ring's owner can read the tracks in place
+    R - NOISE_BLOCK track samples (:meth:`track_end`), and the ring's owner can read the tracks in place
     (a batch of plants' rings, :func:`nss_gym.kernel.fill_windows`). ``flat``: no roughness (the generator
     is not used). ``bump_at_s``: the front wheels meet the bump then (:func:`bump_road`).
     """
@@ -293,8 +293,9 @@ class RoadStream:
             zf.append(z)
         return w, stages, zf
 
-    def ring_span(self, b: int) -> int:
-        """Track samples a take that ends at wheel input ``b`` reads: from its start to the front wheels' farthest."""
+    def track_end(self, b: int) -> int:
+        """The end (exclusive) of the track samples a take that ends at wheel input ``b`` reads: the front wheels
+        read a wheelbase ahead of the rear."""
         return b + int(np.ceil(self.wheelbase / self.dx)) + 2
 
     @property
@@ -385,11 +386,11 @@ class RoadStream:
             raise ValueError(f"take needs {self.last_a} <= a < b <= {self.n_samples}, got {a}, {b}")
         self.last_a = a
         if self.ring is not None and self.noises:  # a ring holds R - NOISE_BLOCK track samples: longer takes in parts
-            most = self.ring.shape[1] - NOISE_BLOCK - self.ring_span(0)
+            most = self.ring.shape[1] - NOISE_BLOCK - self.track_end(0)
             if b - a > most:
                 return np.concatenate([self.take(c, min(c + most, b)) for c in range(a, b, most)])
         dx = self.dx
-        j1 = b + int(np.ceil(self.wheelbase / dx)) + 2  # the front wheels' look-ahead
+        j1 = self.track_end(b)  # the front wheels' look-ahead
         tracks = self._tracks(a, j1)
         x = np.arange(a, b) * dx
         grid = np.arange(a, j1) * dx

@@ -259,3 +259,26 @@ def test_a_plant_too_slow_for_its_ring_moves_its_window_alone_and_steps_as_its_w
         np.testing.assert_array_equal(out_w[0], out_s[0])
         np.testing.assert_array_equal(whole.x, windowed.x)
     assert windowed.road_base.min() > 2500
+
+
+def test_a_windowed_core_pickled_or_deep_copied_moves_its_windows_as_the_original():
+    """A clone of a core whose plants keep their road tracks in rings (rows of the core's array, which the compiled
+    window move reads) rides on as the original across the moves its windows make after the copy: its streams
+    fill its own rings, not copies of them."""
+    import copy
+    import pickle
+
+    core = SeatCore(2, EnvConfig(episode_s=6.0, road_classes="D"), road_window=256)
+    for i in range(2):
+        core.rngs[i] = np.random.default_rng(80 + i)
+    core.reset_plants(np.arange(2))
+    a = np.full((2, 1), 0.2)
+    for _ in range(5):
+        core.step(a)
+    for copier in (lambda c: pickle.loads(pickle.dumps(c)), copy.deepcopy):
+        clone = copier(core)
+        assert all(clone.streams[i].ring.base is clone._rings for i in range(2))
+        for _ in range(60):  # 1200 samples: four window moves, a new block of noise
+            np.testing.assert_array_equal(clone.step(a)[0], core.step(a)[0])
+        np.testing.assert_array_equal(clone.roads, core.roads)
+        core = clone

@@ -216,6 +216,8 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._link_views()
+        for i in np.flatnonzero(self._in_ring):  # the streams' rings: rows of the core's again (as copied, equal)
+            self.streams[i].ring = self._rings[i]
 
     @property
     def p_opt(self) -> np.ndarray:

@@ -130,7 +130,7 @@ class Scenarios:
         plant's generator at a time), the wheel inputs made in the compiled fill_windows, then any bump added."""
         old = self.road_base[due].astype(np.int64)
         wheelbase = self.cfg.plant.car.wheelbase_m
-        need = end + np.ceil(wheelbase / self._dx[due]).astype(np.int64) + 2  # RoadStream.ring_span
+        need = end + np.ceil(wheelbase / self._dx[due]).astype(np.int64) + 2  # RoadStream.track_end
         for i, j in zip(due[self._drawn[due] < need], need[self._drawn[due] < need], strict=True):
             self.streams[i].draw_until(int(j))
             self._drawn[i] = self.streams[i].drawn
