@@ -451,6 +451,26 @@ def machine() -> dict:
     return info
 
 
+def against_before(quick: bool) -> dict:
+    """Sections 2b and 2c, printed: the step's cost per plant and the preview MPC's control step, now and before."""
+    c = step_cost((1, 64, 1024, 4096), 50 if quick else 300)
+    print(
+        "2b. the step's cost per plant [us], now and as it stepped before the structure-of-arrays kernel and the "
+        "rings (old kernel, windows moved one plant at a time), in turn (target at N=1024: before / now >= 5):"
+    )
+    for n, row in c.items():
+        print(
+            f"     N={n:<5d} now {row['now']:8.2f}   before {row['before']:8.2f}   before / now {row['speed_up']:6.2f}"
+            f"   rewards differ by at most {row['max_reward_difference']:.1e}"
+        )
+    mp = mpc_step_cost(2 if quick else 5)
+    print(
+        f"2c. the preview MPC (1.0 s horizon) driving 4 plants, per control step: now {mp['now']:.3f} s, before "
+        f"{mp['before']:.3f} s, before / now {mp['speed_up']:.2f}   target >= 3"
+    )
+    return {"step_cost_us": c, "mpc_step_s": mp}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="shorter timings; skips the eval grid")
@@ -481,21 +501,7 @@ def main(argv=None) -> int:
     for k, x in v.items():
         print(f"     {k:18s} {x:14,.0f}")
     print(f"     N=1024 / N=64      {v['NSSSeat N=1024'] / v['NSSSeat N=64']:14.3f}")
-    res["step_cost_us"] = c = step_cost((1, 64, 1024, 4096), 50 if q else 300)
-    print(
-        "2b. the step's cost per plant [us], now and as it stepped before the structure-of-arrays kernel and the "
-        "rings (old kernel, windows moved one plant at a time), in turn (target at N=1024: before / now >= 5):"
-    )
-    for n, row in c.items():
-        print(
-            f"     N={n:<5d} now {row['now']:8.2f}   before {row['before']:8.2f}   before / now {row['speed_up']:6.2f}"
-            f"   rewards differ by at most {row['max_reward_difference']:.1e}"
-        )
-    res["mpc_step_s"] = mp = mpc_step_cost(2 if q else 5)
-    print(
-        f"2c. the preview MPC (1.0 s horizon) driving 4 plants, per control step: now {mp['now']:.3f} s, before "
-        f"{mp['before']:.3f} s, before / now {mp['speed_up']:.2f}   target >= 3"
-    )
+    res.update(against_before(q))
     res["ppo_steps_per_s"] = ppo(2048 if q else 8192, 4)
     p = res["ppo_steps_per_s"]
     print(

@@ -727,11 +727,12 @@ def _interp_ring(xv, ring, t, a, n_grid, dx, j):
     return v, j
 
 
-def _fill_windows(roads, due, old, new, end, rings, dx, wheelbase):
+def _fill_windows(roads, due, old, new, end, rings, dx, wheelbase, reach):
     """The road windows of plants ``due`` moved on (SeatCore._move_windows): window i now starts at road sample
     new[k] (it started at old[k]); what it kept moves to its start, wheel inputs [old + L, end) come from the
     plant's ring of tracks as RoadStream.take makes them (fl, fr by np.interp a wheelbase ahead; rl, rr on the
-    grid; the bump is added by the caller), and the rest, past the episode's end, holds the last sample."""
+    grid; the bump is added by the caller), and the rest, past the episode's end, holds the last sample. reach[k]:
+    the track samples its front wheels read beyond the rear's (road.front_reach)."""
     n_win = roads.shape[1]
     for k in prange(due.shape[0]):
         i, o, nw, e = due[k], old[k], new[k], end[k]
@@ -740,7 +741,7 @@ def _fill_windows(roads, due, old, new, end, rings, dx, wheelbase):
             for q in range(4):
                 roads[i, r, q] = roads[i, nw - o + r, q]
         a, d = o + n_win, dx[i]
-        n_grid = e + math.ceil(wheelbase / d) + 2 - a
+        n_grid = e + reach[k] - a
         rr = rings.shape[2]
         j0 = j1 = 0
         for kk in range(a, e):

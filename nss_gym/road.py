@@ -157,6 +157,12 @@ def wheel_inputs_from_tracks(tracks: np.ndarray, dx: float, n_steps: int, wheelb
     return out
 
 
+def front_reach(wheelbase_m, dx_m):
+    """Track samples the front wheels read beyond the rear's, plus the two the interpolation needs at the end:
+    ceil(W / dx) + 2 (an int64, or an array of them for an array of spacings ``dx_m`` [m])."""
+    return np.ceil(wheelbase_m / np.asarray(dx_m)).astype(np.int64) + 2
+
+
 def random_road(
     road_class: str,
     speed_kmh: float,
@@ -180,7 +186,7 @@ def random_road(
     c = constants if constants is not None else iso8608_constants(road_class)
     dx = v / fs_hz
     n_steps = round(duration_s * fs_hz) + 1
-    n_track = n_steps + int(np.ceil(wheelbase_m / dx)) + 2
+    n_track = n_steps + int(front_reach(wheelbase_m, dx))
     tracks = generate_profile(n_track, dx, c, rng, n_tracks=2)
     rho = track_correlation
     tracks[1] = rho * tracks[0] + np.sqrt(1.0 - rho * rho) * tracks[1]
@@ -195,13 +201,16 @@ def bump_elevation(x, height_m: float = BUMP_HEIGHT_M, length_m: float = BUMP_LE
     a bump of the stated length L.
     """
     x = np.asarray(x, dtype=float)
-    if form == "literal":
-        span, k = length_m / 2.0, 2.0 * np.pi / length_m
-    elif form == "full-length":
-        span, k = length_m, np.pi / length_m
-    else:
-        raise ValueError(f"form must be one of {BUMP_FORMS}, got {form!r}")
+    span = bump_span_m(length_m, form)
+    k = 2.0 * np.pi / length_m if form == "literal" else np.pi / length_m
     return np.where((x >= 0) & (x <= span), height_m * np.sin(k * x) ** 2, 0.0)
+
+
+def bump_span_m(length_m: float = BUMP_LENGTH_M, form: str = "literal") -> float:
+    """How far the bump of :func:`bump_elevation` reaches [m]: its first hump, L/2 (``literal``), or L."""
+    if form not in BUMP_FORMS:
+        raise ValueError(f"form must be one of {BUMP_FORMS}, got {form!r}")
+    return length_m / 2.0 if form == "literal" else length_m
 
 
 def bump_road(
@@ -296,7 +305,7 @@ class RoadStream:
     def track_end(self, b: int) -> int:
         """The end (exclusive) of the track samples a take that ends at wheel input ``b`` reads: the front wheels
         read a wheelbase ahead of the rear."""
-        return b + int(np.ceil(self.wheelbase / self.dx)) + 2
+        return b + int(front_reach(self.wheelbase, self.dx))
 
     @property
     def drawn(self) -> int:
@@ -412,6 +421,6 @@ class RoadStream:
 
     def bump_reaches(self, a: int, b: int) -> bool:
         """Whether the bump is under a wheel at any of the samples [a, b) (with a sample's margin)."""
-        span = BUMP_LENGTH_M if self.bump_form == "full-length" else BUMP_LENGTH_M / 2.0
-        t0, t1 = self.bump_at_s, self.bump_at_s + (span + self.wheelbase) / self.v
+        t0 = self.bump_at_s
+        t1 = t0 + (bump_span_m(form=self.bump_form) + self.wheelbase) / self.v
         return (a - 1) / self.fs <= t1 and (b + 1) / self.fs >= t0

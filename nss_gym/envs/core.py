@@ -21,7 +21,7 @@ from ..isolator import levelling_pressure_pa, optimum_pressure_pa, optimum_press
 from ..params import BAR, seat_values
 from ..sim import Batch, Plant, derivatives, seat_travel, sensor_observation, static_state
 from ..vehicle import build_car
-from .checks import check_memory, flag
+from .checks import flag
 from .config import (  # the env's arguments and constants, also read from here
     ACTION_MODES,
     AW_BOUND,
@@ -78,17 +78,8 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         if threaded is not None:
             flag("threaded", threaded)
         self.n, self.cfg = int(n), cfg
-        n_samples = cfg.max_episode_steps * cfg.samples_per_step + 1
         self._max_steps = cfg.max_episode_steps
-        if road_window == "auto":  # whole roads while they fit the budget, windows beyond
-            road_window = None if self.n * n_samples * 4 * 8 <= ROAD_BUDGET_BYTES else ROAD_WINDOW
-        #: samples of road each plant holds: the episode's, or a window of it moved on as the plant drives (long
-        #: enough for a step's samples and the look-ahead beyond them)
-        least = max(64, cfg.preview_reach + cfg.samples_per_step + 2)
-        self.road_len = n_samples if road_window is None else min(n_samples, max(int(road_window), least))
-        self.n_samples = n_samples
-        ring_len = self.ring_length() if _roads is None else 0  # (a twin rides on its core's windows)
-        check_memory(self.n, self.road_len, twin=cfg.reward_baseline == "passive", ring_len=ring_len)
+        self._init_roads(road_window, _roads)
         p = cfg.plant
         iso = p.isolator
         self.pa = iso.ambient_pressure_pa
@@ -110,19 +101,6 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         self._p_opt_stale = np.zeros(self.n, dtype=bool)
         self._eager_optimum = eager_optimum or cfg.action_mode == "residual"
         self.a_ref[:] = cfg.reward_reference_m_s2  # the reward's a_ref per plant [m/s^2]
-        #: each plant's road window (N x road_len x 4) [m]: samples road_base .. road_base + road_len of its episode
-        self.roads = np.zeros((self.n, self.road_len, 4)) if _roads is None else _roads
-        self.streams: list[road.RoadStream | None] = [None] * self.n
-        #: with road windows, each plant's ring of road tracks (N x 2 x ring_length), which its stream fills and
-        #: the compiled window move reads; per plant, whether its stream uses it, its road's sample spacing [m]
-        #: and the track samples its stream has drawn
-        self._rings = np.zeros((self.n, 2, ring_len)) if ring_len else None
-        self._in_ring = np.zeros(self.n, dtype=bool)
-        self._dx = np.ones(self.n)
-        self._drawn = np.zeros(self.n, dtype=np.int64)
-        #: the control step at which each plant's window must move on (never, for a core holding whole roads)
-        self._refill_at = np.full(self.n, np.iinfo(np.int64).max)
-        self._calm = 0  # calls of _move_windows left before it must look (each moves a plant one step at most)
         self.x = np.zeros((self.n, 16))
         self.pressure[:] = self.pa  # [Pa abs]
         self.filter = comfort.StreamingFilter(self.n, p.fs_hz)

@@ -8,7 +8,8 @@ import copy
 import numpy as np
 
 from .. import kernel, members, road
-from .config import CACHE_BLOCKS_UP_TO, CLASS_SPEEDS_KMH
+from .checks import check_memory
+from .config import CACHE_BLOCKS_UP_TO, CLASS_SPEEDS_KMH, ROAD_BUDGET_BYTES, ROAD_WINDOW
 
 
 class Scenarios:
@@ -51,6 +52,34 @@ class Scenarios:
             "flat_road": bool(options.get("flat_road", False)),
         }
 
+    def _init_roads(self, road_window, roads) -> None:
+        """The core's roads (at construction): how much of each plant's road it holds, checked against the
+        memory the machine has before anything is allocated, the windows, the streams and their rings.
+        ``roads``: the windows of the core this one rides on (a passive twin's), else None."""
+        cfg = self.cfg
+        self.n_samples = n_samples = cfg.max_episode_steps * cfg.samples_per_step + 1
+        if road_window == "auto":  # whole roads while they fit the budget, windows beyond
+            road_window = None if self.n * n_samples * 4 * 8 <= ROAD_BUDGET_BYTES else ROAD_WINDOW
+        #: samples of road each plant holds: the episode's, or a window of it moved on as the plant drives (long
+        #: enough for a step's samples and the look-ahead beyond them)
+        least = max(64, cfg.preview_reach + cfg.samples_per_step + 2)
+        self.road_len = n_samples if road_window is None else min(n_samples, max(int(road_window), least))
+        ring_len = self.ring_length() if roads is None else 0  # (a twin rides on its core's windows)
+        check_memory(self.n, self.road_len, twin=cfg.reward_baseline == "passive", ring_len=ring_len)
+        #: each plant's road window (N x road_len x 4) [m]: samples road_base .. road_base + road_len of its episode
+        self.roads = np.zeros((self.n, self.road_len, 4)) if roads is None else roads
+        self.streams: list[road.RoadStream | None] = [None] * self.n
+        #: with road windows, each plant's ring of road tracks (N x 2 x ring_length), which its stream fills and
+        #: the compiled window move reads; per plant, whether its stream uses it, its road's sample spacing [m]
+        #: and the track samples its stream has drawn
+        self._rings = np.zeros((self.n, 2, ring_len)) if ring_len else None
+        self._in_ring = np.zeros(self.n, dtype=bool)
+        self._dx = np.ones(self.n)
+        self._drawn = np.zeros(self.n, dtype=np.int64)
+        #: the control step at which each plant's window must move on (never, for a core holding whole roads)
+        self._refill_at = np.full(self.n, np.iinfo(np.int64).max)
+        self._calm = 0  # calls of _move_windows left before it must look (each moves a plant one step at most)
+
     def road_stream(self, sc: dict, ring: np.ndarray | None = None) -> road.RoadStream:
         """Scenario ``sc``'s road as a stream: the ISO 8608 profile of its seed (or flat), plus its bump; its tracks
         kept in ``ring`` if given (a row of the core's rings)."""
@@ -71,15 +100,14 @@ class Scenarios:
             return 0
         cfg, p = self.cfg, self.cfg.plant
         v = min(CLASS_SPEEDS_KMH[c] for c in cfg.road_classes) * (1 - cfg.speed_jitter) / 3.6
-        return road.NOISE_BLOCK + self.road_len + int(np.ceil(p.car.wheelbase_m / (v / p.fs_hz))) + 2
+        return road.NOISE_BLOCK + self.road_len + int(road.front_reach(p.car.wheelbase_m, v / p.fs_hz))
 
     def _ring_for(self, i: int, sc: dict) -> np.ndarray | None:
         """Plant ``i``'s ring for scenario ``sc``, if it fits it (see :meth:`ring_length`)."""
         if self._rings is None:
             return None
         p = self.cfg.plant
-        dx = sc["speed_kmh"] / 3.6 / p.fs_hz
-        need = self.road_len + int(np.ceil(p.car.wheelbase_m / dx)) + 2
+        need = self.road_len + int(road.front_reach(p.car.wheelbase_m, sc["speed_kmh"] / 3.6 / p.fs_hz))
         return self._rings[i] if need <= self._rings.shape[2] - road.NOISE_BLOCK else None
 
     def make_road(self, sc: dict) -> np.ndarray:
@@ -130,11 +158,14 @@ class Scenarios:
         plant's generator at a time), the wheel inputs made in the compiled fill_windows, then any bump added."""
         old = self.road_base[due].astype(np.int64)
         wheelbase = self.cfg.plant.car.wheelbase_m
-        need = end + np.ceil(wheelbase / self._dx[due]).astype(np.int64) + 2  # RoadStream.track_end
-        for i, j in zip(due[self._drawn[due] < need], need[self._drawn[due] < need], strict=True):
+        reach = road.front_reach(wheelbase, self._dx[due])
+        need = end + reach  # RoadStream.track_end
+        lack = self._drawn[due] < need
+        for i, j in zip(due[lack], need[lack], strict=True):
             self.streams[i].draw_until(int(j))
             self._drawn[i] = self.streams[i].drawn
-        kernel.call(kernel.compiled().fill_windows, self.roads, due, old, new, end, self._rings, self._dx, wheelbase)
+        fill = kernel.compiled().fill_windows
+        kernel.call(fill, self.roads, due, old, new, end, self._rings, self._dx, wheelbase, reach)
         L = self.road_len
         for k, i in enumerate(due):  # a bump: added where it reaches the new samples (it is 0 elsewhere)
             stream = self.streams[i]
