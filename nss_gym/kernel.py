@@ -27,7 +27,8 @@ compiler turns into SIMD across plants (AVX2: four at a time); the seat force, w
 libm's scalar calls, is a loop of scalar calls. Every sum is taken in the same order as one plant at a time, so
 a plant steps bit for bit as it would alone, in any block (``tests/test_kernel.py``; the kernel before this
 layout, kept in ``benchmarks/kernel_before.py``, steps bit for bit the same). A block of one plant (the single
-env) runs at constant index 0 with the map across its rows, as its loops of one cost more than their bodies.
+env) runs at constant index 0 with the map across its rows, eight rows' sums at a time held in registers, as its
+loops of one cost more than their bodies.
 The threaded entry points spread the blocks over the threads (each at least one block).
 :func:`_fill_windows` moves a batch of plants' road windows at once, from the tracks their streams keep in rings.
 
@@ -281,16 +282,11 @@ def _travel_all(w, jb, zs, zsd):
 
 
 def _map_rows(gt, w, o, n_rows):
-    """o[:n_rows] = rows 0 .. n_rows - 1 of the map of every plant's w (column b), plants innermost."""
+    """o[:n_rows] = rows 0 .. n_rows - 1 of the map of every plant's w (column b), plants innermost (a block of one
+    plant: all N_W rows, :func:`_map_one`)."""
     nb = w.shape[1]
-    if nb == 1:  # one plant (the single env): SIMD across the map's rows instead, the same sums in the same order
-        w1, o1 = w.reshape(N_W), o.reshape(N_W)
-        for r in range(n_rows):
-            o1[r] = 0.0
-        for q in range(N_W):
-            g = w1[q]
-            for r in range(n_rows):
-                o1[r] += gt[q, r] * g
+    if nb == 1:  # one plant (the single env): every row, eight at a time (_map_one)
+        _map_one(gt, w.reshape(N_W), o.reshape(N_W))
         return
     for r in range(n_rows):
         for b in range(nb):
@@ -298,6 +294,27 @@ def _map_rows(gt, w, o, n_rows):
             for q in range(N_W):
                 acc += gt[q, r] * w[q, b]
             o[r, b] = acc
+
+
+def _map_one(gt, w1, o1):
+    """o1 = every row of the map of one plant's w1, eight rows at a time with their sums held in registers over q
+    (the same sums in the same order as _map_rows'; 2.4x faster for one plant than a loop over the rows inside the
+    one over q, which stores every partial sum: 111 against 269 ns a sample, measured here). It computes all N_W
+    rows: those past the ones asked for (the floor's, the spare) are not read before they are written again."""
+    for r in range(0, N_W, 8):
+        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
+        for q in range(N_W):
+            g = w1[q]
+            a0 += gt[q, r] * g
+            a1 += gt[q, r + 1] * g
+            a2 += gt[q, r + 2] * g
+            a3 += gt[q, r + 3] * g
+            a4 += gt[q, r + 4] * g
+            a5 += gt[q, r + 5] * g
+            a6 += gt[q, r + 6] * g
+            a7 += gt[q, r + 7] * g
+        o1[r], o1[r + 1], o1[r + 2], o1[r + 3] = a0, a1, a2, a3
+        o1[r + 4], o1[r + 5], o1[r + 6], o1[r + 7] = a4, a5, a6, a7
 
 
 def _fc(gf, gs, q, r, inv_m):
@@ -778,7 +795,7 @@ def jit_enabled() -> bool:
 
 #: what :func:`compiled` jits: helpers inlined, inner functions, and the entry points (name: (body, parallel))
 _HELPERS = ("_seat_force", "_travel", "_command", "_observe", "_reward", "_fc", "_travel_all", "_map_rows",
-            "_block_forces", "_interp_ring", "_one_plant_stages")  # fmt: skip
+            "_map_one", "_block_forces", "_interp_ring", "_one_plant_stages")  # fmt: skip
 _INNER = ("_rk4_block", "_block_readings", "_env_block", "_idle_row", "_env_rows", "_env_check", "_split",
           "_unpack_constants", "_simulate_block")  # fmt: skip
 _ENTRY = {
