@@ -56,6 +56,8 @@ YML = {
 }
 #: the rows "fast-...": the learner's work per sample cut to the env's (bench.training_rate's ratio >= 0.5)
 FAST = {"gamma": 0.99, "n_envs": 128, "n_steps": 64, "batch_size": 2048, "n_epochs": 5, "learning_rate": "lin_1.5e-3"}
+#: the rows "wide-...": more envs, shorter rollouts, fewer epochs (bench.training_rate's ratio after the faster kernel)
+WIDE = {"n_envs": 512, "n_steps": 16, "batch_size": 4096, "n_epochs": 3}
 #: each row: hyperparameters of the env id's section replaced (over BEFORE), env_kwargs entries set,
 #: deploy_env_kwargs set; a row of :data:`ALGO_ROWS` is another algorithm's
 ROWS = {
@@ -143,6 +145,25 @@ ROWS = {
     "fast-stops80-noguard": (
         {**YML, **FAST},
         {"end_stop_penalty": 80.0, "travel_penalty": 80.0},
+        {"guard": False},
+    ),
+    # the learner's cost per sample cut again (issue 29 item 1: the env got 2x faster, and the fast- rows' ratio fell
+    # to 0.28-0.38): 512 envs of 16-step rollouts (8,192 samples, as before) and fewer epochs of smaller batches,
+    # so that the gradient steps a rollout stay near the fast- rows' 20 while each sample is seen less often: 3
+    # epochs of 4,096 (6 a rollout), 3 of 1,024 (24), 2 of 1,024 (16); as fast-stops60-noguard otherwise
+    "wide-e3-b4096": (
+        {**YML, **FAST, **WIDE},
+        {"end_stop_penalty": 60.0, "travel_penalty": 60.0},
+        {"guard": False},
+    ),
+    "wide-e3-b1024": (
+        {**YML, **FAST, **WIDE, "batch_size": 1024},
+        {"end_stop_penalty": 60.0, "travel_penalty": 60.0},
+        {"guard": False},
+    ),
+    "wide-e2-b1024": (
+        {**YML, **FAST, **WIDE, "batch_size": 1024, "n_epochs": 2},
+        {"end_stop_penalty": 60.0, "travel_penalty": 60.0},
         {"guard": False},
     ),
 }
