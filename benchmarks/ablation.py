@@ -176,6 +176,13 @@ ALGO_ROWS = {
     "crossq-yml": "crossq",
 }
 ROWS.update({name: ({}, {}, {}) for name in ALGO_ROWS})
+# CrossQ with what made SAC learn (sac.yml's n-step critic targets, penalties of 60, log_std_init -1.0, no guard)
+ALGO_ROWS["crossq-nstep"] = "crossq"
+ROWS["crossq-nstep"] = (
+    {"n_steps": 10, "policy_kwargs": "dict(net_arch=[128, 128], log_std_init=-1.0)"},
+    {"end_stop_penalty": 60.0, "travel_penalty": 60.0},
+    {"guard": False},
+)
 MILESTONES_PCT = (-5.0, -10.0, -15.0)
 
 
