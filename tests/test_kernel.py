@@ -58,6 +58,25 @@ def test_the_threaded_kernel_steps_a_small_batch_bit_for_bit_as_the_serial_one()
         SeatCore(2, EnvConfig(), threaded="yes")
 
 
+def test_a_plant_alone_steps_bit_for_bit_as_in_a_block():
+    """A block of one plant (the single env: the map summed eight rows at a time, the stages at index 0) and the
+    same plant in a block of five (the loops across plants) take the same sums in the same order."""
+    alone = SeatCore(1, EnvConfig(backend="numba", episode_s=6.0, sensor_noise=True))
+    block = SeatCore(5, EnvConfig(backend="numba", episode_s=6.0, sensor_noise=True))
+    alone.rngs[0] = np.random.default_rng(102)
+    for i in range(5):
+        block.rngs[i] = np.random.default_rng(100 + i)
+    alone.reset_plants(np.arange(1), {"road_class": "D"})
+    block.reset_plants(np.arange(5), {"road_class": "D"})
+    rng = np.random.default_rng(1)
+    for _ in range(40):
+        a = rng.uniform(-1, 1, (5, 1))
+        one, five = alone.step(a[2:3]), block.step(a)
+        assert np.array_equal(one[0][0], five[0][2]) and one[1][0] == five[1][2]
+        assert all(one[4][k][0] == v[2] for k, v in five[4].items())
+    assert np.array_equal(alone.x[0], block.x[2])
+
+
 @pytest.mark.parametrize("n", [3, 64])  # the serial kernel, and the threaded one from PARALLEL_FROM plants
 def test_kernel_equals_numpy_reference_at_every_step(n):
     ref, fast = twin_cores(n, mass_range_kg=(40.0, 150.0), bump_probability=0.5)
