@@ -299,8 +299,9 @@ def _map_rows(gt, w, o, n_rows):
 def _map_one(gt, w1, o1):
     """o1 = every row of the map of one plant's w1, eight rows at a time with their sums held in registers over q
     (the same sums in the same order as _map_rows'; 2.4x faster for one plant than a loop over the rows inside the
-    one over q, which stores every partial sum: 111 against 269 ns a sample, measured here). It computes all N_W
-    rows: those past the ones asked for (the floor's, the spare) are not read before they are written again."""
+    one over q, which stores every partial sum: 111 against 269 ns a sample on the project's 2-core machine). It
+    computes all N_W rows (24: three groups of eight): those past the ones asked for (the floor's, the spare) are
+    not read before they are written again."""
     for r in range(0, N_W, 8):
         a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
         for q in range(N_W):
