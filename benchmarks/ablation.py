@@ -58,6 +58,8 @@ YML = {
 FAST = {"gamma": 0.99, "n_envs": 128, "n_steps": 64, "batch_size": 2048, "n_epochs": 5, "learning_rate": "lin_1.5e-3"}
 #: the rows "wide-...": more envs, shorter rollouts, fewer epochs (bench.training_rate's ratio after the faster kernel)
 WIDE = {"n_envs": 512, "n_steps": 16, "batch_size": 4096, "n_epochs": 3}
+#: the end stops learned, not guarded: the contact and soft-travel penalties 60, deployed and judged with no guard
+STOPS60, NO_GUARD = {"end_stop_penalty": 60.0, "travel_penalty": 60.0}, {"guard": False}
 #: each row: hyperparameters of the env id's section replaced (over BEFORE), env_kwargs entries set,
 #: deploy_env_kwargs set; a row of :data:`ALGO_ROWS` is another algorithm's
 ROWS = {
@@ -119,8 +121,8 @@ ROWS = {
     # between the two: the penalties 60, no guard
     "g0.99-stops60-noguard": (
         {**YML, "gamma": 0.99},
-        {"end_stop_penalty": 60.0, "travel_penalty": 60.0},
-        {"guard": False},
+        STOPS60,
+        NO_GUARD,
     ),
     # fewer, larger gradient steps (the learner sets training's rate): 1,024-sample batches, 80 a rollout; as
     # g0.99-shock-off otherwise
@@ -137,8 +139,8 @@ ROWS = {
     # the same with the end stops learned, not guarded: as g0.99-stops60-noguard
     "fast-stops60-noguard": (
         {**YML, **FAST},
-        {"end_stop_penalty": 60.0, "travel_penalty": 60.0},
-        {"guard": False},
+        STOPS60,
+        NO_GUARD,
     ),
     # the penalties 80: at 3M steps over 128 envs the penalties of 60 no longer kept every seed's end-stop contacts
     # within passive-optimum's at D 90 kg (where 60 did at 1M steps and 100 cost comfort at 1M)
@@ -153,18 +155,24 @@ ROWS = {
     # epochs of 4,096 (6 a rollout), 3 of 1,024 (24), 2 of 1,024 (16); as fast-stops60-noguard otherwise
     "wide-e3-b4096": (
         {**YML, **FAST, **WIDE},
-        {"end_stop_penalty": 60.0, "travel_penalty": 60.0},
-        {"guard": False},
+        STOPS60,
+        NO_GUARD,
     ),
     "wide-e3-b1024": (
         {**YML, **FAST, **WIDE, "batch_size": 1024},
-        {"end_stop_penalty": 60.0, "travel_penalty": 60.0},
-        {"guard": False},
+        STOPS60,
+        NO_GUARD,
     ),
     "wide-e2-b1024": (
         {**YML, **FAST, **WIDE, "batch_size": 1024, "n_epochs": 2},
-        {"end_stop_penalty": 60.0, "travel_penalty": 60.0},
-        {"guard": False},
+        STOPS60,
+        NO_GUARD,
+    ),
+    # CrossQ (an ALGO_ROWS row) with what made SAC learn: sac.yml's n-step critic targets, log_std_init -1.0
+    "crossq-nstep": (
+        {"n_steps": 10, "policy_kwargs": "dict(net_arch=[128, 128], log_std_init=-1.0)"},
+        STOPS60,
+        NO_GUARD,
     ),
 }
 #: rows of another algorithm than PPO: that algorithm's own shipped yml (agents/hyperparams/ALGO.yml, not --base
@@ -174,15 +182,9 @@ ALGO_ROWS = {
     "ppo_lstm-yml": "ppo_lstm",
     "tqc-yml": "tqc",
     "crossq-yml": "crossq",
+    "crossq-nstep": "crossq",
 }
-ROWS.update({name: ({}, {}, {}) for name in ALGO_ROWS})
-# CrossQ with what made SAC learn (sac.yml's n-step critic targets, penalties of 60, log_std_init -1.0, no guard)
-ALGO_ROWS["crossq-nstep"] = "crossq"
-ROWS["crossq-nstep"] = (
-    {"n_steps": 10, "policy_kwargs": "dict(net_arch=[128, 128], log_std_init=-1.0)"},
-    {"end_stop_penalty": 60.0, "travel_penalty": 60.0},
-    {"guard": False},
-)
+ROWS.update({name: ({}, {}, {}) for name in ALGO_ROWS if name not in ROWS})  # the shipped yml as it is
 MILESTONES_PCT = (-5.0, -10.0, -15.0)
 
 
