@@ -108,6 +108,14 @@ MUTATIONS = (
         ),
     ),
     Mutation(
+        "the penalties not charged against the twin's (penalty_baseline ignored)",
+        (
+            ("nss_gym/envs/reference.py", "stop_cost = stop_cost - twin[2]", "stop_cost = stop_cost"),
+            ("nss_gym/kernel.py", "stop = stop - twin[2, i]", "stop = stop"),
+        ),
+        ("tests/test_env.py",),
+    ),
+    Mutation(
         "episodes truncated one step early",
         (
             (

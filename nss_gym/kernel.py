@@ -66,19 +66,21 @@ OUT_FIELDS = (
     "reward", "terminated", "truncated", "aw_rms_step_m_s2", "seat_acc_peak_m_s2", "comfort_cost", "aw_sq_sum",
     "end_stop_cost", "end_stop", "zs_m", "pla_pressure_bar", "pla_command_bar", "guard_active", "aw_m_s2",
 )  # fmt: skip
-OUT_PEAK, OUT_SQ, OUT_ZS, OUT_PRESSURE, OUT_COMMAND, OUT_AW = (
+OUT_PEAK, OUT_SQ, OUT_STOP, OUT_ZS, OUT_PRESSURE, OUT_COMMAND, OUT_AW = (
     OUT_FIELDS.index(k)
-    for k in ("seat_acc_peak_m_s2", "aw_sq_sum", "zs_m", "pla_pressure_bar", "pla_command_bar", "aw_m_s2")
-)
+    for k in (
+        "seat_acc_peak_m_s2", "aw_sq_sum", "end_stop_cost", "zs_m", "pla_pressure_bar", "pla_command_bar", "aw_m_s2",
+    )
+)  # fmt: skip
 #: ``env_step``'s configuration vector (float64), in this order; see :meth:`nss_gym.envs.core.SeatCore`.
 CFG_FIELDS = (
     "residual", "pa", "pmax", "residual_range_pa", "guard", "guard_travel_mm", "guard_horizon_s",
     "guard_stiffen_pa", "guard_shock_m_s2", "end_stop_penalty", "travel_penalty", "soft_limit_m", "limit_m",
-    "peak_penalty", "twin", "max_steps", "failure_reward",
+    "peak_penalty", "twin", "max_steps", "failure_reward", "penalty_twin",
 )  # fmt: skip
 (C_RESIDUAL, C_PA, C_PMAX, C_RANGE, C_GUARD, C_GUARD_TRAVEL, C_GUARD_HORIZON, C_GUARD_STIFFEN, C_GUARD_SHOCK,
  C_STOP_PENALTY, C_TRAVEL_PENALTY, C_SOFT, C_LIMIT, C_PEAK_PENALTY, C_TWIN, C_MAX_STEPS,
- C_FAILURE) = range(len(CFG_FIELDS))  # fmt: skip
+ C_FAILURE, C_PENALTY_TWIN) = range(len(CFG_FIELDS))  # fmt: skip
 
 
 def rk4_maps(car, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -535,12 +537,14 @@ def _observe(i, x, out4, y, pressure_pa, ps0, noise, obs, sensors, lo, hi):
 def _reward(i, sq, peak, contact, zs, twin, plant, cfg, n_sub, a_ref):
     """Plant i's reward terms (comfort, penalties) of the step: sq the Wk-weighted squares' sum over its n_sub
     samples, peak its peak, contact its end-stop samples, zs the travel [m]; the episode peak and its excess over
-    the twin's kept in plant (SeatCore.step's reward)."""
+    the twin's kept in plant (SeatCore.step's reward); twin[2] the twin's end-stop and travel penalties."""
     comfort = (sq - twin[0, i] if cfg[C_TWIN] != 0.0 else sq) / n_sub / a_ref**2
     stop = cfg[C_STOP_PENALTY] * contact / n_sub
     if cfg[C_TRAVEL_PENALTY] > 0:
         excess = max(abs(zs) - cfg[C_SOFT], 0.0) / (cfg[C_LIMIT] - cfg[C_SOFT])
         stop = stop + cfg[C_TRAVEL_PENALTY] * excess**2
+    if cfg[C_PENALTY_TWIN] != 0.0:  # penalty_baseline="passive": what the pressure changed of them
+        stop = stop - twin[2, i]
     episode_peak = max(plant[P_PEAK, i], peak)
     plant[P_PEAK, i] = episode_peak
     if cfg[C_PEAK_PENALTY] > 0:  # the change of the episode peak's excess over the twin's (twin[1]: its episode peak)

@@ -454,6 +454,8 @@ def test_per_road_reward_reference():
         ({"travel_soft_limit_mm": 45.0}, r"travel_soft_limit_mm must be within \(0, 40\) mm"),
         ({"travel_penalty": -1.0}, r"travel_penalty must be within \[0, 1000\]"),
         ({"peak_penalty": 1.0}, "peak_penalty > 0 needs reward_baseline='passive'"),
+        ({"penalty_baseline": "twin"}, "penalty_baseline must be one of"),
+        ({"penalty_baseline": "passive"}, "penalty_baseline='passive' needs reward_baseline='passive'"),
     ],
 )
 def test_new_arguments_are_checked(kwargs, message):
@@ -501,6 +503,32 @@ def test_travel_and_peak_penalties_cost_only_what_they_name():
     assert all(peak.step(np.zeros(1))[4]["end_stop_cost"] == 0.0 for _ in range(100))  # the twin's own peaks
     peak.reset(seed=0, options=opts)
     assert any(peak.step(np.ones(1))[4]["end_stop_cost"] > 0.0 for _ in range(100))  # +2 bar: a softer seat
+
+
+def test_penalty_baseline_charges_only_the_penalties_the_pressure_changed():
+    """penalty_baseline="passive": each step's end-stop and travel cost is the agent's less the passive seat's on
+    the same road (run apart, at a = 0), so a = 0 costs nothing however often the road forces the end stops."""
+    kw = dict(episode_s=6.0, action_mode="residual", reward_baseline="passive", end_stop_penalty=60.0,
+              travel_penalty=60.0, travel_soft_limit_mm=25.0)  # fmt: skip
+    opts = {"road_class": "E", "speed_kmh": 50.0, "mass_kg": 110.0, "road_seed": 3}
+    against, whole, passive = NSSSeatEnv(penalty_baseline="passive", **kw), NSSSeatEnv(**kw), NSSSeatEnv(**kw)
+    for env in (against, whole, passive):
+        env.reset(seed=0, options=opts)
+    contacts, moved, rng = 0, 0, np.random.default_rng(0)
+    for _ in range(300):
+        a = rng.uniform(-1.0, 1.0, 1).astype(np.float32)
+        _, r_against, *_, info = against.step(a)
+        _, r_whole, *_, info_whole = whole.step(a)
+        *_, info_passive = passive.step(np.zeros(1, dtype=np.float32))
+        contacts += info_passive["end_stop"]
+        moved += info_whole["end_stop_cost"] != info_passive["end_stop_cost"]
+        assert info["end_stop_cost"] == pytest.approx(
+            info_whole["end_stop_cost"] - info_passive["end_stop_cost"], rel=1e-12, abs=1e-9
+        )
+        assert r_against == pytest.approx(r_whole + info_passive["end_stop_cost"], rel=1e-12, abs=1e-9)
+    assert contacts > 0 and moved > 0  # the road forces end stops on the passive seat, and the actions move them
+    against.reset(seed=0, options=opts)
+    assert all(against.step(np.zeros(1, dtype=np.float32))[4]["end_stop_cost"] == 0.0 for _ in range(300))
 
 
 @pytest.mark.parametrize("shock_rule", [True, False])

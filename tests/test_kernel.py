@@ -123,9 +123,25 @@ OPTION_SETS = {
         "end_stop",
     ),
     "noise and weighted observation": (dict(sensor_noise=True, weighted_obs=True), "noise"),
+    # the same penalties charged against the twin's (its travel the plants' own: it starts in the stops too)
+    "penalties against the twin's": (
+        dict(
+            action_mode="residual",
+            reward_baseline="passive",
+            penalty_baseline="passive",
+            end_stop_penalty=3.0,
+            travel_penalty=5.0,
+            travel_soft_limit_mm=5.0,
+            peak_penalty=2.0,
+        ),
+        "end_stop",
+    ),
 }
 #: seat travel [m] each plant starts at, beyond the +-40 mm end stops (the third plant as reset), per option set
-IN_THE_STOPS = {"passive twin, penalties, per-road scale, end stops": (0.045, -0.042, 0.0)}
+IN_THE_STOPS = {
+    "passive twin, penalties, per-road scale, end stops": (0.045, -0.042, 0.0),
+    "penalties against the twin's": (0.045, -0.042, 0.0),
+}
 
 
 @pytest.mark.parametrize("options", list(OPTION_SETS))

@@ -109,6 +109,9 @@ class EnvConfig:
     reward_reference_m_s2: float = 0.315
     reward_per_road: bool = False
     reward_baseline: str = "none"
+    #: "passive": the end-stop and soft-travel penalties charged against the passive twin's on the same road
+    #: (needs reward_baseline="passive"); "none": charged whole
+    penalty_baseline: str = "none"
     end_stop_penalty: float = 1.0
     travel_penalty: float = 0.0
     travel_soft_limit_mm: float = 30.0
@@ -232,6 +235,9 @@ class EnvConfig:
         choice("reward_baseline", self.reward_baseline, REWARD_BASELINES)
         if self.peak_penalty > 0 and self.reward_baseline != "passive":
             raise ValueError("peak_penalty > 0 needs reward_baseline='passive' (it penalises peaks above the twin's)")
+        choice("penalty_baseline", self.penalty_baseline, REWARD_BASELINES)
+        if self.penalty_baseline == "passive" and self.reward_baseline != "passive":
+            raise ValueError("penalty_baseline='passive' needs reward_baseline='passive' (the twin it charges against)")
         for name in ("reward_per_road", "sensor_noise", "weighted_obs", "guard", "guard_shock"):
             set_(self, name, flag(name, getattr(self, name)))
         k = self.history_steps

@@ -117,7 +117,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         self._sensor_noise = NoiseBlocks(self.n, cfg.sensor_dim, std, cfg.sensor_noise)
         #: ``history_steps`` K: each plant's K readings before its last and its last K actions, newest first
         self._past = np.zeros((self.n, cfg.obs_dim - cfg.sensor_dim - cfg.preview_dim), dtype=np.float32)
-        self._no_twin = np.zeros((2, self.n))
+        self._no_twin = np.zeros((3, self.n))
         self._init_look_ahead()
         #: ``reward_baseline="passive"``: the same plants on the same roads at the fixed optimum pressure
         self.twin = self._passive_twin() if cfg.reward_baseline == "passive" else None
@@ -139,8 +139,8 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         from dataclasses import replace
 
         cfg = replace(
-            self.cfg, reward_baseline="none", peak_penalty=0.0, sensor_noise=False, guard=False, history_steps=0,
-            preview_s=0.0, preview_noise_m=0.0,
+            self.cfg, reward_baseline="none", penalty_baseline="none", peak_penalty=0.0, sensor_noise=False,
+            guard=False, history_steps=0, preview_s=0.0, preview_noise_m=0.0,
         )  # fmt: skip
         window = None if self.road_len == self.n_samples else self.road_len  # the shared windows' length
         return SeatCore(self.n, cfg, eager_optimum=True, road_window=window, _roads=self.roads)
@@ -156,6 +156,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
             "guard_shock_m_s2": cfg.guard_shock_threshold_m_s2, "end_stop_penalty": cfg.end_stop_penalty,
             "travel_penalty": cfg.travel_penalty, "soft_limit_m": 1e-3 * cfg.travel_soft_limit_mm, "limit_m": lim,
             "peak_penalty": cfg.peak_penalty, "twin": self.twin is not None,
+            "penalty_twin": cfg.penalty_baseline == "passive",
             "max_steps": cfg.max_episode_steps, "failure_reward": FAILURE_REWARD,
         }  # fmt: skip
         values = np.array([float(cfg_values[k]) for k in kernel.CFG_FIELDS])
@@ -373,7 +374,8 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         self._move_windows()  # for the twin too: it rides on this core's windows
         if self.twin is not None:
             twin_out = self.twin._advance(self.twin.action_from_pressure(self.twin.p_opt), active)[1]
-            twin = np.stack([twin_out[:, kernel.OUT_SQ], self.twin.episode_peak])  # sum a_w^2, episode peak |z_p''|
+            # sum a_w^2, episode peak |z_p''|, end-stop and travel penalties (the twin's own: its peak penalty is 0)
+            twin = np.stack([twin_out[:, kernel.OUT_SQ], self.twin.episode_peak, twin_out[:, kernel.OUT_STOP]])
         else:
             twin = self._no_twin
         noise = self._draw_noise(act)

@@ -32,6 +32,8 @@ class ReferenceStep:
             soft = 1e-3 * cfg.travel_soft_limit_mm
             excess = np.maximum(np.abs(zs) - soft, 0.0) / (lim - soft)
             stop_cost = stop_cost + cfg.travel_penalty * excess**2
+        if cfg.penalty_baseline == "passive":  # the twin's end-stop and travel penalties (its peak penalty is 0)
+            stop_cost = stop_cost - twin[2]
         episode_peak = np.maximum(self.episode_peak, peak)
         if cfg.peak_penalty > 0:  # the episode's peak seat acceleration above the passive seat's (a bump, say)
             excess = np.maximum(episode_peak - twin[1], 0.0)

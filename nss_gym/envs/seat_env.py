@@ -104,7 +104,11 @@ class NSSSeatEnv(gym.Env):
     (into ``end_stop_cost``) for travel near the end stops and for an episode peak seat acceleration above the
     twin's: each step is charged the change of ``peak_penalty * max(P - P_twin, 0) / a_ref``, P and P_twin the
     peaks |z_p''| of the episode so far, so an episode's charges sum to its final excess (Table 3's metric: the
-    peak over the bump), not to every step's brief excess on a random road.
+    peak over the bump), not to every step's brief excess on a random road. ``penalty_baseline="passive"``
+    charges the end-stop and travel penalties against the twin's in the same way: each step costs the agent's
+    less the twin's (negative where the agent avoids a contact the passive seat meets), so the contacts any
+    seat meets on the road (a rough road, a heavy passenger) no longer weigh in the return, only those the
+    pressure adds or avoids; a = 0 costs nothing.
 
     ## Starting State
     At reset a scenario is drawn from the env's generator: road class (uniform over ``road_classes``), speed
@@ -151,6 +155,8 @@ class NSSSeatEnv(gym.Env):
     | reward_reference_m_s2 | float | 0.315 | a_ref of the reward [m/s^2] |
     | reward_per_road | bool | False | a_ref per road class instead: the passive optimum's Wk rms on it [m/s^2] |
     | reward_baseline | str | "none" | "passive": the comfort term against a passive twin on the same road |
+    | penalty_baseline | str | "none" | "passive": end-stop and travel penalties against the twin's; needs |
+    | | | | reward_baseline="passive" |
     | end_stop_penalty | float | 1.0 | penalty per step fully on an end stop [-] |
     | travel_penalty | float | 0.0 | weight of ((abs(z_s) - soft limit) / (40 mm - soft limit))^2 per step [-] |
     | travel_soft_limit_mm | float | 30.0 | where the travel penalty starts [mm], below the +-40 mm end stops |
@@ -184,7 +190,8 @@ class NSSSeatEnv(gym.Env):
       an ``episode_s`` that is not a whole number of control steps refused (it was rounded half to even), and a
       refused step no longer draws the sensor noise (the episode after it is the one without it); then the road
       look-ahead, ``preview_s``, ``preview_points``, ``preview_tracks`` and ``preview_noise_m`` (default
-      ``preview_s=0``: the observation as before, bit for bit).
+      ``preview_s=0``: the observation as before, bit for bit); then ``penalty_baseline`` (default "none": the
+      reward as before, bit for bit).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
