@@ -149,6 +149,24 @@ ROWS = {
         {"end_stop_penalty": 80.0, "travel_penalty": 80.0},
         {"guard": False},
     ),
+    # class E in the training roads (road_classes "ABCDE", E at 50 km/h +-20 %): the held-out conditions' masses
+    # (55 / 105 kg) and valves (25 / 75 ms) lie inside what training draws, class E did not; and E's rougher road
+    # meets the end stops more often than D, where ppo.yml's seeds exceeded passive-optimum's contacts (D 90 kg).
+    # The run's judge then holds E's three cells too (heldout.csv's A-D columns give the other rows' figure).
+    "fast-stops60-noguard-e": (
+        {**YML, **FAST},
+        {**STOPS60, "road_classes": "ABCDE"},
+        NO_GUARD,
+    ),
+    # the end-stop and soft-travel penalties charged against the passive twin's on the same road
+    # (penalty_baseline "passive"), as the comfort term is: the contacts the road forces on any seat (class D at
+    # 110 kg: about 785 a 20 s episode at a = 0, against a comfort term of order 1 a step) no longer weigh in the
+    # returns, only those the pressure adds or avoids; the best policy is the same
+    "fast-stops60-noguard-pb": (
+        {**YML, **FAST},
+        {**STOPS60, "penalty_baseline": "passive"},
+        NO_GUARD,
+    ),
     # the learner's cost per sample cut again (issue 29 item 1: the env got 2x faster, and the fast- rows' ratio fell
     # to 0.28-0.38): 512 envs of 16-step rollouts (8,192 samples, as before) and fewer epochs of smaller batches,
     # so that the gradient steps a rollout stay near the fast- rows' 20 while each sample is seen less often: 3
