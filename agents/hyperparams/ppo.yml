@@ -15,6 +15,10 @@
 #     no guard, see deploy_env_kwargs below), bumps in half the episodes: the requirements besides comfort (no more
 #     end-stop contact, no higher bump peaks); peak_penalty charges the episode peak's excess over the passive
 #     twin's once per episode
+#   penalty_baseline passive: the end-stop and travel penalties charged against the passive twin's, as comfort
+#     is: the contacts the road forces on any seat no longer weigh in the returns (ablation row
+#     fast-stops60-noguard-pb: every seed within passive-optimum's end-stop contacts in every cell of both test
+#     bases, where two of three were not)
 #   the unknowns (a controller for a real seat must work on the real seat): every member of the plausible-plant
 #     ensemble (plant: ensemble), the valve's lag within +-50 % of its 50 ms, speeds within +-20 % of each
 #     class's, masses 50-110 kg (beyond the 60-90 kg grid) and noisy sensors.
@@ -28,6 +32,7 @@ NSSSeat-v0:
     weighted_obs: true
     reward_per_road: true
     reward_baseline: passive
+    penalty_baseline: passive
     end_stop_penalty: 60.0
     travel_penalty: 60.0
     travel_soft_limit_mm: 25.0

@@ -15,6 +15,7 @@ NSSSeat-v0:
     weighted_obs: true
     reward_per_road: true
     reward_baseline: passive
+    penalty_baseline: passive
     end_stop_penalty: 60.0
     travel_penalty: 60.0
     travel_soft_limit_mm: 25.0

@@ -8,6 +8,7 @@ env_kwargs:
   weighted_obs: true
   reward_per_road: true
   reward_baseline: passive
+  penalty_baseline: passive
   end_stop_penalty: 60.0
   travel_penalty: 60.0
   travel_soft_limit_mm: 25.0
@@ -40,6 +41,7 @@ hyperparams:
     weighted_obs: true
     reward_per_road: true
     reward_baseline: passive
+    penalty_baseline: passive
     end_stop_penalty: 60.0
     travel_penalty: 60.0
     travel_soft_limit_mm: 25.0
@@ -71,7 +73,7 @@ init_from: null
 validation:
   seed: 8608
   episode_s: 20.0
-  passive_return: -9.500018549202636
+  passive_return: -1.8549178658816987e-05
 freqs:
   eval_freq: 50000
   checkpoint_freq: 100000
@@ -82,12 +84,12 @@ versions:
 result:
   steps: 3006464
   steps_this_segment: 3006464
-  wall_s: 432.7
-  steps_per_s: 6948.3
+  wall_s: 174.6
+  steps_per_s: 17217.2
   interrupted: false
   saved: final_model.zip
-  passive_return: -9.500018549202636
-  best_return: 374.27099609375
-  best_at_steps: 2346240
-  judged_change_pct: -18.53
-  best_model_judged_change_pct: -20.95
+  passive_return: -1.8549178658816987e-05
+  best_return: 343.3505554199219
+  best_at_steps: 2196480
+  judged_change_pct: -16.03
+  best_model_judged_change_pct: -18.89
