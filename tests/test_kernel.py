@@ -98,6 +98,15 @@ def test_kernel_equals_numpy_reference_at_every_step(n):
     np.testing.assert_allclose(fast.trace, ref.trace, rtol=1e-9, atol=1e-12)
 
 
+#: the passive twin and every penalty, each reached (see IN_THE_STOPS)
+PENALTIES = dict(
+    action_mode="residual",
+    reward_baseline="passive",
+    end_stop_penalty=3.0,
+    travel_penalty=5.0,
+    travel_soft_limit_mm=5.0,
+    peak_penalty=2.0,
+)
 #: option sets, and the info flag each must be seen raising (so its branch is exercised)
 OPTION_SETS = {
     "residual and guard": (
@@ -110,32 +119,10 @@ OPTION_SETS = {
     ),
     # the plants start in their end stops (see IN_THE_STOPS), so that the contact term is reached, not only the
     # soft travel penalty (both land in end_stop_cost)
-    "passive twin, penalties, per-road scale, end stops": (
-        dict(
-            action_mode="residual",
-            reward_baseline="passive",
-            end_stop_penalty=3.0,
-            travel_penalty=5.0,
-            travel_soft_limit_mm=5.0,
-            peak_penalty=2.0,
-            reward_per_road=True,
-        ),
-        "end_stop",
-    ),
+    "passive twin, penalties, per-road scale, end stops": ({**PENALTIES, "reward_per_road": True}, "end_stop"),
     "noise and weighted observation": (dict(sensor_noise=True, weighted_obs=True), "noise"),
     # the same penalties charged against the twin's (its travel the plants' own: it starts in the stops too)
-    "penalties against the twin's": (
-        dict(
-            action_mode="residual",
-            reward_baseline="passive",
-            penalty_baseline="passive",
-            end_stop_penalty=3.0,
-            travel_penalty=5.0,
-            travel_soft_limit_mm=5.0,
-            peak_penalty=2.0,
-        ),
-        "end_stop",
-    ),
+    "penalties against the twin's": ({**PENALTIES, "penalty_baseline": "passive"}, "end_stop"),
 }
 #: seat travel [m] each plant starts at, beyond the +-40 mm end stops (the third plant as reset), per option set
 IN_THE_STOPS = {
