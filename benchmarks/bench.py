@@ -139,6 +139,12 @@ def step_cost(sizes, n_calls: int) -> dict:
             venv.close()
         row["speed_up"] = row["before"] / row["now"]
         row["max_reward_difference"] = float(np.max(np.abs(rewards["now"] - rewards["before"])))
+        if row["max_reward_difference"] != 0.0:  # the two are the same sums in the same order: a figure would be void
+            raise RuntimeError(
+                f"at N={n} the old kernel's rewards differ from the new one's by up to "
+                f"{row['max_reward_difference']:.3g}: the old kernel no longer reads the new layouts "
+                "(benchmarks/kernel_before.py), so its timings would compare another computation"
+            )
         out[n] = row
     return out
 

@@ -2,7 +2,10 @@
 rewrite (nss_gym/kernel.py at 0dcc8fb: one plant at a time), kept only so that ``benchmarks/bench.py`` can time the
 two in one run and compare their numbers. Not used by the package. It reads the new kernel's layouts and
 ``env_constants`` (the trailing thread count unread) and ``pack``'s arrays; :func:`compiled` jits its entry points
-(``env_step_serial``, ``env_step_parallel``, ``simulate_serial``, ``simulate_parallel``) into numba's disk cache.
+(``env_step_serial``, ``env_step_parallel``, ``simulate_serial``, ``simulate_parallel``) in every process, with no disk
+cache: numba keys a cached function by its own file alone, so a cache of this one would keep the helpers and layout
+sizes of a kernel.py that has changed since (a new ``CFG_FIELDS`` entry once made the cached old kernel read every
+constant after it one place off).
 """
 
 from __future__ import annotations
@@ -337,10 +340,8 @@ def compiled() -> SimpleNamespace:
         g.update({name: getattr(kernel, name) for name in _SHARED})
         prange = numba.prange
         for name in _HELPERS:
-            g[name] = numba.njit(cache=True, inline="always")(g[name])
+            g[name] = numba.njit(inline="always")(g[name])
         for name in _INNER:
-            g[name] = numba.njit(cache=True)(g[name])
-        _COMPILED = SimpleNamespace(
-            **{k: numba.njit(cache=True, parallel=par)(g["_" + k]) for k, par in _ENTRY.items()}
-        )
+            g[name] = numba.njit(g[name])
+        _COMPILED = SimpleNamespace(**{k: numba.njit(parallel=par)(g["_" + k]) for k, par in _ENTRY.items()})
     return _COMPILED
