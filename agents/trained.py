@@ -659,8 +659,9 @@ class TrainedPolicy(Policy):
         return self.core.command_pa(np.clip(action, -1.0, 1.0))
 
 
-#: the model of a train.py run folder that ``eval.py --policy FOLDER`` evaluates: the judged best, else the final
-RUN_MODELS = ("best_model.zip", "final_model.zip")
+#: the model of a train.py run folder that ``eval.py --policy FOLDER`` evaluates: the judged best, else the final,
+#: else an exported agent's (``python -m agents.trained MODEL DEST``: the layout of agents/pretrained/<algo>/)
+RUN_MODELS = ("best_model.zip", "final_model.zip", "model.zip")
 
 
 def is_model_path(name: str) -> bool:
@@ -679,7 +680,8 @@ def trained_policy(name: str, *, allow_pickle: bool = False) -> TrainedPolicy:
 
 def model_file(name: str) -> Path:
     """The model zip ``name`` stands for: a shipped agent's, the zip itself, or the one a train.py run folder
-    (its ``best_model.zip``, else its final model) or an rl-zoo3 run folder is evaluated by."""
+    (its ``best_model.zip``, else its final model), an exported agent's folder (its ``model.zip``) or an rl-zoo3
+    run folder is evaluated by."""
     from . import zoo
 
     path = PRETRAINED.get(name, Path(name))

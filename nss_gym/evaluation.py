@@ -76,7 +76,8 @@ def add_study_arguments(ap: argparse.ArgumentParser) -> None:
         "--policy",
         required=True,
         help=f"PLA pressure policy: one of {', '.join(sorted(POLICIES) + sorted(PRETRAINED))}, a model .zip, or a "
-        "train.py or rl-zoo3 run folder (its best_model.zip, else its final model)",
+        "train.py or rl-zoo3 run folder (its best_model.zip, else its final model), or an exported agent's folder (its "
+        "model.zip)",
     )
     ap.add_argument("--seeds", type=int, default=3, help="road realisations per cell, 1-100 (mean +- sd reported)")
     ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds per road cell, 10-3600 [s]")

@@ -490,6 +490,7 @@ def test_an_export_replaces_an_agent_only_when_asked_and_refuses_a_file_as_its_f
     out, _ = ppo_run
     dest = tmp_path / "shipped"
     assert trained.main([str(out / "best_model.zip"), str(dest)]) == 0
+    assert trained.model_file(str(dest)) == dest / "model.zip"  # eval.py --policy DEST evaluates the export
     before = (dest / "model.zip").read_bytes()
     assert trained.main([str(out / "final_model.zip"), str(dest)]) == 2  # another model, same folder: refused
     assert "already exist: give --overwrite" in capsys.readouterr().err
