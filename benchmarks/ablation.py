@@ -167,6 +167,15 @@ ROWS = {
         {**STOPS60, "penalty_baseline": "passive"},
         NO_GUARD,
     ),
+    # ppo.yml's row with the episode-peak penalty five times as heavy: with penalty_baseline, 5 of 6 seeds (ppo.yml's
+    # and ppo_preview.yml's) raised a Table 3 bump peak above passive's on base 2020, against 3 of 6 without it; at 30
+    # an excess of 1 % of a 10 m/s^2 peak costs 0.7-2.7 an episode (a_ref 0.459-0.111 m/s^2), against a comfort gain
+    # of about 350
+    "fast-stops60-noguard-pb-peak150": (
+        {**YML, **FAST},
+        {**STOPS60, "penalty_baseline": "passive", "peak_penalty": 150.0},
+        NO_GUARD,
+    ),
     # the learner's cost per sample cut again (issue 29 item 1: the env got 2x faster, and the fast- rows' ratio fell
     # to 0.28-0.38): 512 envs of 16-step rollouts (8,192 samples, as before) and fewer epochs of smaller batches,
     # so that the gradient steps a rollout stay near the fast- rows' 20 while each sample is seen less often: 3
