@@ -176,6 +176,15 @@ ROWS = {
         {**STOPS60, "penalty_baseline": "passive", "peak_penalty": 150.0},
         NO_GUARD,
     ),
+    # ppo.yml with a quarter of the episodes Table 3's scenario (flat_bump_probability: a flat road, the bump at
+    # 30-50 km/h 0.5-2 s after reset): the road episodes' bumps ride at the class's speed, 56-144 km/h, so the
+    # speeds of Table 3's grid, where 2 of 3 seeds raise a peak above passive's, are never trained (peak150 did not
+    # fix it)
+    "fast-stops60-noguard-pb-flatbump": (
+        {**YML, **FAST},
+        {**STOPS60, "penalty_baseline": "passive", "flat_bump_probability": 0.25},
+        NO_GUARD,
+    ),
     # the learner's cost per sample cut again (issue 29 item 1: the env got 2x faster, and the fast- rows' ratio fell
     # to 0.28-0.38): 512 envs of 16-step rollouts (8,192 samples, as before) and fewer epochs of smaller batches,
     # so that the gradient steps a rollout stay near the fast- rows' 20 while each sample is seen less often: 3

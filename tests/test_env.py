@@ -621,6 +621,34 @@ def test_road_scale_sets_the_iso_amplitude_of_the_episode_roads():
             NSSSeatEnv(road_scale=bad)
 
 
+def test_flat_bump_episodes_are_table3s_scenario():
+    """flat_bump_probability draws Table 3's scenario (a flat road, the Eq 17 bump met 0.5-2 s after reset, at
+    30-50 km/h, rewarded with class A's a_ref) in that share of the episodes, never against what an option sets,
+    and the road of every other episode as before, bit for bit."""
+    env = NSSSeatEnv(episode_s=6.0, flat_bump_probability=0.5, reward_per_road=True)
+    before = NSSSeatEnv(episode_s=6.0, reward_per_road=True)
+    flat = []
+    for seed in range(40):
+        _, info = env.reset(seed=seed)
+        sc = env.unwrapped._core.scenario[0]
+        if sc["flat_road"]:
+            flat.append(sc["speed_kmh"])
+            assert sc["bump"] and sc["road_class"] == "A" and 0.5 <= sc["bump_at_s"] <= 2.0
+            assert env.unwrapped._core.a_ref[0] == 0.111
+            assert not np.any(env.unwrapped._core.roads[0][: int(0.4 * 1000)])  # flat before the bump
+        else:
+            _, ref = before.reset(seed=seed)
+            assert info["scenario"] == ref["scenario"]
+            np.testing.assert_array_equal(env.unwrapped._core.roads[0], before.unwrapped._core.roads[0])
+    assert 10 <= len(flat) <= 30 and 30.0 <= min(flat) and max(flat) <= 50.0 and max(flat) - min(flat) > 10.0
+    for opts in ({"road_class": "C"}, {"speed_kmh": 80.0}, {"bump": False}, {"flat_road": False}):
+        for seed in range(10):
+            env.reset(seed=seed, options=opts)
+            assert not env.unwrapped._core.scenario[0]["flat_road"]
+    with pytest.raises(ValueError, match=r"^flat_bump_probability must be within \[0, 1\]"):
+        NSSSeatEnv(flat_bump_probability=1.5)
+
+
 def test_valve_lag_drawn_within_its_spread_or_chosen():
     """valve_jitter draws each episode's valve lag within +-spread of nominal; the option pins it; the pressure's
     step response follows the lag drawn (63 % of a step after one time constant)."""

@@ -20,6 +20,7 @@ INF, NAN = float("inf"), float("nan")
 OUT_OF_RANGE = {
     "speed_jitter": 0.6,
     "bump_probability": 1.5,
+    "flat_bump_probability": -0.1,
     "episode_s": 1e9,
     "control_hz": 0.0,
     "valve_time_constant_s": 5.0,

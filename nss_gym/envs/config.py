@@ -100,6 +100,9 @@ class EnvConfig:
     speed_jitter: float = 0.1
     mass_range_kg: tuple[float, float] = (60.0, 90.0)
     bump_probability: float = 0.0
+    #: chance that an episode is Table 3's scenario instead: a flat road, the Eq 17 bump met 0.5-2 s after reset
+    #: at a speed drawn within Table 3's 30-50 km/h, a_ref class A's (as eval.py's Table 3 runs it)
+    flat_bump_probability: float = 0.0
     episode_s: float = 20.0
     control_hz: float = 50.0
     valve_time_constant_s: float = 0.05
@@ -190,6 +193,7 @@ class EnvConfig:
         hi = real("mass_range_kg[1]", mr[1], lo, mhi, unit="kg")
         set_(self, "mass_range_kg", (lo, hi))
         set_(self, "bump_probability", real("bump_probability", self.bump_probability, 0.0, 1.0))
+        set_(self, "flat_bump_probability", real("flat_bump_probability", self.flat_bump_probability, 0.0, 1.0))
         episode_s = real("episode_s", self.episode_s, 6.0, 600.0, unit="s")
         hz = real("control_hz", self.control_hz, 1.0, 500.0, unit="Hz")
         ratio = self.plant.fs_hz / hz

@@ -7,9 +7,17 @@ import copy
 
 import numpy as np
 
-from .. import kernel, members, road
+from .. import kernel, members, road, study
 from .checks import check_memory
 from .config import CACHE_BLOCKS_UP_TO, CLASS_SPEEDS_KMH, ROAD_BUDGET_BYTES, ROAD_WINDOW
+
+#: ``flat_bump_probability``'s episodes: the road class whose a_ref they are rewarded with (eval.py's Table 3 runs
+#: name class A), and when the front wheels meet the bump [s] (chosen: Table 3's 0.5 s after reset, with the PLAs
+#: just filled, to 2 s, where the road episodes' bumps begin)
+FLAT_BUMP_CLASS = "A"
+FLAT_BUMP_AT_S = (0.5, 2.0)
+#: reset options that set what a Table 3 episode would draw: given any, the episode is the options'
+FLAT_BUMP_KEYS = frozenset({"road_class", "speed_kmh", "bump", "bump_at_s", "flat_road", "road_seed"})
 
 
 class Scenarios:
@@ -40,6 +48,17 @@ class Scenarios:
         if tau is None:  # drawn only with a spread, so that runs without one keep their generator's sequence
             j = cfg.valve_jitter
             tau = cfg.valve_time_constant_s * (float(rng.uniform(1 - j, 1 + j)) if j > 0 else 1.0)
+        flat = bool(options.get("flat_road", False))
+        # Table 3's scenario instead, drawn last and only when asked for (runs without it keep their sequence), and
+        # never against a road, speed or bump the options set
+        if (
+            cfg.flat_bump_probability > 0
+            and rng.random() < cfg.flat_bump_probability
+            and not FLAT_BUMP_KEYS & set(k for k, x in options.items() if x is not None)
+        ):
+            c, flat, bump = FLAT_BUMP_CLASS, True, True  # (the road seed drawn above goes unused)
+            v = float(rng.uniform(min(study.BUMP_SPEEDS_KMH), max(study.BUMP_SPEEDS_KMH)))
+            bump_at = float(rng.uniform(*FLAT_BUMP_AT_S))
         return {
             "plant_index": member,
             "valve_time_constant_s": float(tau),
@@ -49,7 +68,7 @@ class Scenarios:
             "bump": bool(bump),
             "road_seed": road_seed,
             "bump_at_s": bump_at,
-            "flat_road": bool(options.get("flat_road", False)),
+            "flat_road": flat,
         }
 
     def _init_roads(self, road_window, roads) -> None:
@@ -100,6 +119,8 @@ class Scenarios:
             return 0
         cfg, p = self.cfg, self.cfg.plant
         v = min(CLASS_SPEEDS_KMH[c] for c in cfg.road_classes) * (1 - cfg.speed_jitter) / 3.6
+        if cfg.flat_bump_probability > 0:  # Table 3's episodes, slower
+            v = min(v, min(study.BUMP_SPEEDS_KMH) / 3.6)
         return road.NOISE_BLOCK + self.road_len + int(road.front_reach(p.car.wheelbase_m, v / p.fs_hz))
 
     def _ring_for(self, i: int, sc: dict) -> np.ndarray | None:

@@ -113,12 +113,15 @@ class NSSSeatEnv(gym.Env):
     ## Starting State
     At reset a scenario is drawn from the env's generator: road class (uniform over ``road_classes``), speed
     (the paper's for the class, within +-``speed_jitter``), passenger mass (uniform in ``mass_range_kg``) and a
-    speed bump with probability ``bump_probability``. The air spring is levelled for the mass, the car rests in
-    static equilibrium on the road under it, the PLAs start vented (ambient). ``reset(options=...)`` sets any of
-    ``road_class``, ``speed_kmh``, ``mass_kg``, ``bump`` (bool), ``road_seed`` (the road realisation),
-    ``bump_at_s`` (when the front wheels meet the bump), ``flat_road`` (bool: no random profile) and, with
-    ``plant="ensemble"``, ``plant_index`` (the member, 0 .. size - 1; drawn uniformly otherwise) and
-    ``valve_time_constant_s`` (the episode's valve lag [s]; drawn within +-``valve_jitter`` otherwise) exactly.
+    speed bump with probability ``bump_probability``; with probability ``flat_bump_probability`` (drawn last, and
+    not when an option sets the road, speed or bump) Table 3's scenario instead: a flat road and the bump met 0.5-2 s
+    after reset at a speed within 30-50 km/h, reported as class A (whose a_ref rewards it). The air spring is
+    levelled for the mass, the car rests in static equilibrium on the road under it, the PLAs start vented
+    (ambient). ``reset(options=...)`` sets any of ``road_class``, ``speed_kmh``, ``mass_kg``, ``bump`` (bool),
+    ``road_seed`` (the road realisation), ``bump_at_s`` (when the front wheels meet the bump), ``flat_road`` (bool:
+    no random profile) and, with ``plant="ensemble"``, ``plant_index`` (the member, 0 .. size - 1; drawn uniformly
+    otherwise) and ``valve_time_constant_s`` (the episode's valve lag [s]; drawn within +-``valve_jitter``
+    otherwise) exactly.
     ``info["scenario"]`` reports what was drawn: road class, speed, mass, bump, plant index, valve lag.
 
     ## Episode End
@@ -138,6 +141,8 @@ class NSSSeatEnv(gym.Env):
     | speed_jitter | float | 0.1 | relative spread of the speed around the class speed [-] |
     | mass_range_kg | (float, float) | (60, 90) | passenger mass range [kg], within 40-150 |
     | bump_probability | float | 0.0 | chance of an Eq 17 speed bump in an episode [-] |
+    | flat_bump_probability | float | 0.0 | chance that an episode is Table 3's instead: a flat road, the bump met |
+    | | | | 0.5-2 s after reset at 30-50 km/h, a_ref class A's [-] |
     | episode_s | float | 20.0 | episode length [s], within [6, 600], a whole number of control steps |
     | control_hz | float | 50.0 | control rate [Hz]; divides the 1 kHz plant rate |
     | valve_time_constant_s | float | 0.05 | PLA valve lag [s] (proportional valves: 50-100 ms), within (0, 2] |
@@ -191,7 +196,8 @@ class NSSSeatEnv(gym.Env):
       refused step no longer draws the sensor noise (the episode after it is the one without it); then the road
       look-ahead, ``preview_s``, ``preview_points``, ``preview_tracks`` and ``preview_noise_m`` (default
       ``preview_s=0``: the observation as before, bit for bit); then ``penalty_baseline`` (default "none": the
-      reward as before, bit for bit).
+      reward as before, bit for bit); then ``flat_bump_probability`` (default 0: the scenarios as before, bit for
+      bit).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
