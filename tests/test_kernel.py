@@ -283,6 +283,30 @@ def test_a_plant_too_slow_for_its_ring_moves_its_window_alone_and_steps_as_its_w
     assert windowed.road_base.min() > 2500
 
 
+def test_table3_episodes_keep_their_ring_and_ride_their_whole_road():
+    """flat_bump_probability's episodes (a flat road and the bump at 30-50 km/h, slower than any class's speed):
+    the rings are sized for them, so they move their windows together with the others, and ride their whole
+    roads bit for bit, the bump included."""
+    cores = []
+    for window in (None, 256):
+        cfg = EnvConfig(episode_s=6.0, road_classes="A", flat_bump_probability=1.0)
+        core = SeatCore(3, cfg, road_window=window)
+        for i in range(3):
+            core.rngs[i] = np.random.default_rng(70 + i)
+        core.reset_plants(np.arange(3))
+        cores.append(core)
+    whole, windowed = cores
+    assert all(sc["flat_road"] and sc["speed_kmh"] < 50.0 for sc in windowed.scenario)
+    assert windowed._in_ring.tolist() == [True, True, True]
+    rng = np.random.default_rng(5)
+    for _ in range(150):
+        a = rng.uniform(-1, 1, (3, 1))
+        out_w, out_s = whole.step(a), windowed.step(a)
+        np.testing.assert_array_equal(out_w[0], out_s[0])
+        np.testing.assert_array_equal(whole.x, windowed.x)
+    assert np.abs(whole.x).max() > 0 and windowed.road_base.min() > 0
+
+
 def test_a_windowed_core_pickled_or_deep_copied_moves_its_windows_as_the_original():
     """A clone of a core whose plants keep their road tracks in rings (rows of the core's array, which the compiled
     window move reads) rides on as the original across the moves its windows make after the copy: its streams
