@@ -10,6 +10,10 @@
 # Why these env arguments (each measured on the held-out Table 2 cells, see docs/training.md):
 #   action_mode residual      a = 0 is the paper's optimum: the agent starts at the baseline, not at 1 bar
 #   reward_baseline passive   a passive twin on the same road: the reward is what the pressure changed
+#   penalty_baseline passive  the end-stop and soft-travel penalties charged against the twin's too (as ppo.yml):
+#     only the contacts the pressure adds or avoids weigh in the return; the judge ended at -14.26, -13.77,
+#     -11.82 % over 3 seeds against -9.54, -10.57, -9.39 % without it, base 2020 -14.51, -15.72, -13.97 %
+#     against -12.74, -11.31, -12.18 % (docs/training.md)
 #   reward_per_road           every road class weighs alike (class D has 25x the Wk power of class A)
 #   end_stop/travel/peak penalties (60 on end-stop contact and soft travel, as ppo.yml: the end stops learned,
 #     deployed with no guard), bumps in half the episodes: the requirements besides comfort (no more end-stop
@@ -28,6 +32,7 @@ NSSSeat-v0:
     weighted_obs: true
     reward_per_road: true
     reward_baseline: passive
+    penalty_baseline: passive
     end_stop_penalty: 60.0
     travel_penalty: 60.0
     travel_soft_limit_mm: 25.0

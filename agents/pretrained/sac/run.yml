@@ -1,6 +1,6 @@
 env_id: NSSSeat-v0
 algo: sac
-seed: 0
+seed: 1
 n_envs: 16
 total_timesteps: 600000
 env_kwargs:
@@ -8,6 +8,7 @@ env_kwargs:
   weighted_obs: true
   reward_per_road: true
   reward_baseline: passive
+  penalty_baseline: passive
   end_stop_penalty: 60.0
   travel_penalty: 60.0
   travel_soft_limit_mm: 25.0
@@ -40,6 +41,7 @@ hyperparams:
     weighted_obs: true
     reward_per_road: true
     reward_baseline: passive
+    penalty_baseline: passive
     end_stop_penalty: 60.0
     travel_penalty: 60.0
     travel_soft_limit_mm: 25.0
@@ -72,7 +74,7 @@ init_from: null
 validation:
   seed: 8608
   episode_s: 20.0
-  passive_return: -9.500018549202636
+  passive_return: -1.8549178658816987e-05
 freqs:
   eval_freq: 50000
   checkpoint_freq: 100000
@@ -83,12 +85,12 @@ versions:
 result:
   steps: 600000
   steps_this_segment: 600000
-  wall_s: 730.5
-  steps_per_s: 821.3
+  wall_s: 744.5
+  steps_per_s: 805.9
   interrupted: false
   saved: final_model.zip
-  passive_return: -9.500018549202636
-  best_return: 229.18492126464844
-  best_at_steps: 500000
-  judged_change_pct: -9.54
-  best_model_judged_change_pct: -12.0
+  passive_return: -1.8549178658816987e-05
+  best_return: 288.4402160644531
+  best_at_steps: 300000
+  judged_change_pct: -13.77
+  best_model_judged_change_pct: -15.18
