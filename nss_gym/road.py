@@ -47,6 +47,8 @@ PAPER_ROAD_SCALE = {"A": 0.5539, "B": 0.5000, "C": 0.6427, "D": 0.5478}
 #: Speed bump of §4.2, Eq 17.
 BUMP_HEIGHT_M = 0.070
 BUMP_LENGTH_M = 1.500
+#: Speeds of the paper's bump study, §4.2 and Table 3 [km/h].
+BUMP_SPEEDS_KMH = (30.0, 40.0, 50.0)
 BUMP_FORMS = ("literal", "full-length")
 
 

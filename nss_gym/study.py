@@ -43,7 +43,7 @@ PAPER_TABLE3 = {
     (50, 90): (1.971, 1.311, -33.49),
 }
 MASSES_KG = (60.0, 75.0, 90.0)
-BUMP_SPEEDS_KMH = (30.0, 40.0, 50.0)
+BUMP_SPEEDS_KMH = road.BUMP_SPEEDS_KMH  #: Table 3's speeds [km/h], defined beside the bump
 
 
 @dataclass(frozen=True)

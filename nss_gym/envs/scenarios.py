@@ -7,7 +7,7 @@ import copy
 
 import numpy as np
 
-from .. import kernel, members, road, study
+from .. import kernel, members, road
 from .checks import check_memory
 from .config import CACHE_BLOCKS_UP_TO, CLASS_SPEEDS_KMH, ROAD_BUDGET_BYTES, ROAD_WINDOW
 
@@ -57,7 +57,7 @@ class Scenarios:
             and not FLAT_BUMP_KEYS & set(k for k, x in options.items() if x is not None)
         ):
             c, flat, bump = FLAT_BUMP_CLASS, True, True  # (the road seed drawn above goes unused)
-            v = float(rng.uniform(min(study.BUMP_SPEEDS_KMH), max(study.BUMP_SPEEDS_KMH)))
+            v = float(rng.uniform(min(road.BUMP_SPEEDS_KMH), max(road.BUMP_SPEEDS_KMH)))
             bump_at = float(rng.uniform(*FLAT_BUMP_AT_S))
         return {
             "plant_index": member,
@@ -120,7 +120,7 @@ class Scenarios:
         cfg, p = self.cfg, self.cfg.plant
         v = min(CLASS_SPEEDS_KMH[c] for c in cfg.road_classes) * (1 - cfg.speed_jitter) / 3.6
         if cfg.flat_bump_probability > 0:  # Table 3's episodes, slower
-            v = min(v, min(study.BUMP_SPEEDS_KMH) / 3.6)
+            v = min(v, min(road.BUMP_SPEEDS_KMH) / 3.6)
         return road.NOISE_BLOCK + self.road_len + int(road.front_reach(p.car.wheelbase_m, v / p.fs_hz))
 
     def _ring_for(self, i: int, sc: dict) -> np.ndarray | None:
