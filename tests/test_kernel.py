@@ -259,6 +259,17 @@ def test_road_windows_step_as_whole_roads(backend):
     assert windowed.road_base.min() > 1500 and np.array_equal(windowed.twin.road_base, windowed.road_base)
 
 
+def _ride_alike(whole, windowed, seed: int, steps: int = 150) -> None:
+    """Two cores of the same plants, one on whole roads and one on windows, driven by the same random actions:
+    the same rewards and states at every step, bit for bit."""
+    rng = np.random.default_rng(seed)
+    for _ in range(steps):
+        a = rng.uniform(-1, 1, (whole.n, 1))
+        out_w, out_s = whole.step(a), windowed.step(a)
+        np.testing.assert_array_equal(out_w[0], out_s[0])
+        np.testing.assert_array_equal(whole.x, windowed.x)
+
+
 def test_a_plant_too_slow_for_its_ring_moves_its_window_alone_and_steps_as_its_whole_road():
     """A core's plants keep their road tracks in rings sized for the slowest speed its config draws, and move their
     windows together (kernel.fill_windows); a plant reset slower than that (3 km/h: its front wheels read ~3,000
@@ -274,12 +285,7 @@ def test_a_plant_too_slow_for_its_ring_moves_its_window_alone_and_steps_as_its_w
         cores.append(core)
     whole, windowed = cores
     assert windowed._in_ring.tolist() == [False, True, True] and whole._rings is None
-    rng = np.random.default_rng(4)
-    for _ in range(150):
-        a = rng.uniform(-1, 1, (3, 1))
-        out_w, out_s = whole.step(a), windowed.step(a)
-        np.testing.assert_array_equal(out_w[0], out_s[0])
-        np.testing.assert_array_equal(whole.x, windowed.x)
+    _ride_alike(whole, windowed, seed=4)
     assert windowed.road_base.min() > 2500
 
 
@@ -298,12 +304,7 @@ def test_table3_episodes_keep_their_ring_and_ride_their_whole_road():
     whole, windowed = cores
     assert all(sc["flat_road"] and sc["speed_kmh"] < 50.0 for sc in windowed.scenario)
     assert windowed._in_ring.tolist() == [True, True, True]
-    rng = np.random.default_rng(5)
-    for _ in range(150):
-        a = rng.uniform(-1, 1, (3, 1))
-        out_w, out_s = whole.step(a), windowed.step(a)
-        np.testing.assert_array_equal(out_w[0], out_s[0])
-        np.testing.assert_array_equal(whole.x, windowed.x)
+    _ride_alike(whole, windowed, seed=5)
     assert np.abs(whole.x).max() > 0 and windowed.road_base.min() > 0
 
 
