@@ -11,6 +11,7 @@ import numpy as np
 
 from . import study
 from .envs.core import EnvConfig, SeatCore
+from .envs.scenarios import TABLE3_BUMP_AT_S, TABLE3_ROAD_CLASS
 from .sim import PlantParams
 
 BUMP_EPISODE_S = 6.0  #: the env's shortest episode; the bump is met at 0.5 s
@@ -159,7 +160,14 @@ def run_bump_study(policy, cfg: study.StudyConfig, params: PlantParams, *, masse
         raise ValueError("the env's bump is Eq 17 read literally (the calibrated default)")
     rows = [(v, m) for v in study.BUMP_SPEEDS_KMH for m in masses]
     options = [
-        {"speed_kmh": v, "mass_kg": float(m), "flat_road": True, "bump_at_s": 0.5, "road_class": "A"} for v, m in rows
+        {
+            "speed_kmh": v,
+            "mass_kg": float(m),
+            "flat_road": True,
+            "bump_at_s": TABLE3_BUMP_AT_S,
+            "road_class": TABLE3_ROAD_CLASS,
+        }
+        for v, m in rows
     ]
     core = SeatCore(len(rows), env_config(params, max(BUMP_EPISODE_S, cfg.bump_duration_s), policy))
     out = _drive(core, policy, options, progress)

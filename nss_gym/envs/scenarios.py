@@ -11,11 +11,14 @@ from .. import kernel, members, road
 from .checks import check_memory
 from .config import CACHE_BLOCKS_UP_TO, CLASS_SPEEDS_KMH, ROAD_BUDGET_BYTES, ROAD_WINDOW
 
-#: ``flat_bump_probability``'s episodes: the road class whose a_ref they are rewarded with (eval.py's Table 3 runs
-#: name class A), and when the front wheels meet the bump [s] (chosen: Table 3's 0.5 s after reset, with the PLAs
-#: just filled, to 2 s, where the road episodes' bumps begin)
-FLAT_BUMP_CLASS = "A"
-FLAT_BUMP_AT_S = (0.5, 2.0)
+#: Table 3's scenario as eval.py runs it (:func:`nss_gym.rollout.run_bump_study`) and ``flat_bump_probability``'s
+#: episodes draw it: a flat road named class A (whose a_ref rewards it) and the bump met 0.5 s after reset [s]
+#: (chosen: the PLAs filled from vented by then, ten valve lags)
+TABLE3_ROAD_CLASS = "A"
+TABLE3_BUMP_AT_S = 0.5
+#: when ``flat_bump_probability``'s episodes meet the bump [s] (chosen: from Table 3's 0.5 s to 2 s, where the
+#: road episodes' bumps begin)
+FLAT_BUMP_AT_S = (TABLE3_BUMP_AT_S, 2.0)
 #: reset options that set what a Table 3 episode would draw: given any, the episode is the options'
 FLAT_BUMP_KEYS = frozenset({"road_class", "speed_kmh", "bump", "bump_at_s", "flat_road", "road_seed"})
 
@@ -56,7 +59,7 @@ class Scenarios:
             and rng.random() < cfg.flat_bump_probability
             and not FLAT_BUMP_KEYS & set(k for k, x in options.items() if x is not None)
         ):
-            c, flat, bump = FLAT_BUMP_CLASS, True, True  # (the road seed drawn above goes unused)
+            c, flat, bump = TABLE3_ROAD_CLASS, True, True  # (the road seed drawn above goes unused)
             v = float(rng.uniform(min(road.BUMP_SPEEDS_KMH), max(road.BUMP_SPEEDS_KMH)))
             bump_at = float(rng.uniform(*FLAT_BUMP_AT_S))
         return {
