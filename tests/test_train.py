@@ -489,7 +489,8 @@ def test_a_recurrent_agent_remembers_within_a_run_and_forgets_between_runs(contr
 def test_an_export_replaces_an_agent_only_when_asked_and_refuses_a_file_as_its_folder(ppo_run, tmp_path, capsys):
     out, _ = ppo_run
     dest = tmp_path / "shipped"
-    assert trained.main([str(out / "best_model.zip"), str(dest)]) == 0
+    first = out / "checkpoints" / "rl_model_1000_steps.zip"  # saved before the first update: not final's weights
+    assert trained.main([str(first), str(dest)]) == 0
     assert trained.model_file(str(dest)) == dest / "model.zip"  # eval.py --policy DEST evaluates the export
     before = (dest / "model.zip").read_bytes()
     assert trained.main([str(out / "final_model.zip"), str(dest)]) == 2  # another model, same folder: refused
