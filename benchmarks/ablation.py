@@ -58,6 +58,13 @@ YML = {
 FAST = {"gamma": 0.99, "n_envs": 128, "n_steps": 64, "batch_size": 2048, "n_epochs": 5, "learning_rate": "lin_1.5e-3"}
 #: the rows "wide-...": more envs, shorter rollouts, fewer epochs (bench.training_rate's ratio after the faster kernel)
 WIDE = {"n_envs": 512, "n_steps": 16, "batch_size": 4096, "n_epochs": 3}
+#: the rows "narrow-...": more envs, shorter rollouts, a narrower net and fewer epochs (the ratio after the 2x kernel)
+NARROW = {
+    "n_envs": 256,
+    "n_steps": 32,
+    "n_epochs": 3,
+    "policy_kwargs": "dict(net_arch=[32, 32], log_std_init=-0.5, activation_fn=nn.Tanh)",
+}
 #: the end stops learned, not guarded: the contact and soft-travel penalties 60, deployed and judged with no guard
 STOPS60, NO_GUARD = {"end_stop_penalty": 60.0, "travel_penalty": 60.0}, {"guard": False}
 #: each row: hyperparameters of the env id's section replaced (over BEFORE), env_kwargs entries set,
@@ -202,6 +209,22 @@ ROWS = {
     "wide-e2-b1024": (
         {**YML, **FAST, **WIDE, "batch_size": 1024, "n_epochs": 2},
         STOPS60,
+        NO_GUARD,
+    ),
+    # the learner's work per sample cut where it costs (issue 29 item 1; bench.training_rate): one gradient step of
+    # a 2,048-sample batch costs 2.5 us a sample on [64, 64] and 1.6 on [32, 32] (two torch threads), and the policy's
+    # forward pass while collecting about 0.4 ms a call whatever the rows, so 256 envs of 32 steps (8,192 samples a
+    # rollout, as ppo.yml), [32, 32] and 3 epochs (12 gradient steps a rollout); ppo.yml's row otherwise
+    "narrow-e3": (
+        {**YML, **FAST, **NARROW},
+        {**STOPS60, "penalty_baseline": "passive"},
+        NO_GUARD,
+    ),
+    # narrow-e3 over 512 envs of 32 steps (16,384 samples a rollout) in 4,096-sample batches (12 gradient steps a
+    # rollout): the forward pass's fixed cost spread over twice the envs, a gradient step's over twice the samples
+    "narrow-e3-512": (
+        {**YML, **FAST, **NARROW, "n_envs": 512, "batch_size": 4096},
+        {**STOPS60, "penalty_baseline": "passive"},
         NO_GUARD,
     ),
     # CrossQ (an ALGO_ROWS row) with what made SAC learn: sac.yml's n-step critic targets, log_std_init -1.0
