@@ -57,7 +57,7 @@ def grids() -> dict:
 def test_shipped_agent_beats_the_passive_optimum_on_a_short_grid(name, grids):
     """The claim: over the classes the Wk rms is below the passive optimum's, with no more end-stop contact and
     no bump peak above the passive seat's. (How far below varies with the road: over ten other seed bases of
-    this grid (2030-2039), PPO's mean is -22.1 % with a spread (sd) of 1.8 points, SAC's -17.5 % with 1.9; a
+    this grid (2030-2039), PPO's mean is -23.1 % with a spread (sd) of 1.2 points, SAC's -17.5 % with 1.9; a
     fixed bar a few points from one road's figure would test the road, so the figure itself is pinned below.)"""
     g = grids[name]
     assert np.mean(g["change_pct"]) < 0, g["change_pct"]

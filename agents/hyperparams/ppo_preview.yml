@@ -6,8 +6,8 @@
 # a laser road profiler's height resolution, under class A's change of elevation over the points (1.1-2.4 mm
 # std at 120 km/h, measured with this env). Everything else, and why: ppo.yml.
 NSSSeat-v0:
-  n_envs: 128
-  n_timesteps: 3000000
+  n_envs: 512
+  n_timesteps: 6000000
   policy: MlpPolicy
   normalize: {norm_obs: true, norm_reward: true}
   env_kwargs:
@@ -31,25 +31,27 @@ NSSSeat-v0:
     preview_noise_m: 0.0005
   # Why these (benchmarks/ablation.py, from scratch, docs/training.md): a faster rate and a wider exploration
   # noise (std 0.61, log_std_init -0.5) each learned faster; a narrower noise (0.08), gSDE, a window of past
-  # observations (history_steps 4 or 10) and an LSTM (ppo_lstm.yml, RecurrentPPO) did not. 128 envs of 64-step
-  # rollouts (8,192 samples a rollout) and 5 epochs of 2,048-sample batches at lin_1.5e-3 (20 gradient steps a
-  # rollout; ablation rows fast-*): the learner then costs about what the env does (bench.py section 8), and
-  # 3M steps took less wall time than 1M of the 10 epochs of 256-sample batches before (320 gradient steps a
-  # rollout over 32 envs), with a held-out judge as good or better.
+  # observations (history_steps 4 or 10) and an LSTM (ppo_lstm.yml, RecurrentPPO) did not. 512 envs of 32-step
+  # rollouts (16,384 samples a rollout), 3 epochs of 4,096-sample batches (12 gradient steps a rollout) on two
+  # layers of 32 at lin_1.5e-3, 6M steps (ablation row narrow-e3-512): the learner costs less than the env does
+  # (bench.py section 8: ratio 0.62 against 0.33 for the 128 envs x 64 steps, 5 epochs of 2,048 on [64, 64]
+  # before, row fast-stops60-noguard-pb, 3M steps), and over 3 seeds each it gained more on seed base 2020
+  # (IQM -20.34 against -19.51 %) and kept more bump peaks below passive's (2 seeds of 3 against 1), in 3.7 min a
+  # run against 2.9-3.4.
   # gamma 0.99 (a 2 s horizon, the period of the Wk band's 0.5 Hz edge; 0.9's was 0.2 s): on these
   # hyperparameters the held-out judge gave -16.3, -17.3, -14.3 % over 3 seeds against 0.97's -16.6, -14.7,
   # -15.2 % and 0.9's -15.4, -12.9, -10.9 %; on seed base 2020 seeds 0 and 1 gave -18.5 and -19.2 % against
   # 0.97's -17.9 and -18.8 %.
-  n_steps: 64
-  batch_size: 2048
-  n_epochs: 5
+  n_steps: 32
+  batch_size: 4096
+  n_epochs: 3
   gamma: 0.99
   gae_lambda: 0.95
   learning_rate: lin_1.5e-3
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-0.5, activation_fn=nn.Tanh)"
+  policy_kwargs: "dict(net_arch=[32, 32], log_std_init=-0.5, activation_fn=nn.Tanh)"
 
 # Read by train.py alone (rl-zoo3 reads only the env id's section): what changes when the agent is judged and
 # deployed. train.py's held-out evaluation, eval.py and the shipped agents run with env_kwargs updated by

@@ -1,8 +1,8 @@
 env_id: NSSSeat-v0
 algo: ppo
-seed: 0
-n_envs: 128
-total_timesteps: 3000000
+seed: 2
+n_envs: 512
+total_timesteps: 6000000
 env_kwargs:
   action_mode: residual
   weighted_obs: true
@@ -30,8 +30,8 @@ normalize:
   norm_obs: true
   norm_reward: true
 hyperparams:
-  n_envs: 128
-  n_timesteps: 3000000
+  n_envs: 512
+  n_timesteps: 6000000
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -54,16 +54,16 @@ hyperparams:
     valve_jitter: 0.5
     speed_jitter: 0.2
     sensor_noise: true
-  n_steps: 64
-  batch_size: 2048
-  n_epochs: 5
+  n_steps: 32
+  batch_size: 4096
+  n_epochs: 3
   gamma: 0.99
   gae_lambda: 0.95
   learning_rate: lin_1.5e-3
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
-  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-0.5, activation_fn=nn.Tanh)
+  policy_kwargs: dict(net_arch=[32, 32], log_std_init=-0.5, activation_fn=nn.Tanh)
   deploy_env_kwargs:
     guard: false
     guard_shock: false
@@ -82,14 +82,14 @@ versions:
   sb3_contrib: 2.9.2
   torch: 2.13.0+cpu
 result:
-  steps: 3006464
-  steps_this_segment: 3006464
-  wall_s: 174.6
-  steps_per_s: 17217.2
+  steps: 6012928
+  steps_this_segment: 6012928
+  wall_s: 223.5
+  steps_per_s: 26908.1
   interrupted: false
   saved: final_model.zip
   passive_return: -1.8549178658816987e-05
-  best_return: 343.3505554199219
-  best_at_steps: 2196480
-  judged_change_pct: -16.03
-  best_model_judged_change_pct: -18.89
+  best_return: 341.8700256347656
+  best_at_steps: 4122112
+  judged_change_pct: -17.66
+  best_model_judged_change_pct: -18.6
