@@ -227,6 +227,14 @@ ROWS = {
         {**STOPS60, "penalty_baseline": "passive"},
         NO_GUARD,
     ),
+    # narrow-e3-512 with a quarter of the episodes Table 3's scenario (as fast-stops60-noguard-pb-flatbump): with the
+    # look-ahead (--base agents/hyperparams/ppo_preview.yml) every seed of the narrower learner raised a bump peak
+    # above passive's on base 2020, and the flat-road bumps kept 2 of 3 of the wider learner's within it
+    "narrow-e3-512-flatbump": (
+        {**YML, **FAST, **NARROW, "n_envs": 512, "batch_size": 4096},
+        {**STOPS60, "penalty_baseline": "passive", "flat_bump_probability": 0.25},
+        NO_GUARD,
+    ),
     # CrossQ (an ALGO_ROWS row) with what made SAC learn: sac.yml's n-step critic targets, log_std_init -1.0
     "crossq-nstep": (
         {"n_steps": 10, "policy_kwargs": "dict(net_arch=[128, 128], log_std_init=-1.0)"},
