@@ -65,8 +65,12 @@ NARROW = {
     "n_epochs": 3,
     "policy_kwargs": "dict(net_arch=[32, 32], log_std_init=-0.5, activation_fn=nn.Tanh)",
 }
+#: NARROW over 512 envs in 4,096-sample batches (16,384 samples a rollout): ppo.yml's learner since narrow-e3-512
+NARROW_512 = {**NARROW, "n_envs": 512, "batch_size": 4096}
 #: the end stops learned, not guarded: the contact and soft-travel penalties 60, deployed and judged with no guard
 STOPS60, NO_GUARD = {"end_stop_penalty": 60.0, "travel_penalty": 60.0}, {"guard": False}
+#: STOPS60 charged against the passive twin's on the same road (ppo.yml's since row fast-stops60-noguard-pb)
+STOPS60_PB = {**STOPS60, "penalty_baseline": "passive"}
 #: each row: hyperparameters of the env id's section replaced (over BEFORE), env_kwargs entries set,
 #: deploy_env_kwargs set; a row of :data:`ALGO_ROWS` is another algorithm's
 ROWS = {
@@ -171,7 +175,7 @@ ROWS = {
     # returns, only those the pressure adds or avoids; the best policy is the same
     "fast-stops60-noguard-pb": (
         {**YML, **FAST},
-        {**STOPS60, "penalty_baseline": "passive"},
+        STOPS60_PB,
         NO_GUARD,
     ),
     # ppo.yml's row with the episode-peak penalty five times as heavy: with penalty_baseline, 5 of 6 seeds (ppo.yml's
@@ -180,7 +184,7 @@ ROWS = {
     # of about 350
     "fast-stops60-noguard-pb-peak150": (
         {**YML, **FAST},
-        {**STOPS60, "penalty_baseline": "passive", "peak_penalty": 150.0},
+        {**STOPS60_PB, "peak_penalty": 150.0},
         NO_GUARD,
     ),
     # ppo.yml with a quarter of the episodes Table 3's scenario (flat_bump_probability: a flat road, the bump at
@@ -189,7 +193,7 @@ ROWS = {
     # fix it)
     "fast-stops60-noguard-pb-flatbump": (
         {**YML, **FAST},
-        {**STOPS60, "penalty_baseline": "passive", "flat_bump_probability": 0.25},
+        {**STOPS60_PB, "flat_bump_probability": 0.25},
         NO_GUARD,
     ),
     # the learner's cost per sample cut again (issue 29 item 1: the env got 2x faster, and the fast- rows' ratio fell
@@ -217,22 +221,22 @@ ROWS = {
     # rollout, as ppo.yml), [32, 32] and 3 epochs (12 gradient steps a rollout); ppo.yml's row otherwise
     "narrow-e3": (
         {**YML, **FAST, **NARROW},
-        {**STOPS60, "penalty_baseline": "passive"},
+        STOPS60_PB,
         NO_GUARD,
     ),
     # narrow-e3 over 512 envs of 32 steps (16,384 samples a rollout) in 4,096-sample batches (12 gradient steps a
     # rollout): the forward pass's fixed cost spread over twice the envs, a gradient step's over twice the samples
     "narrow-e3-512": (
-        {**YML, **FAST, **NARROW, "n_envs": 512, "batch_size": 4096},
-        {**STOPS60, "penalty_baseline": "passive"},
+        {**YML, **FAST, **NARROW_512},
+        STOPS60_PB,
         NO_GUARD,
     ),
     # narrow-e3-512 with a quarter of the episodes Table 3's scenario (as fast-stops60-noguard-pb-flatbump): with the
     # look-ahead (--base agents/hyperparams/ppo_preview.yml) every seed of the narrower learner raised a bump peak
     # above passive's on base 2020, and the flat-road bumps kept 2 of 3 of the wider learner's within it
     "narrow-e3-512-flatbump": (
-        {**YML, **FAST, **NARROW, "n_envs": 512, "batch_size": 4096},
-        {**STOPS60, "penalty_baseline": "passive", "flat_bump_probability": 0.25},
+        {**YML, **FAST, **NARROW_512},
+        {**STOPS60_PB, "flat_bump_probability": 0.25},
         NO_GUARD,
     ),
     # CrossQ (an ALGO_ROWS row) with what made SAC learn: sac.yml's n-step critic targets, log_std_init -1.0
