@@ -39,6 +39,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from agents import trained, zoo
+from agents.critic_state import deployable
 from nss_gym import io
 
 #: the hyperparameter file of each algorithm, in rl-zoo3's format (agents/zoo.py)
@@ -60,7 +61,7 @@ def default_threads() -> int:
 
 MASSES_KG = (60.0, 75.0, 90.0)
 #: keys of a hyperparameter section that are train.py's own, not the algorithm's constructor arguments
-OWN_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "deploy_env_kwargs")
+OWN_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "deploy_env_kwargs", "critic_state")
 
 
 class UsageError(ValueError):
@@ -319,12 +320,20 @@ def validation_scenarios(road_classes: str = "ABCD") -> list[dict]:
 
 
 def make_envs(
-    n_envs: int, env_kwargs: dict, normalize, seed: int, gamma: float, eval_episode_s: float, deploy: dict | None = None
+    n_envs: int,
+    env_kwargs: dict,
+    normalize,
+    seed: int,
+    gamma: float,
+    eval_episode_s: float,
+    deploy: dict | None = None,
+    critic: bool = False,
 ):
     """The training VecEnv (VecMonitor, VecNormalize) and the held-out one (statistics frozen, raw reward).
 
     The held-out env runs the agent as it is deployed: ``env_kwargs`` updated with ``deploy`` (the
-    ``deploy_env_kwargs`` of the yml, e.g. the guard on and the training-only penalties off)."""
+    ``deploy_env_kwargs`` of the yml, e.g. the guard on and the training-only penalties off). ``critic``: both
+    observations end with the plant's state (:func:`agents.critic_state.with_critic_state`), for the critic."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from nss_gym.envs import NSSSeatSB3VecEnv
@@ -338,6 +347,10 @@ def make_envs(
         raise UsageError(f"env_kwargs: {e}") from None
     venv.seed(seed)
     eval_env.seed(seed + 10**6)  # draws nothing the scenarios pin; seeded for completeness
+    if critic:
+        from agents.critic_state import with_critic_state
+
+        venv, eval_env = with_critic_state(venv), with_critic_state(eval_env)
     venv, eval_env = VecMonitor(venv), VecMonitor(eval_env)
     if normalize is not False:
         nk = {"norm_obs": True, "norm_reward": True, **(normalize if isinstance(normalize, dict) else {})}
@@ -701,7 +714,8 @@ def checkpoint_callback(save_freq: int, folder: Path, env_kwargs: dict, replay_b
         def _on_step(self) -> bool:
             if self.n_calls % save_freq == 0:
                 path = folder / f"rl_model_{self.num_timesteps}_steps.zip"
-                trained.save_model(self.model, path, env_kwargs=env_kwargs, replay_buffer=replay_buffer)
+                saved = deployable(self.model, env_kwargs)
+                trained.save_model(saved, path, env_kwargs=env_kwargs, replay_buffer=replay_buffer)
                 if replay_buffer:
                     keep_newest_buffer(path)
             return True
@@ -858,11 +872,35 @@ def run_settings(args, plan: SimpleNamespace, algo_cls) -> SimpleNamespace:
             "learning_starts:N)",
             file=sys.stderr,
         )
+    critic = critic_setting(hp, plan.algo, args)
     return SimpleNamespace(
         hp=hp, eval_freq=eval_freq, checkpoint_freq=checkpoint_freq, n_envs=n_envs, total=total,
         env_kwargs=dict(hp.get("env_kwargs", {})), deploy=dict(hp.get("deploy_env_kwargs", {})),
         normalize=hp.get("normalize", True), algo_kw=algo_kw, gamma=float(algo_kw.get("gamma", 0.99)),
+        critic=critic,
     )  # fmt: skip
+
+
+def critic_setting(hp: dict, algo: str, args) -> bool:
+    """The yml's ``critic_state`` (nss-gym section): True trains PPO's value network on the plant's state as well
+    (agents.critic_state). UsageError for a value that is not true/false, another algorithm or policy, and for
+    --resume / --init-from (the models such a run writes hold the actor alone)."""
+    value = hp.get("critic_state", False)
+    if not isinstance(value, bool):
+        raise UsageError(f"critic_state must be true or false, got {value!r}")
+    if not value:
+        return False
+    if algo != "ppo":
+        raise UsageError(f"critic_state is for PPO (an actor-critic with a value network), not {algo.upper()}")
+    if hp.get("policy", "MlpPolicy") != "MlpPolicy":
+        raise UsageError(f"critic_state needs policy MlpPolicy, got {hp.get('policy')!r}")
+    if args.resume is not None or args.init_from is not None:
+        flag = "--resume" if args.resume is not None else "--init-from"
+        raise UsageError(
+            f"{flag} with critic_state: the models a critic_state run writes hold the actor alone (its critic is "
+            "not kept), so it can be evaluated and exported but not continued; start a new run"
+        )
+    return True
 
 
 def build_model(args, plan: SimpleNamespace, s: SimpleNamespace, algo_cls, venv):
@@ -879,15 +917,22 @@ def build_model(args, plan: SimpleNamespace, s: SimpleNamespace, algo_cls, venv)
         if s.total <= model.num_timesteps:
             raise UsageError(f"{args.resume} already has {model.num_timesteps} steps; give --timesteps above that")
         return model, venv
+    policy, algo_kw = s.hp.get("policy", "MlpPolicy"), s.algo_kw
+    if s.critic:
+        from agents.critic_state import policy_class
+
+        actor_inputs = venv.unwrapped.observation_space.shape[0]  # the env's own; venv's ends with the state
+        policy = policy_class()
+        algo_kw = {**algo_kw, "policy_kwargs": {**algo_kw["policy_kwargs"], "actor_inputs": actor_inputs}}
     try:
         model = algo_cls(
-            s.hp.get("policy", "MlpPolicy"),
+            policy,
             venv,
             seed=plan.seed,
             device="cpu",
             verbose=args.verbose,
             tensorboard_log=str(plan.out / "tb"),
-            **s.algo_kw,
+            **algo_kw,
         )
     except (TypeError, ValueError, AssertionError) as e:
         raise UsageError(f"{plan.algo.upper()} rejected the hyperparameters: {e}") from None
@@ -952,7 +997,7 @@ def held_out_evaluator(args, out: Path, s: SimpleNamespace, eval_env, judge, on_
 
     class SaveBest(BaseCallback):
         def _on_step(self) -> bool:
-            trained.save_model(self.model, out / "best_model.zip", env_kwargs=s.env_kwargs)
+            trained.save_model(deployable(self.model, s.env_kwargs), out / "best_model.zip", env_kwargs=s.env_kwargs)
             return True
 
     class JudgedEval(EvalCallback):
@@ -1040,12 +1085,16 @@ def learn(args, plan: SimpleNamespace, s: SimpleNamespace, model, callbacks: lis
     wall = time.perf_counter() - t0
     if interrupted:
         saved = plan.out / "checkpoints" / f"interrupted_{model.num_timesteps}_steps.zip"
-        trained.save_model(model, saved, env_kwargs=s.env_kwargs, replay_buffer=hasattr(model, "replay_buffer"))
+        buffer = hasattr(model, "replay_buffer")
+        trained.save_model(deployable(model, s.env_kwargs), saved, env_kwargs=s.env_kwargs, replay_buffer=buffer)
         print(f"\ninterrupted at {model.num_timesteps} steps: saved {saved} (its statistics inside)")
-        print(f"resume with: python train.py --resume {saved} --timesteps {s.total}")
+        if s.critic:
+            print("a critic_state run cannot be resumed (the checkpoint holds the actor alone): start it again")
+        else:
+            print(f"resume with: python train.py --resume {saved} --timesteps {s.total}")
     else:
         saved = plan.out / "final_model.zip"
-        trained.save_model(model, saved, env_kwargs=s.env_kwargs)
+        trained.save_model(deployable(model, s.env_kwargs), saved, env_kwargs=s.env_kwargs)
     return saved, interrupted, wall
 
 
@@ -1121,7 +1170,9 @@ def train(args, extra_callbacks=(), on_evaluation=None) -> dict:
     plan = plan_run(args)
     algo_cls = trained.algo_class(plan.algo)
     s = run_settings(args, plan, algo_cls)
-    venv, eval_env = make_envs(s.n_envs, s.env_kwargs, s.normalize, plan.seed, s.gamma, args.eval_episode_s, s.deploy)
+    venv, eval_env = make_envs(
+        s.n_envs, s.env_kwargs, s.normalize, plan.seed, s.gamma, args.eval_episode_s, s.deploy, s.critic
+    )
     judge = HeldOutComfort({**s.env_kwargs, **s.deploy}, args.eval_episode_s)
     reference = judge.passive_return  # the line the agent's held-out return must pass
     model, venv = build_model(args, plan, s, algo_cls, venv)

@@ -4,8 +4,9 @@ and rl-zoo3's run folders read by ``eval.py``.
 **The files.** ``agents/hyperparams/ppo.yml`` and ``sac.yml`` are in rl-zoo3's format: the env id at the top,
 under it the algorithm's arguments and rl-zoo3's own keys (``n_envs``, ``n_timesteps``, ``policy``,
 ``normalize``, ``env_kwargs``, ``policy_kwargs`` as its ``"dict(...)"`` string). What only ``train.py`` uses,
-``deploy_env_kwargs``, sits under a top-level ``nss-gym:`` section keyed by env id, where rl-zoo3 does not
-look. :func:`read_hyperparams` merges the two.
+``deploy_env_kwargs`` and ``critic_state`` (:mod:`agents.critic_state`), sits under a top-level ``nss-gym:``
+section keyed by env id, where rl-zoo3 does not look (so rl-zoo3 trains such a yml with a critic that reads the
+observation alone). :func:`read_hyperparams` merges the two.
 
 **The evaluation env.** rl-zoo3 2.x builds its evaluation env (``--eval-freq``, and the trials of
 ``-optimize``) from ``--eval-env-kwargs`` only, not from the yml's ``env_kwargs``; NSSSeat-v0's defaults then
@@ -36,7 +37,7 @@ HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 #: the top-level section of a hyperparameter file that rl-zoo3 does not read: train.py's own keys, by env id
 OWN_SECTION = "nss-gym"
 #: the keys train.py reads from :data:`OWN_SECTION`
-OWN_SECTION_KEYS = ("deploy_env_kwargs",)
+OWN_SECTION_KEYS = ("deploy_env_kwargs", "critic_state")
 #: rl-zoo3's names in a run folder
 ZOO_CONFIG = "config.yml"
 ZOO_VECNORMALIZE = "vecnormalize.pkl"
