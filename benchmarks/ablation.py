@@ -239,6 +239,19 @@ ROWS = {
         {**STOPS60_PB, "flat_bump_probability": 0.25},
         NO_GUARD,
     ),
+    # narrow-e3-512 (ppo.yml) with an asymmetric critic (agents.critic_state: the value net also reads the plant's
+    # state and the passive twin's, the actor the observation alone), with and without the flat-road bumps; with
+    # the look-ahead: --base agents/hyperparams/ppo_preview.yml
+    "narrow-e3-512-cs": (
+        {**YML, **FAST, **NARROW_512, "critic_state": True},
+        STOPS60_PB,
+        NO_GUARD,
+    ),
+    "narrow-e3-512-flatbump-cs": (
+        {**YML, **FAST, **NARROW_512, "critic_state": True},
+        {**STOPS60_PB, "flat_bump_probability": 0.25},
+        NO_GUARD,
+    ),
     # CrossQ (an ALGO_ROWS row) with what made SAC learn: sac.yml's n-step critic targets, log_std_init -1.0
     "crossq-nstep": (
         {"n_steps": 10, "policy_kwargs": "dict(net_arch=[128, 128], log_std_init=-1.0)"},
