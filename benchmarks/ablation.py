@@ -252,6 +252,14 @@ ROWS = {
         {**STOPS60_PB, "flat_bump_probability": 0.25},
         NO_GUARD,
     ),
+    # narrow-e3-512-cs with the episode-peak penalty five times as heavy (as fast-stops60-noguard-pb-peak150): with
+    # the critic and the look-ahead every seed raised a Table 3 bump peak above passive's on base 2020, and the
+    # critic, which reads the twin's state, may value the once-an-episode peak charge where the sensors alone did not
+    "narrow-e3-512-cs-peak150": (
+        {**YML, **FAST, **NARROW_512, "critic_state": True},
+        {**STOPS60_PB, "peak_penalty": 150.0},
+        NO_GUARD,
+    ),
     # CrossQ (an ALGO_ROWS row) with what made SAC learn: sac.yml's n-step critic targets, log_std_init -1.0
     "crossq-nstep": (
         {"n_steps": 10, "policy_kwargs": "dict(net_arch=[128, 128], log_std_init=-1.0)"},
