@@ -20,13 +20,15 @@ import warnings
 
 import numpy as np
 
+from nss_gym.params import BAR
+
 
 def critic_state(core) -> np.ndarray:
     """The critic's extra inputs for each plant of an env core, (N, d) float32: the car and seat state x (16, SI,
     :mod:`nss_gym.sim`'s layout), the valve's pressure minus the passive optimum [bar], the Wk filter's state
     [m/s^2]; and, where the core has a passive twin (``reward_baseline="passive"``), the twin's x and Wk filter
     state. d = 16 + 1 + 2 S (+ 16 + 2 S), S the Wk filter's second-order sections."""
-    parts = [core.x, (core.pressure - core.p_opt)[:, None] / 1e5, core.filter.state.reshape(-1, core.n).T]
+    parts = [core.x, (core.pressure - core.p_opt)[:, None] / BAR, core.filter.state.reshape(-1, core.n).T]
     if core.twin is not None:
         parts += [core.twin.x, core.twin.filter.state.reshape(-1, core.n).T]
     return np.concatenate(parts, axis=1).astype(np.float32)
@@ -121,23 +123,17 @@ def actor_only(model, env_kwargs: dict):
     value net left as built: deployment never reads it), its step count, and the actor's part of ``model``'s
     VecNormalize statistics, over one env of ``env_kwargs`` (the run's)."""
     from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
 
+    from agents import trained
     from nss_gym.envs import NSSSeatSB3VecEnv
 
     n = model.policy.actor_inputs
-    vn_src = model.get_vec_normalize_env()
-    one = NSSSeatSB3VecEnv(1, **env_kwargs)
-    env = one
-    if vn_src is not None:
-        env = VecNormalize(one, training=False, norm_obs=vn_src.norm_obs, norm_reward=vn_src.norm_reward,
-                           clip_obs=vn_src.clip_obs, clip_reward=vn_src.clip_reward, gamma=vn_src.gamma,
-                           epsilon=vn_src.epsilon)  # fmt: skip
-        r = vn_src.obs_rms
-        env.obs_rms.mean, env.obs_rms.var, env.obs_rms.count = r.mean[:n].copy(), r.var[:n].copy(), r.count
-        env.ret_rms.mean, env.ret_rms.var, env.ret_rms.count = (
-            vn_src.ret_rms.mean, vn_src.ret_rms.var, vn_src.ret_rms.count
-        )  # fmt: skip
+    env = NSSSeatSB3VecEnv(1, **env_kwargs)
+    state = trained.vecnormalize_state(model.get_vec_normalize_env())
+    if state is not None:  # the run's statistics, the observation's first n entries (the env's own)
+        rms = state["obs_rms"]
+        state["obs_rms"] = {**rms, "mean": rms["mean"][:n], "var": rms["var"][:n]}
+        env = trained.vecnormalize_from_state(state, env, "the critic-state run's statistics")
     kw = {k: v for k, v in model.policy_kwargs.items() if k != "actor_inputs"}
     with warnings.catch_warnings():  # the run's batch_size against this one env's n_steps: never trained
         warnings.filterwarnings("ignore", message="You have specified a mini-batch size")
