@@ -117,6 +117,10 @@ def _vector_env(n: int, before: bool):
     return venv
 
 
+#: How far the old kernel's rewards may lie from the new one's (relative), as tests/test_kernel.py's rtol
+REWARD_RTOL = 1e-9
+
+
 def step_cost(sizes, n_calls: int) -> dict:
     """The vector env's cost per plant and control step [us] at each size, now and as it stepped before the
     structure-of-arrays kernel and the rings, measured in turn in this run (each timing spans a window move of
@@ -139,11 +143,16 @@ def step_cost(sizes, n_calls: int) -> dict:
             venv.close()
         row["speed_up"] = row["before"] / row["now"]
         row["max_reward_difference"] = float(np.max(np.abs(rewards["now"] - rewards["before"])))
-        if row["max_reward_difference"] != 0.0:  # the two are the same sums in the same order: a figure would be void
+        # the same model to rounding: the kernel's pressure ratios and tanh are its own arithmetic (within a few
+        # ulps of the old kernel's libm calls), so the rewards may differ in their last digits, never more than
+        # test_kernel's tolerance against the numpy reference (rtol 1e-9); past it a figure would compare another
+        # computation (the old kernel reading a layout it no longer matches)
+        bound = REWARD_RTOL * max(1.0, float(np.max(np.abs(rewards["before"]))))
+        if not row["max_reward_difference"] <= bound:
             raise RuntimeError(
                 f"at N={n} the old kernel's rewards differ from the new one's by up to "
-                f"{row['max_reward_difference']:.3g}: the old kernel no longer reads the new layouts "
-                "(benchmarks/kernel_before.py), so its timings would compare another computation"
+                f"{row['max_reward_difference']:.3g} (more than {bound:.3g}): the old kernel no longer reads the new "
+                "layouts (benchmarks/kernel_before.py), so its timings would compare another computation"
             )
         out[n] = row
     return out
@@ -382,7 +391,9 @@ def kernel_breakdown(n_calls: int) -> dict:
     """Where a single-env step's time goes [us per control step], from calls of the compiled step itself:
     the whole step, the call alone (the plant left inactive), and the step with the NSS seat force swapped
     for the conventional seat's linear one (so the difference is the 81 NSS seat-force evaluations: 4 RK4
-    stages x 20 samples + the sensors' reading). Plus one seat-force evaluation alone, in a compiled loop."""
+    stages x 20 samples + the sensors' reading). Plus one seat-force evaluation alone, in a compiled loop, and
+    a plant's in a block of plants (kernel._block_forces, vectorised: the vector env's), and the rate the latter
+    caps a batch at."""
     import gymnasium as gym
     import numba
 
@@ -423,7 +434,21 @@ def kernel_breakdown(n_calls: int) -> dict:
     many(10, c, ps0)
     best = min(_timeit(lambda: many(1_000_000, c, ps0)) for _ in range(REPEATS))
     res["seat_force_ns"] = best * 1e3
-    per_step = 81 * res["seat_force_ns"] * 1e-3
+    block = kernel._block_forces  # a block of 64 plants, as the vector env takes them: its loops vectorised
+
+    @numba.njit(error_model="numpy")
+    def blocks(reps, f, zs, zsd, p, ps0, m, nss, seat, c, tmp):
+        for _ in range(reps):
+            block(f, 1, zs, zsd, p, ps0, m, nss, seat, c, tmp)
+
+    nb = kernel.BLOCK
+    zs, zsd = np.linspace(-0.02, 0.02, nb), np.linspace(0.03, -0.03, nb)
+    args = (np.empty((4, nb)), zs, zsd, np.full(nb, 6e5), np.full(nb, ps0), np.full(nb, 75.0), np.ones(nb, bool),
+            np.tile(np.array([[c[5]], [c[12]], [c[15]]]), (1, nb)), c, np.empty((2, nb)))  # fmt: skip
+    blocks(1, *args)
+    best = min(_timeit(lambda: blocks(20_000, *args)) for _ in range(REPEATS))
+    res["block_seat_force_ns"], res["block_plants"] = best / (20_000 * nb) * 1e9, nb
+    per_step = 81 * res["block_seat_force_ns"] * 1e-3
     res["vector_ceiling_env_steps_per_s"] = (os.cpu_count() or 1) * 1e6 / per_step
     return res
 
@@ -537,9 +562,10 @@ def main(argv=None) -> int:
     print(
         f"7. where a single-env step goes [us]: compiled step {k['step_us']:.2f} (of it the call alone "
         f"{k['call_only_us']:.2f}; with a linear seat force instead of the NSS one {k['step_linear_seat_us']:.2f}); "
-        f"one NSS seat-force evaluation {k['seat_force_ns']:.0f} ns x 81 per step = "
-        f"{81e-3 * k['seat_force_ns']:.2f} us, so on {os.cpu_count()} cores the plant alone caps a batch at "
-        f"{k['vector_ceiling_env_steps_per_s']:,.0f} env-steps/s"
+        f"one NSS seat-force evaluation {k['seat_force_ns']:.0f} ns alone, {k['block_seat_force_ns']:.1f} ns a plant "
+        f"in a block of {k['block_plants']} (x 81 per step = {81e-3 * k['block_seat_force_ns']:.2f} us), so on "
+        f"{os.cpu_count()} cores the seat force alone caps a batch at {k['vector_ceiling_env_steps_per_s']:,.0f} "
+        "env-steps/s"
     )
     res["training_rate"] = training_section(q)
     if args.json:

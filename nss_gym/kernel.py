@@ -23,12 +23,15 @@ the passenger mass only through the seat row of Eq 7 (z_p'' = f / m), so the f-c
 constant-pressure simulation (:func:`_simulate_serial`, ``_parallel``) take the plants a block of up to
 :data:`BLOCK` at a time, gathered into arrays whose column b is the block's plant b: the map, the travel, the
 stage forces' arguments, the state update and the Wk filter are loops with the plants innermost, which the
-compiler turns into SIMD across plants (AVX2: four at a time); the seat force, whose exp, log1p and tanh are
-libm's scalar calls, is a loop of scalar calls. Every sum is taken in the same order as one plant at a time, so
-a plant steps bit for bit as it would alone, in any block (``tests/test_kernel.py``; the kernel before this
-layout, kept in ``benchmarks/kernel_before.py``, steps bit for bit the same). A block of one plant (the single
-env) runs at constant index 0 with the map across its rows, eight rows' sums at a time held in registers, as its
-loops of one cost more than their bodies.
+compiler turns into SIMD across plants (AVX2: four at a time, AVX-512: eight); so is the seat force, whose
+pressure ratios (V0/V)^n and regularised sign tanh are the kernel's own arithmetic (:func:`_ratio_near`,
+:func:`_tanh`: polynomials, within 4 ulps of libm's, ``tests/test_kernel.py``) rather than libm's exp, log1p and
+tanh, which are scalar calls no loop vectorises; a plant whose ratios leave their near range (far past an end
+stop) takes libm's. Every sum is taken in the same order as one plant at a time, so a plant steps bit for bit as
+it would alone, in any block (``tests/test_kernel.py``). The kernel before this layout, kept in
+``benchmarks/kernel_before.py`` with libm's calls, steps the same plants to rounding (rtol 1e-9). A block of one
+plant (the single env) runs at constant index 0 with the map across its rows, eight rows' sums at a time held in
+registers, as its loops of one cost more than their bodies.
 The threaded entry points spread the blocks over the threads (each at least one block).
 :func:`_fill_windows` moves a batch of plants' road windows at once, from the tracks their streams keep in rings.
 
@@ -42,6 +45,7 @@ a corrupt cache is emptied and recompiled (:func:`call`). ``NUMBA_DISABLE_JIT=1`
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import math
 import os
@@ -218,42 +222,175 @@ def _unpack_constants(k, n_sections, d):
     return gt, gf, gs, jb, c, cfg, sos, lo, hi, int(k[o + 2 * d])
 
 
-def _seat_force(zs, zsd, p0, ps0, m, nss, cs, e2, guide, c):
-    """Force on the seat [N] (sim.seat_force for one plant): the suspension, the guide's friction, the end stops.
+#: Taylor coefficients 1/k!, k = 2..13, of e^r - 1 = r + r^2/2! + ... (|r| <= ln2 / 2: the 14th term is < 4e-18 r)
+_EXP = tuple(1.0 / math.factorial(k) for k in range(2, 14))
+#: Series coefficients 1/(2j + 1), j = 1..10, of log1p(t) = 2 atanh(s), s = t / (2 + t): 2 s (1 + s^2/3 + s^4/5 + ...)
+#: (|s| <= 0.172 for t in [1/sqrt2 - 1, sqrt2 - 1]: the 12th term is < 1e-17 of the sum)
+_LOG = tuple(1.0 / (2 * j + 1) for j in range(1, 11))
+_LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10  #: ln 2 = hi + lo, hi with 11 zero bits
+_INV_LN2 = 1.4426950408889634
+_ROUND = 6755399441055744.0  #: 1.5 2^52: (v + _ROUND) - _ROUND is v rounded to an integer (|v| < 2^51), in floats
+#: The range where :func:`_ratio_near` holds: t = (V - V0)/V0 or d/d0 in [RATIO_T_LO, RATIO_T_HI] and |n log1p(t)|
+#: <= RATIO_X; past it (a seat far past its end stops, or a bad input) the ratio is libm's (:func:`_ratio`).
+RATIO_T_LO, RATIO_T_HI, RATIO_X = -0.5, 1.0, 1.7
+#: |y| past which tanh(y) is 1.0 in float64 (1 - tanh(19.1) < 2^-54)
+TANH_ONE = 19.1
+
+
+def _expm1_reduced(r):
+    """e^r - 1 for |r| <= ln2 / 2: r + r^2 Q(r), Q the Taylor series' next 12 terms, by Estrin's scheme (four
+    levels of products, not Horner's twelve: the single env's stage forces are a chain, so latency counts);
+    within an ulp or two of libm's expm1 (tests/test_kernel.py)."""
+    e = _EXP
+    r2 = r * r
+    r4 = r2 * r2
+    q0 = (e[0] + e[1] * r) + (e[2] + e[3] * r) * r2
+    q1 = (e[4] + e[5] * r) + (e[6] + e[7] * r) * r2
+    q2 = (e[8] + e[9] * r) + (e[10] + e[11] * r) * r2
+    return r + r2 * ((q0 + q1 * r4) + q2 * (r4 * r4))
+
+
+def _log1p_near(t):
+    """log1p(t) for t in [-0.5, 1]: a factor 2^e (e = -1, 0, 1) taken out of 1 + t (exact in float64 by
+    Sterbenz's lemma), then 2 atanh(s), s = u / (2 + u), as 2 s + 2 s s^2 P(s^2), P by Estrin's scheme."""
+    big, small = t > 0.41421356237309515, t < -0.2928932188134524  # 1 + t beyond sqrt2, 1/sqrt2
+    u = (t - 1.0) * 0.5 if big else (2.0 * t + 1.0 if small else t)  # (1 + t) 2^-e - 1
+    e = 1.0 if big else (-1.0 if small else 0.0)
+    s = u / (2.0 + u)
+    z = s * s
+    z2 = z * z
+    z4 = z2 * z2
+    g = _LOG
+    q0 = (g[0] + g[1] * z) + (g[2] + g[3] * z) * z2
+    q1 = (g[4] + g[5] * z) + (g[6] + g[7] * z) * z2
+    q = (q0 + q1 * z4) + (g[8] + g[9] * z) * (z4 * z4)
+    two_s = 2.0 * s
+    return e * _LN2_HI + (e * _LN2_LO + (two_s + two_s * z * q))
+
+
+def _ratio_near(t, n):
+    """(1 + t)^(-n) [-] (Eq 2's (V0/V)^n, Eq 4's (d0/(d0 + d))^n), and whether (t, n) lie in the range where it
+    holds (:data:`RATIO_T_LO` ..): e^x, x = -n log1p(t), as 2^k (1 + expm1(r)), k = round(x / ln 2) in -2..2.
+    Arithmetic alone, no call, so a loop over plants vectorises it; within a few ulps of libm's
+    exp(-n log1p(t)) (tests/test_kernel.py)."""
+    x = -n * _log1p_near(t)
+    k = (x * _INV_LN2 + _ROUND) - _ROUND  # round(x / ln 2), a float
+    r = (x - k * _LN2_HI) - k * _LN2_LO
+    scale = 4.0 if k > 1.5 else (2.0 if k > 0.5 else (1.0 if k > -0.5 else (0.5 if k > -1.5 else 0.25)))
+    ok = t >= RATIO_T_LO and t <= RATIO_T_HI and abs(x) <= RATIO_X
+    return scale + scale * _expm1_reduced(r), ok
+
+
+def _ratio(t, n):
+    """(1 + t)^(-n) [-]: :func:`_ratio_near` where it holds, libm's exp(-n log1p(t)) elsewhere."""
+    v, ok = _ratio_near(t, n)
+    return v if ok else math.exp(-n * math.log1p(t))
+
+
+def _tanh(y):
+    """tanh(y) for every float64 y, arithmetic alone: -m / (2 + m), m = e^-2|y| - 1 = 2^-k (1 + expm1(r)) - 1
+    (m = expm1(r) when k = 0, so small |y| keep their relative accuracy), with the sign of y; 1.0 past
+    :data:`TANH_ONE`. 2^-k (k <= 55) is a product of exact powers of two."""
+    a = abs(y)
+    t = 2.0 * min(a, TANH_ONE)
+    k = (t * _INV_LN2 + _ROUND) - _ROUND
+    r = (t - k * _LN2_HI) - k * _LN2_LO
+    q = _expm1_reduced(-r)
+    kk, scale = k, 1.0
+    if kk >= 32.0:
+        scale *= 2.3283064365386963e-10
+        kk -= 32.0
+    if kk >= 16.0:
+        scale *= 1.52587890625e-05
+        kk -= 16.0
+    if kk >= 8.0:
+        scale *= 0.00390625
+        kk -= 8.0
+    if kk >= 4.0:
+        scale *= 0.0625
+        kk -= 4.0
+    if kk >= 2.0:
+        scale *= 0.25
+        kk -= 2.0
+    if kk >= 1.0:
+        scale *= 0.5
+    m = q if k == 0.0 else scale + (scale * q - 1.0)
+    th = 1.0 if a >= TANH_ONE else -m / (2.0 + m)
+    return th if y >= 0.0 else -th
+
+
+def _seat_force_near(zs, zsd, sgn_v, p0, ps0, m, nss, cs, e2, guide, c):
+    """(force on the seat [N], whether its pressure ratios lie where :func:`_ratio_near` holds): the suspension,
+    the guide's friction, the end stops (sim.seat_force for one plant), given sgn_v = :func:`_tanh` (z_s' / v_f).
     ``cs``, ``e2`` and ``guide`` are the plant's seat parameters (pack's c[5], c[12], c[15], or an ensemble
     member's: :data:`SEAT_ROWS`).
 
     The same expressions as :mod:`nss_gym.pneumatics`, rearranged for speed where exact arithmetic agrees:
-    (V0/V)^n as exp(-n log1p((V - V0)/V0)), divisions by constants as products with their reciprocals (c[23:]),
-    and the one regularised sign tanh(z_s' / v_f) shared by the guide's and the PLA seals' Coulomb terms.
-    """
-    sgn_v = math.tanh(zsd * c[26])  # c[26] = 1 / v_f
-    if nss:
-        a0, a1, a2, ns, pa, g = c[0], c[1], c[2], c[4], c[6], c[7]
-        ap, n, c1, l0 = c[8], c[10], c[11], c[14]
-        third, inv_v0, inv_d0 = c[23], c[24], c[25]  # 1/3, 1/V0, 1/d0
-        area = a0 * (1.0 + a1 * zs + a2 * zs * zs)
-        dv = a0 * (zs + a1 * zs * zs * 0.5 + a2 * zs * zs * zs * third)  # V - V0
-        f_s = (ps0 * math.exp(-ns * math.log1p(dv * inv_v0)) - pa) * area - cs * zsd  # Eq 2: (V0 / V)^n
-        s = math.sqrt(l0 * l0 + zs * zs)
-        inv_s = 1.0 / s
-        d = s - l0  # Eq 5
-        dd = zs * zsd * inv_s
-        f_pla = ap * (p0 * math.exp(-n * math.log1p(d * inv_d0)) - pa) - c1 * dd  # Eq 4: P0 (d0 / (d0 + d))^n
-        if zs != 0.0:  # Eq 4's Coulomb term, sgn(d_dot) = sgn(z_s) sgn(z_s_dot) (pneumatics.rod_velocity_sign)
-            f_pla -= (sgn_v if zs > 0.0 else -sgn_v) * e2 * (p0 - pa)
-        f_nss = 2.0 * f_pla * zs * inv_s  # Eq 3
-        f = f_s + f_nss - m * g  # -F_r, Eq 11
-    else:
-        f = -(c[21] * zs + c[22] * zsd)
+    (V0/V)^n as (1 + (V - V0)/V0)^-n by :func:`_ratio_near`, divisions by constants as products with their
+    reciprocals (c[23:]), and the one regularised sign tanh(z_s' / v_f) (:func:`_tanh`) shared by the guide's
+    and the PLA seals' Coulomb terms. No call and no branch but selects: a loop over plants vectorises it (with
+    the tanh in a loop of its own: LLVM leaves the two in one loop scalar)."""
+    a0, a1, a2, ns, pa, g = c[0], c[1], c[2], c[4], c[6], c[7]
+    ap, n, c1, l0 = c[8], c[10], c[11], c[14]
+    third, inv_v0, inv_d0 = c[23], c[24], c[25]  # 1/3, 1/V0, 1/d0
+    area = a0 * (1.0 + a1 * zs + a2 * zs * zs)
+    dv = a0 * (zs + a1 * zs * zs * 0.5 + a2 * zs * zs * zs * third)  # V - V0
+    r_s, ok_s = _ratio_near(dv * inv_v0, ns)
+    f_s = (ps0 * r_s - pa) * area - cs * zsd  # Eq 2: (V0 / V)^n
+    s = math.sqrt(l0 * l0 + zs * zs)
+    inv_s = 1.0 / s
+    d = s - l0  # Eq 5
+    dd = zs * zsd * inv_s
+    r_p, ok_p = _ratio_near(d * inv_d0, n)
+    f_pla = ap * (p0 * r_p - pa) - c1 * dd  # Eq 4: P0 (d0 / (d0 + d))^n
+    # Eq 4's Coulomb term, sgn(d_dot) = sgn(z_s) sgn(z_s_dot) (pneumatics.rod_velocity_sign)
+    seal = (sgn_v if zs > 0.0 else -sgn_v) * e2 * (p0 - pa)
+    f_pla = f_pla - seal if zs != 0.0 else f_pla
+    f_nss = 2.0 * f_pla * zs * inv_s  # Eq 3
+    f = f_s + f_nss - m * g if nss else -(c[21] * zs + c[22] * zsd)  # -F_r, Eq 11 / the conventional seat
     f -= guide * sgn_v  # the guide's friction (both seats)
     over = abs(zs) - c[17]
-    if over > 0.0:
-        side = 1.0 if zs > 0 else -1.0
-        ramp = min(over / c[20], 1.0)
-        push = c[18] * over + c[19] * ramp * side * zsd
-        if push > 0.0:
-            f -= side * push
+    side = 1.0 if zs > 0 else -1.0
+    ramp = over / c[20]
+    ramp = 1.0 if ramp > 1.0 else ramp  # min(ramp, 1), as a select (numba's min keeps the loop scalar)
+    push = c[18] * over + c[19] * ramp * side * zsd
+    f = f - side * push if over > 0.0 and push > 0.0 else f
+    return f, (ok_s and ok_p) or not nss
+
+
+def _seat_force(zs, zsd, p0, ps0, m, nss, cs, e2, guide, c):
+    """Force on the seat [N] (sim.seat_force for one plant): :func:`_seat_force_near`, and where its pressure
+    ratios leave :func:`_ratio_near`'s range, the same expressions with :func:`_ratio` (libm's there)."""
+    sgn_v = _tanh(zsd * c[26])  # c[26] = 1 / v_f
+    f, ok = _seat_force_near(zs, zsd, sgn_v, p0, ps0, m, nss, cs, e2, guide, c)
+    return f if ok else _seat_force_far(zs, zsd, sgn_v, p0, ps0, m, cs, e2, guide, c)
+
+
+def _seat_force_far(zs, zsd, sgn_v, p0, ps0, m, cs, e2, guide, c):
+    """:func:`_seat_force_near` of an NSS seat with :func:`_ratio` for its pressure ratios (a seat outside the
+    ratios' near range: far past an end stop, or a bad input). The same arithmetic otherwise."""
+    a0, a1, a2, ns, pa, g = c[0], c[1], c[2], c[4], c[6], c[7]
+    ap, n, c1, l0 = c[8], c[10], c[11], c[14]
+    third, inv_v0, inv_d0 = c[23], c[24], c[25]
+    area = a0 * (1.0 + a1 * zs + a2 * zs * zs)
+    dv = a0 * (zs + a1 * zs * zs * 0.5 + a2 * zs * zs * zs * third)
+    f_s = (ps0 * _ratio(dv * inv_v0, ns) - pa) * area - cs * zsd
+    s = math.sqrt(l0 * l0 + zs * zs)
+    inv_s = 1.0 / s
+    d = s - l0
+    dd = zs * zsd * inv_s
+    f_pla = ap * (p0 * _ratio(d * inv_d0, n) - pa) - c1 * dd
+    seal = (sgn_v if zs > 0.0 else -sgn_v) * e2 * (p0 - pa)
+    f_pla = f_pla - seal if zs != 0.0 else f_pla
+    f_nss = 2.0 * f_pla * zs * inv_s
+    f = f_s + f_nss - m * g
+    f -= guide * sgn_v
+    over = abs(zs) - c[17]
+    side = 1.0 if zs > 0 else -1.0
+    ramp = over / c[20]
+    ramp = 1.0 if ramp > 1.0 else ramp  # min(ramp, 1), as a select (numba's min keeps the loop scalar)
+    push = c[18] * over + c[19] * ramp * side * zsd
+    f = f - side * push if over > 0.0 and push > 0.0 else f
     return f
 
 
@@ -325,14 +462,29 @@ def _fc(gf, gs, q, r, inv_m):
     return gf[q, r] + inv_m * gs[q, r]
 
 
-def _block_forces(f, k, zs, zsd, p, ps0, m, nss, seat, c):
-    """f[k, b] = the seat force of each plant b of a block at travel zs[b], rate zsd[b] (seat: rows cs, e2, guide)."""
+def _block_forces(f, k, zs, zsd, p, ps0, m, nss, seat, c, tmp):
+    """f[k, b] = the seat force of each plant b of a block at travel zs[b], rate zsd[b] (seat: rows cs, e2, guide),
+    as :func:`_seat_force` takes it: the tanh of every plant (into tmp[0], scratch), then the rest (each loop
+    vectorised across plants; tmp[1] = 1.0 where the ratios held), then the rare plant whose ratios leave the near
+    range. Compiled once, not inlined: a vectorised copy at each of its five calls made numba's compile minutes long."""
     nb = zs.shape[0]
     if nb == 1:  # a block of one (the single env): at index 0, as its loop of one costs more than the force
         f[k, 0] = _seat_force(zs[0], zsd[0], p[0], ps0[0], m[0], nss[0], seat[0, 0], seat[1, 0], seat[2, 0], c)
         return
+    v_f = c[26]
     for b in range(nb):
-        f[k, b] = _seat_force(zs[b], zsd[b], p[b], ps0[b], m[b], nss[b], seat[0, b], seat[1, b], seat[2, b], c)
+        tmp[0, b] = _tanh(zsd[b] * v_f)
+    far = False
+    for b in range(nb):
+        f[k, b], ok = _seat_force_near(zs[b], zsd[b], tmp[0, b], p[b], ps0[b], m[b], nss[b], seat[0, b], seat[1, b],
+                                       seat[2, b], c)  # fmt: skip
+        tmp[1, b] = 1.0 if ok else 0.0
+        far |= not ok
+    if far:
+        for b in range(nb):
+            if tmp[1, b] == 0.0:
+                f[k, b] = _seat_force_far(zs[b], zsd[b], tmp[0, b], p[b], ps0[b], m[b], seat[0, b], seat[1, b],
+                                          seat[2, b], c)  # fmt: skip
 
 
 def _one_plant_stages(w, o, f, gf, gs, im, p, ps0, m, nss, seat, c):
@@ -357,7 +509,8 @@ def _rk4_block(w, o, f, zs, zsd, n_rows, gt, gf, gs, jb, c, p, ps0, m, inv_m, ns
     nb = w.shape[1]
     _map_rows(gt, w, o, n_rows)
     _travel_all(w, jb, zs, zsd)
-    _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c)
+    sgn = f if nb == 1 else np.empty((2, nb))  # _block_forces' scratch (a block of one reads none)
+    _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c, sgn)
     if nb == 1:  # one plant (the single env): at index 0, since its loops of one cost more than their bodies
         _one_plant_stages(w, o, f, gf, gs, inv_m[0], p, ps0, m, nss, seat, c)
         return
@@ -366,18 +519,18 @@ def _rk4_block(w, o, f, zs, zsd, n_rows, gt, gf, gs, jb, c, p, ps0, m, inv_m, ns
         f1 = f[0, b]
         y[b] = o[16, b] + _fc(gf, gs, 0, 16, inv_m[b]) * f1
         yd[b] = o[17, b] + _fc(gf, gs, 0, 17, inv_m[b]) * f1
-    _block_forces(f, 1, y, yd, p, ps0, m, nss, seat, c)
+    _block_forces(f, 1, y, yd, p, ps0, m, nss, seat, c, sgn)
     for b in range(nb):
         f1, f2 = f[0, b], f[1, b]
         y[b] = o[18, b] + _fc(gf, gs, 0, 18, inv_m[b]) * f1 + _fc(gf, gs, 1, 18, inv_m[b]) * f2
         yd[b] = o[19, b] + _fc(gf, gs, 0, 19, inv_m[b]) * f1 + _fc(gf, gs, 1, 19, inv_m[b]) * f2
-    _block_forces(f, 2, y, yd, p, ps0, m, nss, seat, c)
+    _block_forces(f, 2, y, yd, p, ps0, m, nss, seat, c, sgn)
     for b in range(nb):
         f1, f2, f3 = f[0, b], f[1, b], f[2, b]
         im = inv_m[b]
         y[b] = o[20, b] + _fc(gf, gs, 0, 20, im) * f1 + _fc(gf, gs, 1, 20, im) * f2 + _fc(gf, gs, 2, 20, im) * f3
         yd[b] = o[21, b] + _fc(gf, gs, 0, 21, im) * f1 + _fc(gf, gs, 1, 21, im) * f2 + _fc(gf, gs, 2, 21, im) * f3
-    _block_forces(f, 3, y, yd, p, ps0, m, nss, seat, c)
+    _block_forces(f, 3, y, yd, p, ps0, m, nss, seat, c, sgn)
     for r in range(16):
         for b in range(nb):
             im = inv_m[b]
@@ -396,7 +549,7 @@ def _block_readings(w, o, f, zs, zsd, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, 
         for b in range(nb):
             o[ROW_FLOOR, b] += g * w[q, b]
     _travel_all(w, jb, zs, zsd)
-    _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c)
+    _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c, f if nb == 1 else np.empty((2, nb)))
     for b in range(nb):
         readings[b, 0] = zs[b]
         readings[b, 1] = zsd[b]
@@ -799,10 +952,12 @@ def jit_enabled() -> bool:
 
 
 #: what :func:`compiled` jits: helpers inlined, inner functions, and the entry points (name: (body, parallel))
-_HELPERS = ("_seat_force", "_travel", "_command", "_observe", "_reward", "_fc", "_travel_all", "_map_rows",
-            "_map_one", "_block_forces", "_interp_ring", "_one_plant_stages")  # fmt: skip
-_INNER = ("_rk4_block", "_block_readings", "_env_block", "_idle_row", "_env_rows", "_env_check", "_split",
-          "_unpack_constants", "_simulate_block")  # fmt: skip
+_HELPERS = ("_expm1_reduced", "_log1p_near", "_ratio_near", "_ratio", "_tanh", "_seat_force_near", "_travel",
+            "_command", "_observe", "_reward", "_fc", "_travel_all", "_map_rows", "_map_one", "_interp_ring",
+            "_one_plant_stages")  # fmt: skip
+#: compiled once and called (the seat force's: inlined at each of their calls, they made the compile minutes long)
+_INNER = ("_seat_force", "_seat_force_far", "_block_forces", "_rk4_block", "_block_readings", "_env_block",
+          "_idle_row", "_env_rows", "_env_check", "_split", "_unpack_constants", "_simulate_block")  # fmt: skip
 _ENTRY = {
     "env_step_serial": ("_env_step_serial", False),
     "env_step_parallel": ("_env_step_parallel", True),
@@ -821,13 +976,14 @@ def _jit_all(cache: bool) -> SimpleNamespace:
     g = globals()
     python = g.setdefault("_PYTHON", {n: g[n] for n in (*_HELPERS, *_INNER, *(v[0] for v in _ENTRY.values()))})
     g["prange"] = numba.prange
+    # error_model "numpy": a float division by zero gives inf/nan instead of raising, so a division (1 / s, the
+    # ramp's) leaves a loop over plants vectorisable; no divisor of the kernel is ever 0 (the same results)
+    jit = functools.partial(numba.njit, cache=cache, error_model="numpy")
     for name in _HELPERS:  # inlined: ~2 % faster env step, measured
-        g[name] = numba.njit(cache=cache, inline="always")(python[name])
+        g[name] = jit(inline="always")(python[name])
     for name in _INNER:
-        g[name] = numba.njit(cache=cache)(python[name])
-    return SimpleNamespace(
-        **{k: numba.njit(cache=cache, parallel=par)(python[src]) for k, (src, par) in _ENTRY.items()}
-    )
+        g[name] = jit()(python[name])
+    return SimpleNamespace(**{k: jit(parallel=par)(python[src]) for k, (src, par) in _ENTRY.items()})
 
 
 def compiled() -> SimpleNamespace:

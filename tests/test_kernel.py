@@ -329,3 +329,98 @@ def test_a_windowed_core_pickled_or_deep_copied_moves_its_windows_as_the_origina
             np.testing.assert_array_equal(clone.step(a)[0], core.step(a)[0])
         np.testing.assert_array_equal(clone.roads, core.roads)
         core = clone
+
+
+# -- the seat force's own arithmetic (kernel._ratio_near, _tanh), and its vectorised loop ----------------------------
+
+#: the largest error of the kernel's pressure ratio and tanh against libm's, in units in the last place of the result
+#: (measured on the grids below: 3.0 ulp for the ratio, 4.0 for tanh)
+ULP_TOL = 4.0
+
+
+def _jitted_loops():
+    import numba
+
+    kernel.compiled()  # the helpers as the kernel compiles them (error model, inlining)
+    ratio_near, tanh = kernel._ratio_near, kernel._tanh
+
+    @numba.njit(error_model="numpy")
+    def ratios(t, n):
+        out, ok = np.empty_like(t), np.empty(t.shape, dtype=np.bool_)
+        for i in range(t.shape[0]):
+            out[i], ok[i] = ratio_near(t[i], n)
+        return out, ok
+
+    @numba.njit(error_model="numpy")
+    def tanhs(y):
+        out = np.empty_like(y)
+        for i in range(y.shape[0]):
+            out[i] = tanh(y[i])
+        return out
+
+    return ratios, tanhs
+
+
+@pytest.mark.parametrize("n", [1.0, 1.4, 2.0])  # isothermal, the paper's adiabatic 1.4, and past it
+def test_the_pressure_ratio_is_libms_to_a_few_ulps_where_it_claims_to_hold(n):
+    """(1 + t)^-n (Eqs 2 and 4's (V0/V)^n, (d0/(d0 + d))^n) by the kernel's own arithmetic, against numpy's
+    exp(-n log1p(t)) across its near range, and its flag: true inside it, false outside (where the kernel takes
+    libm's)."""
+    ratios, _ = _jitted_loops()
+    t = np.linspace(kernel.RATIO_T_LO, kernel.RATIO_T_HI, 200_001)
+    got, ok = ratios(t, n)
+    want = np.exp(-n * np.log1p(t))
+    x = np.abs(n * np.log1p(t))
+    np.testing.assert_array_equal(ok, x <= kernel.RATIO_X)
+    assert ok.mean() > 0.5
+    assert np.max(np.abs(got - want)[ok] / np.spacing(want[ok])) <= ULP_TOL
+    _, outside = ratios(np.array([kernel.RATIO_T_LO - 1e-9, kernel.RATIO_T_HI + 1e-9, -0.9, 5.0, np.nan]), n)
+    assert not outside.any()
+
+
+def test_tanh_is_libms_to_a_few_ulps_everywhere():
+    """The regularised sign tanh(z_s' / v_f) of every Coulomb term: within ULP_TOL of numpy's tanh from 1e-300 to
+    past where it is 1.0, of either sign; odd, exactly 1.0 at large |y|, and NaN for NaN."""
+    _, tanhs = _jitted_loops()
+    y = np.concatenate([np.linspace(-25.0, 25.0, 200_001), np.geomspace(1e-300, 1.0, 2001), [1e300, np.inf]])
+    y = np.concatenate([y, -y])
+    got, want = tanhs(y), np.tanh(y)
+    assert np.max(np.abs(got - want) / np.spacing(np.abs(want))) <= ULP_TOL
+    np.testing.assert_array_equal(got[: y.size // 2], -got[y.size // 2 :])
+    assert tanhs(np.array([kernel.TANH_ONE, 40.0]))[0] == 1.0 and np.isnan(tanhs(np.array([np.nan]))[0])
+
+
+def test_a_block_of_seat_forces_is_the_one_plant_force_bit_for_bit():
+    """kernel._block_forces (the tanh loop, the vectorised force loop, the fix-up of plants past the near range)
+    gives each plant the force kernel._seat_force gives it alone: NSS and conventional seats, at rest, inside
+    and past the end stops, and so far past them that the ratios are libm's."""
+    import numba
+
+    env_core = SeatCore(1, EnvConfig(backend="numba"))
+    c = env_core._packed[-1]
+    kernel.compiled()
+    block_forces, seat_force = kernel._block_forces, kernel._seat_force
+
+    @numba.njit(error_model="numpy")
+    def both(zs, zsd, p, ps0, m, nss, seat, c):
+        nb = zs.shape[0]
+        f, tmp, one = np.empty((4, nb)), np.empty((2, nb)), np.empty(nb)
+        block_forces(f, 2, zs, zsd, p, ps0, m, nss, seat, c, tmp)
+        for b in range(nb):
+            one[b] = seat_force(zs[b], zsd[b], p[b], ps0[b], m[b], nss[b], seat[0, b], seat[1, b], seat[2, b], c)
+        return f[2], one
+
+    rng = np.random.default_rng(7)
+    nb = 96
+    zs = np.concatenate([rng.normal(0.0, 0.015, nb - 8), [0.0, 0.0, 0.045, -0.045, 0.09, -0.09, 0.3, -0.3]])
+    zsd = rng.normal(0.0, 0.05, nb)
+    zsd[nb - 7] = 0.0
+    p, ps0 = rng.uniform(3e5, 8e5, nb), rng.uniform(2e5, 6e5, nb)
+    m, nss = rng.uniform(55.0, 98.0, nb), rng.uniform(size=nb) < 0.8
+    nss[-4:] = True  # the seats far past their stops: their ratios leave the near range
+    seat = np.stack([np.full(nb, c[5]), np.full(nb, c[12]), np.full(nb, c[15])]) * rng.uniform(0.5, 1.5, (3, nb))
+    got, alone = both(zs, zsd, p, ps0, m, nss, seat, c)
+    np.testing.assert_array_equal(got, alone)
+    far = np.array([not kernel._seat_force_near(*args)[1] for args in zip(
+        zs, zsd, np.tanh(zsd * c[26]), p, ps0, m, nss, seat[0], seat[1], seat[2], [c] * nb, strict=True)])  # fmt: skip
+    assert far[-4:].all() and not far[:-4].any()  # the test reaches the fix-up, and only where it should
