@@ -363,11 +363,16 @@ SWEEP_SPACE = {
 }
 
 
+#: Each trial's steps: enough that the sweep is still running a few seconds after its first checkpoint (at 1024,
+#: with the env's faster kernel, a sweep could end before the kill test's check)
+SWEEP_TIMESTEPS = 4096
+
+
 def sweep_args(tmp_path: Path) -> list[str]:
     space = space_file(tmp_path, SWEEP_SPACE)
-    return ["--algo", "ppo", "--samples", "2", "--seeds", "2", "--space", str(space), "--timesteps", "1024",
-            "--n-envs", "4", "--eval-freq", "512", "--eval-episode-s", "6", "--max-concurrent", "2",
-            "--storage", str(tmp_path / "sweeps"), "--name", "t"]  # fmt: skip
+    return ["--algo", "ppo", "--samples", "2", "--seeds", "2", "--space", str(space),
+            "--timesteps", str(SWEEP_TIMESTEPS), "--n-envs", "4", "--eval-freq", "512", "--eval-episode-s", "6",
+            "--max-concurrent", "2", "--storage", str(tmp_path / "sweeps"), "--name", "t"]  # fmt: skip
 
 
 def checkpoints(folder: Path) -> list[Path]:
@@ -508,7 +513,7 @@ def test_a_sweep_is_killed_resumes_and_writes_its_table(tmp_path):
     assert list((folder / "runs").glob("*/checkpoints/sweep_*_steps.zip")), "no trial went on from its checkpoint"
     for r in (folder / "runs").iterdir():  # every trial ran to its end: the final evaluation is in its csv
         last = (r / "heldout.csv").read_text().splitlines()[-1]
-        assert int(last.split(",")[0]) == 1024, r
+        assert int(last.split(",")[0]) == SWEEP_TIMESTEPS, r
 
     rows = json.loads((folder / "table.json").read_text())
     assert len(rows) == 2 and all(r["finished"] == 2 and len(r["seeds"]) == 2 for r in rows)
