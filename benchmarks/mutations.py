@@ -81,7 +81,11 @@ MUTATIONS = (
                 "return -params.guide_friction_n * pn.smooth_sign(",
                 "return params.guide_friction_n * pn.smooth_sign(",
             ),
-            ("nss_gym/kernel.py", "f -= c[15] * sgn_v", "f += c[15] * sgn_v"),
+            (  # the near force's (the one every plant inside its end stops takes)
+                "nss_gym/kernel.py",
+                "f -= guide * sgn_v  # the guide's friction (both seats)",
+                "f += guide * sgn_v  # the guide's friction (both seats)",
+            ),
         ),
     ),
     Mutation(

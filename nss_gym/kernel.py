@@ -231,7 +231,7 @@ _LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10  #: ln
 _INV_LN2 = 1.4426950408889634
 _ROUND = 6755399441055744.0  #: 1.5 2^52: (v + _ROUND) - _ROUND is v rounded to an integer (|v| < 2^51), in floats
 #: The range where :func:`_ratio_near` holds: t = (V - V0)/V0 or d/d0 in [RATIO_T_LO, RATIO_T_HI] and |n log1p(t)|
-#: <= RATIO_X; past it (a seat far past its end stops, or a bad input) the ratio is libm's (:func:`_ratio`).
+#: <= RATIO_X; past it (a seat far past its end stops, or a bad input) the ratios are libm's (:func:`_seat_force`).
 RATIO_T_LO, RATIO_T_HI, RATIO_X = -0.5, 1.0, 1.7
 #: |y| past which tanh(y) is 1.0 in float64 (1 - tanh(19.1) < 2^-54)
 TANH_ONE = 19.1
@@ -281,12 +281,6 @@ def _ratio_near(t, n):
     return scale + scale * _expm1_reduced(r), ok
 
 
-def _ratio(t, n):
-    """(1 + t)^(-n) [-]: :func:`_ratio_near` where it holds, libm's exp(-n log1p(t)) elsewhere."""
-    v, ok = _ratio_near(t, n)
-    return v if ok else math.exp(-n * math.log1p(t))
-
-
 def _tanh(y):
     """tanh(y) for every float64 y, arithmetic alone: -m / (2 + m), m = e^-2|y| - 1 = 2^-k (1 + expm1(r)) - 1
     (m = expm1(r) when k = 0, so small |y| keep their relative accuracy), with the sign of y; 1.0 past
@@ -319,9 +313,11 @@ def _tanh(y):
     return th if y >= 0.0 else -th
 
 
-def _seat_force_near(zs, zsd, sgn_v, p0, ps0, m, nss, cs, e2, guide, c):
+def _seat_force_near(zs, zsd, sgn_v, p0, ps0, m, nss, cs, e2, guide, c, libm):
     """(force on the seat [N], whether its pressure ratios lie where :func:`_ratio_near` holds): the suspension,
-    the guide's friction, the end stops (sim.seat_force for one plant), given sgn_v = :func:`_tanh` (z_s' / v_f).
+    the guide's friction, the end stops (sim.seat_force for one plant), given sgn_v = :func:`_tanh` (z_s' / v_f);
+    with ``libm`` the two ratios are libm's exp(-n log1p(t)) (for a plant outside the near range: a constant False
+    where a loop is to vectorise, so the compiler drops the calls).
     ``cs``, ``e2`` and ``guide`` are the plant's seat parameters (pack's c[5], c[12], c[15], or an ensemble
     member's: :data:`SEAT_ROWS`).
 
@@ -335,13 +331,15 @@ def _seat_force_near(zs, zsd, sgn_v, p0, ps0, m, nss, cs, e2, guide, c):
     third, inv_v0, inv_d0 = c[23], c[24], c[25]  # 1/3, 1/V0, 1/d0
     area = a0 * (1.0 + a1 * zs + a2 * zs * zs)
     dv = a0 * (zs + a1 * zs * zs * 0.5 + a2 * zs * zs * zs * third)  # V - V0
-    r_s, ok_s = _ratio_near(dv * inv_v0, ns)
-    f_s = (ps0 * r_s - pa) * area - cs * zsd  # Eq 2: (V0 / V)^n
     s = math.sqrt(l0 * l0 + zs * zs)
     inv_s = 1.0 / s
     d = s - l0  # Eq 5
     dd = zs * zsd * inv_s
+    r_s, ok_s = _ratio_near(dv * inv_v0, ns)
     r_p, ok_p = _ratio_near(d * inv_d0, n)
+    if libm:
+        r_s, r_p = math.exp(-ns * math.log1p(dv * inv_v0)), math.exp(-n * math.log1p(d * inv_d0))
+    f_s = (ps0 * r_s - pa) * area - cs * zsd  # Eq 2: (V0 / V)^n
     f_pla = ap * (p0 * r_p - pa) - c1 * dd  # Eq 4: P0 (d0 / (d0 + d))^n
     # Eq 4's Coulomb term, sgn(d_dot) = sgn(z_s) sgn(z_s_dot) (pneumatics.rod_velocity_sign)
     seal = (sgn_v if zs > 0.0 else -sgn_v) * e2 * (p0 - pa)
@@ -359,39 +357,11 @@ def _seat_force_near(zs, zsd, sgn_v, p0, ps0, m, nss, cs, e2, guide, c):
 
 
 def _seat_force(zs, zsd, p0, ps0, m, nss, cs, e2, guide, c):
-    """Force on the seat [N] (sim.seat_force for one plant): :func:`_seat_force_near`, and where its pressure
-    ratios leave :func:`_ratio_near`'s range, the same expressions with :func:`_ratio` (libm's there)."""
+    """Force on the seat [N] (sim.seat_force for one plant): :func:`_seat_force_near`, with libm's pressure ratios
+    where the near ones do not hold."""
     sgn_v = _tanh(zsd * c[26])  # c[26] = 1 / v_f
-    f, ok = _seat_force_near(zs, zsd, sgn_v, p0, ps0, m, nss, cs, e2, guide, c)
-    return f if ok else _seat_force_far(zs, zsd, sgn_v, p0, ps0, m, cs, e2, guide, c)
-
-
-def _seat_force_far(zs, zsd, sgn_v, p0, ps0, m, cs, e2, guide, c):
-    """:func:`_seat_force_near` of an NSS seat with :func:`_ratio` for its pressure ratios (a seat outside the
-    ratios' near range: far past an end stop, or a bad input). The same arithmetic otherwise."""
-    a0, a1, a2, ns, pa, g = c[0], c[1], c[2], c[4], c[6], c[7]
-    ap, n, c1, l0 = c[8], c[10], c[11], c[14]
-    third, inv_v0, inv_d0 = c[23], c[24], c[25]
-    area = a0 * (1.0 + a1 * zs + a2 * zs * zs)
-    dv = a0 * (zs + a1 * zs * zs * 0.5 + a2 * zs * zs * zs * third)
-    f_s = (ps0 * _ratio(dv * inv_v0, ns) - pa) * area - cs * zsd
-    s = math.sqrt(l0 * l0 + zs * zs)
-    inv_s = 1.0 / s
-    d = s - l0
-    dd = zs * zsd * inv_s
-    f_pla = ap * (p0 * _ratio(d * inv_d0, n) - pa) - c1 * dd
-    seal = (sgn_v if zs > 0.0 else -sgn_v) * e2 * (p0 - pa)
-    f_pla = f_pla - seal if zs != 0.0 else f_pla
-    f_nss = 2.0 * f_pla * zs * inv_s
-    f = f_s + f_nss - m * g
-    f -= guide * sgn_v
-    over = abs(zs) - c[17]
-    side = 1.0 if zs > 0 else -1.0
-    ramp = over / c[20]
-    ramp = 1.0 if ramp > 1.0 else ramp  # min(ramp, 1), as a select (numba's min keeps the loop scalar)
-    push = c[18] * over + c[19] * ramp * side * zsd
-    f = f - side * push if over > 0.0 and push > 0.0 else f
-    return f
+    f, ok = _seat_force_near(zs, zsd, sgn_v, p0, ps0, m, nss, cs, e2, guide, c, False)
+    return f if ok else _seat_force_near(zs, zsd, sgn_v, p0, ps0, m, nss, cs, e2, guide, c, True)[0]
 
 
 def _travel(x, jb):
@@ -477,14 +447,14 @@ def _block_forces(f, k, zs, zsd, p, ps0, m, nss, seat, c, tmp):
     far = False
     for b in range(nb):
         f[k, b], ok = _seat_force_near(zs[b], zsd[b], tmp[0, b], p[b], ps0[b], m[b], nss[b], seat[0, b], seat[1, b],
-                                       seat[2, b], c)  # fmt: skip
+                                       seat[2, b], c, False)  # fmt: skip
         tmp[1, b] = 1.0 if ok else 0.0
         far |= not ok
     if far:
         for b in range(nb):
             if tmp[1, b] == 0.0:
-                f[k, b] = _seat_force_far(zs[b], zsd[b], tmp[0, b], p[b], ps0[b], m[b], seat[0, b], seat[1, b],
-                                          seat[2, b], c)  # fmt: skip
+                f[k, b] = _seat_force_near(zs[b], zsd[b], tmp[0, b], p[b], ps0[b], m[b], nss[b], seat[0, b],
+                                           seat[1, b], seat[2, b], c, True)[0]  # fmt: skip
 
 
 def _one_plant_stages(w, o, f, gf, gs, im, p, ps0, m, nss, seat, c):
@@ -952,11 +922,11 @@ def jit_enabled() -> bool:
 
 
 #: what :func:`compiled` jits: helpers inlined, inner functions, and the entry points (name: (body, parallel))
-_HELPERS = ("_expm1_reduced", "_log1p_near", "_ratio_near", "_ratio", "_tanh", "_seat_force_near", "_travel",
+_HELPERS = ("_expm1_reduced", "_log1p_near", "_ratio_near", "_tanh", "_seat_force_near", "_travel",
             "_command", "_observe", "_reward", "_fc", "_travel_all", "_map_rows", "_map_one", "_interp_ring",
             "_one_plant_stages")  # fmt: skip
 #: compiled once and called (the seat force's: inlined at each of their calls, they made the compile minutes long)
-_INNER = ("_seat_force", "_seat_force_far", "_block_forces", "_rk4_block", "_block_readings", "_env_block",
+_INNER = ("_seat_force", "_block_forces", "_rk4_block", "_block_readings", "_env_block",
           "_idle_row", "_env_rows", "_env_check", "_split", "_unpack_constants", "_simulate_block")  # fmt: skip
 _ENTRY = {
     "env_step_serial": ("_env_step_serial", False),

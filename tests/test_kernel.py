@@ -398,7 +398,7 @@ def test_a_block_of_seat_forces_is_the_one_plant_force_bit_for_bit():
 
     env_core = SeatCore(1, EnvConfig(backend="numba"))
     c = env_core._packed[-1]
-    kernel.compiled()
+    _, tanhs = _jitted_loops()
     block_forces, seat_force = kernel._block_forces, kernel._seat_force
 
     @numba.njit(error_model="numpy")
@@ -421,6 +421,11 @@ def test_a_block_of_seat_forces_is_the_one_plant_force_bit_for_bit():
     seat = np.stack([np.full(nb, c[5]), np.full(nb, c[12]), np.full(nb, c[15])]) * rng.uniform(0.5, 1.5, (3, nb))
     got, alone = both(zs, zsd, p, ps0, m, nss, seat, c)
     np.testing.assert_array_equal(got, alone)
-    far = np.array([not kernel._seat_force_near(*args)[1] for args in zip(
-        zs, zsd, np.tanh(zsd * c[26]), p, ps0, m, nss, seat[0], seat[1], seat[2], [c] * nb, strict=True)])  # fmt: skip
+    rows = list(zip(zs, zsd, tanhs(zsd * c[26]), p, ps0, m, nss, seat[0], seat[1], seat[2], [c] * nb, strict=True))
+    near = [kernel._seat_force_near(*r, False) for r in rows]
+    far = np.array([not ok for _, ok in near])
     assert far[-4:].all() and not far[:-4].any()  # the test reaches the fix-up, and only where it should
+    with_libm = np.array([kernel._seat_force_near(*r, True)[0] for r in rows])
+    np.testing.assert_array_equal(got[far], with_libm[far])  # the fix-up's plants take libm's ratios (NaN where
+    # the air spring's volume is gone, z_s = -0.3 m, as before), which some of them need: their near force is off
+    assert not np.isclose(np.array([f for f, _ in near])[far], with_libm[far], rtol=1e-6).all()
