@@ -233,6 +233,8 @@ _ROUND = 6755399441055744.0  #: 1.5 2^52: (v + _ROUND) - _ROUND is v rounded to 
 #: The range where :func:`_ratio_near` holds: t = (V - V0)/V0 or d/d0 in [RATIO_T_LO, RATIO_T_HI] and |n log1p(t)|
 #: <= RATIO_X; past it (a seat far past its end stops, or a bad input) the ratios are libm's (:func:`_seat_force`).
 RATIO_T_LO, RATIO_T_HI, RATIO_X = -0.5, 1.0, 1.7
+#: (2^j, 2^-2^j) for j = 5 .. 0: 2^-k for a whole k < 64 is the product of the factors of k's binary digits, exact
+_HALVINGS = tuple((2.0**j, 2.0 ** -(2.0**j)) for j in range(5, -1, -1))
 #: |y| past which tanh(y) is 1.0 in float64 (1 - tanh(19.1) < 2^-54)
 TANH_ONE = 19.1
 
@@ -291,23 +293,10 @@ def _tanh(y):
     r = (t - k * _LN2_HI) - k * _LN2_LO
     q = _expm1_reduced(-r)
     kk, scale = k, 1.0
-    if kk >= 32.0:
-        scale *= 2.3283064365386963e-10
-        kk -= 32.0
-    if kk >= 16.0:
-        scale *= 1.52587890625e-05
-        kk -= 16.0
-    if kk >= 8.0:
-        scale *= 0.00390625
-        kk -= 8.0
-    if kk >= 4.0:
-        scale *= 0.0625
-        kk -= 4.0
-    if kk >= 2.0:
-        scale *= 0.25
-        kk -= 2.0
-    if kk >= 1.0:
-        scale *= 0.5
+    for bits, factor in _HALVINGS:  # 2^-k by k's binary digits
+        if kk >= bits:
+            scale *= factor
+            kk -= bits
     m = q if k == 0.0 else scale + (scale * q - 1.0)
     th = 1.0 if a >= TANH_ONE else -m / (2.0 + m)
     return th if y >= 0.0 else -th
