@@ -33,7 +33,8 @@ it would alone, in any block (``tests/test_kernel.py``). The kernel before this 
 plant (the single env) runs at constant index 0 with the map across its rows, eight rows' sums at a time held in
 registers, as its loops of one cost more than their bodies.
 The threaded entry points spread the blocks over the threads (each at least one block).
-:func:`_fill_windows` moves a batch of plants' road windows at once, from the tracks their streams keep in rings.
+:func:`_fill_windows` moves a batch of plants' road windows at once, from the tracks their streams keep in rings;
+:func:`_noise_into` draws a ring's block of noise (numpy's normals and scipy's integrators, bit for bit).
 
 **Compiled on first use.** Importing this module imports no numba: the layouts and the pure-Python bodies
 below are all it defines. :func:`compiled` jits them the first time a compiled backend steps (so
@@ -890,6 +891,25 @@ def _fill_windows(roads, due, old, new, end, rings, dx, wheelbase, reach):
                 roads[i, r, q] = roads[i, e - nw - 1, q]
 
 
+def _noise_into(rng, scale, zi, a, dx, tracks):
+    """One noise of a road stream's block of noise, added into ``tracks`` (2 x n) as :meth:`RoadStream._draw_block
+    <nss_gym.road.RoadStream._draw_block>` adds it, bit for bit: n standard normals a track from ``rng`` (track 0's,
+    then track 1's; numba's Generator draws numpy's own sequence), times ``scale``, through zi.shape[0] leaky
+    integrators y_j = z, z = dx u_j + a y_j (scipy's lfilter with b = [0, dx], a = [1, -a], in its order of
+    operations) from their states zi (stages x 2 x 1), left at their states after the block."""
+    n = tracks.shape[1]
+    u = rng.standard_normal((2, n))
+    na = -a
+    for t in range(2):
+        for j in range(n):
+            w = u[t, j] * scale
+            for q in range(zi.shape[0]):
+                y = zi[q, t, 0] + 0.0 * w  # lfilter's z + b0 x, b0 = 0
+                zi[q, t, 0] = w * dx - y * na
+                w = y
+            tracks[t, j] += w
+
+
 def threads() -> int:
     """The threads numba's parallel loops use now (1 without numba): how many the parallel entry points split
     their plants' blocks between."""
@@ -923,6 +943,7 @@ _ENTRY = {
     "simulate_serial": ("_simulate_serial", False),
     "simulate_parallel": ("_simulate_parallel", True),
     "fill_windows": ("_fill_windows", True),
+    "noise_into": ("_noise_into", False),
 }
 _COMPILED: SimpleNamespace | None = None
 #: why the kernel compiles without a disk cache, if it does (None: it caches)

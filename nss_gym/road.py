@@ -314,20 +314,27 @@ class RoadStream:
         """Track samples drawn so far (whole blocks)."""
         return self.next_block * NOISE_BLOCK
 
-    def draw_until(self, j: int) -> None:
-        """Draw blocks until track samples [0, j) are drawn (held in the ring, in ring mode)."""
+    def draw_until(self, j: int, noise_into=None) -> None:
+        """Draw blocks until track samples [0, j) are drawn (held in the ring, in ring mode). ``noise_into``: the
+        compiled kernel's ``noise_into`` (called as it is), which a ring-mode stream draws its noises with: the
+        same tracks to the bit, numpy's and scipy's calls replaced (the env core passes it where it steps by the
+        kernel)."""
         while self.noises and self.next_block * NOISE_BLOCK < j:
-            self._draw_block()
+            self._draw_block(noise_into)
 
-    def _draw_block(self) -> None:
+    def _draw_block(self, noise_into=None) -> None:
         """Draw the next block once, keeping the generator's state at each piece's start per track, and each
         integrator's state there (and the block's tracks, if caching; only the tracks, into the ring, in ring
-        mode)."""
+        mode, by ``noise_into`` if given: :meth:`draw_until`)."""
         b, rng = self.next_block, self.rng
         rng.bit_generator.state = self.next_state
         n_pieces = NOISE_BLOCK // PIECE
         kept, tracks = [], np.zeros((2, NOISE_BLOCK))
         for k, (scale, _) in enumerate(self.noises):
+            if noise_into is not None and self.ring is not None:  # the tracks alone, the integrators' states in place
+                a = np.exp(-2.0 * np.pi * DRIFT_CUTOFF * self.dx)  # _filter's
+                noise_into(rng, float(scale), self.next_zi[k], float(a), float(self.dx), tracks)
+                continue
             states = [[None] * n_pieces for _ in range(2)]
             if self.cache_blocks or self.ring is not None:  # tracks kept: no piece will be regenerated, no state needed
                 u = rng.standard_normal((2, NOISE_BLOCK))  # _white_noise's order: track 0's block, then track 1's

@@ -1,3 +1,4 @@
+import functools
 import itertools
 
 import numpy as np
@@ -121,3 +122,30 @@ def test_a_road_stream_with_a_ring_is_the_whole_road_taken_in_pieces(ring_len):
     np.testing.assert_array_equal(ring[:, last % ring_len], tracks[:, last])
     with pytest.raises(ValueError, match="ring must be 2 x R"):
         road.RoadStream("D", 60.0, n, 1000.0, 2.6, np.random.default_rng(7), ring=np.zeros((2, 4096)))
+
+
+@pytest.mark.parametrize(
+    "constants",
+    [road.iso8608_constants("D"), road.SayersConstants(elevation=1e-7, slope=2e-6, acceleration=5e-7)],
+    ids=["class D (the slope noise alone)", "all three noises (0, 1 and 2 integrators)"],
+)
+def test_a_ring_drawn_by_the_compiled_kernel_is_the_ring_drawn_by_numpy_and_scipy(constants):
+    """kernel.noise_into, which a windowed env core draws its plants' blocks of noise with, gives the tracks,
+    the integrators' states and the generator's state of numpy's normals through scipy's lfilter, bit for bit."""
+    from nss_gym import kernel
+
+    if not kernel.HAVE_NUMBA:
+        pytest.skip("numba not installed")
+    noise_into = functools.partial(kernel.call, kernel.compiled().noise_into)
+    rings = [np.full((2, 4096 + 700), np.nan) for _ in range(2)]
+    streams = [road.RoadStream("D", 45.0, 10**6, 1000.0, 2.6, np.random.default_rng(11), constants=constants,
+                               ring=r) for r in rings]  # fmt: skip
+    for _ in range(3):
+        streams[0].draw_until(streams[0].drawn + 1)
+        streams[1].draw_until(streams[1].drawn + 1, noise_into)
+        np.testing.assert_array_equal(rings[1], rings[0])
+        assert streams[1].next_state == streams[0].next_state
+        for z1, z0 in zip(streams[1].next_zi, streams[0].next_zi, strict=True):
+            np.testing.assert_array_equal(z1, z0)
+    assert not np.isnan(rings[1]).any()  # three blocks filled the ring
+    assert sorted(k for _, k in streams[0].noises) == ([1] if constants.elevation == 0 else [0, 1, 2])

@@ -4,6 +4,7 @@ own generator at reset, and its road, whole or a window moved on as it drives (:
 from __future__ import annotations
 
 import copy
+import functools
 
 import numpy as np
 
@@ -185,10 +186,12 @@ class Scenarios:
         reach = road.front_reach(wheelbase, self._dx[due])
         need = end + reach  # RoadStream.track_end
         lack = self._drawn[due] < need
+        compiled = kernel.compiled()
+        noise_into = functools.partial(kernel.call, compiled.noise_into)  # the draws, compiled (the same tracks)
         for i, j in zip(due[lack], need[lack], strict=True):
-            self.streams[i].draw_until(int(j))
+            self.streams[i].draw_until(int(j), noise_into)
             self._drawn[i] = self.streams[i].drawn
-        fill = kernel.compiled().fill_windows
+        fill = compiled.fill_windows
         kernel.call(fill, self.roads, due, old, new, end, self._rings, self._dx, wheelbase, reach)
         L = self.road_len
         for k, i in enumerate(due):  # a bump: added where it reaches the new samples (it is 0 elsewhere)
