@@ -124,7 +124,10 @@ REWARD_RTOL = 1e-9
 def step_cost(sizes, n_calls: int) -> dict:
     """The vector env's cost per plant and control step [us] at each size, now and as it stepped before the
     structure-of-arrays kernel and the rings, measured in turn in this run (each timing spans a window move of
-    every plant where the core has windows), and the largest difference of their rewards over the timed steps."""
+    every plant where the core has windows, and a block of road noise drawn by each), and the largest difference
+    of their rewards over the timed steps."""
+    from nss_gym import road
+
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     out = {}
     for n in sizes:
@@ -135,8 +138,9 @@ def step_cost(sizes, n_calls: int) -> dict:
             a = np.full((n, 1), 0.41, dtype=np.float32)
             core = venv.unwrapped.core
             calls = max(3, n_calls // max(1, n // 64))
-            if core.road_len < core.n_samples:
-                calls = max(calls, core.road_len // core.cfg.samples_per_step + 1)
+            if core.road_len < core.n_samples:  # a window move of every plant, and a block of noise drawn by each
+                # (a ring's block lasts NOISE_BLOCK samples: timed over fewer steps, most plants would draw none)
+                calls = max(calls, max(core.road_len, road.NOISE_BLOCK) // core.cfg.samples_per_step + 1)
             got = []
             row[which] = 1e6 / (n * timed_steps(lambda venv=venv, a=a, got=got: got.append(venv.step(a)[1]), calls))
             rewards[which] = np.concatenate(got)
