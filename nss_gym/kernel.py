@@ -462,19 +462,19 @@ def _one_plant_stages(w, o, f, gf, gs, im, p, ps0, m, nss, seat, c):
                    + _fc(gf, gs, 3, r, im) * f4)  # fmt: skip
 
 
-def _rk4_block(w, o, f, zs, zsd, n_rows, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat):
+def _rk4_block(w, o, f, zs, zsd, scratch, n_rows, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat):
     """One RK4 step of a block of plants by the maps (column b is a plant): ``w`` = [x, z0_k, z0_k+1] in, x_{k+1}
     written to w[:16]. f[0] gets f_1, the seat force at the step's start, and zs, zsd the travel there; o holds
-    the map's first ``n_rows`` rows (o[ROW_FLOOR] + fc(0, ROW_FLOOR) f_1 is the floor acceleration, if computed)."""
+    the map's first ``n_rows`` rows (o[ROW_FLOOR] + fc(0, ROW_FLOOR) f_1 is the floor acceleration, if computed).
+    ``scratch`` (4 x nb) is working space, allocated once by the caller, not at every sample."""
     nb = w.shape[1]
     _map_rows(gt, w, o, n_rows)
     _travel_all(w, jb, zs, zsd)
-    sgn = f if nb == 1 else np.empty((2, nb))  # _block_forces' scratch (a block of one reads none)
+    sgn, y, yd = scratch[:2], scratch[2], scratch[3]  # _block_forces' scratch, the stages' travel and rate
     _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c, sgn)
     if nb == 1:  # one plant (the single env): at index 0, since its loops of one cost more than their bodies
         _one_plant_stages(w, o, f, gf, gs, inv_m[0], p, ps0, m, nss, seat, c)
         return
-    y, yd = np.empty(nb), np.empty(nb)
     for b in range(nb):
         f1 = f[0, b]
         y[b] = o[16, b] + _fc(gf, gs, 0, 16, inv_m[b]) * f1
@@ -498,7 +498,7 @@ def _rk4_block(w, o, f, zs, zsd, n_rows, gt, gf, gs, jb, c, p, ps0, m, inv_m, ns
                        + _fc(gf, gs, 2, r, im) * f[2, b] + _fc(gf, gs, 3, r, im) * f[3, b])  # fmt: skip
 
 
-def _block_readings(w, o, f, zs, zsd, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings):
+def _block_readings(w, o, f, zs, zsd, scratch, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings):
     """What the sensors read at the block's states w[:16] on the road rows w[16:] (the rate from the sample before,
     as 2 z_now - z_prev in w[20:]): readings[b] = z_s, z_s', z_p'', floor acceleration (sim.outputs)."""
     nb = w.shape[1]
@@ -509,7 +509,7 @@ def _block_readings(w, o, f, zs, zsd, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, 
         for b in range(nb):
             o[ROW_FLOOR, b] += g * w[q, b]
     _travel_all(w, jb, zs, zsd)
-    _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c, f if nb == 1 else np.empty((2, nb)))
+    _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c, scratch[:2])
     for b in range(nb):
         readings[b, 0] = zs[b]
         readings[b, 1] = zsd[b]
@@ -525,7 +525,7 @@ def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c
     nb = ids.shape[0]
     n_sec = sos.shape[0]
     w, o = np.empty((N_W, nb)), np.empty((N_W, nb))
-    f, zs, zsd = np.empty((4, nb)), np.empty(nb), np.empty(nb)
+    f, zs, zsd, scratch = np.empty((4, nb)), np.empty(nb), np.empty(nb), np.empty((4, nb))  # scratch: _rk4_block's
     p, ps0, m, inv_m, alpha = np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb)
     nss, seat, fs = np.empty(nb, dtype=np.bool_), np.empty((3, nb)), np.empty((n_sec, 2, nb))
     acc, yy = np.empty(nb), np.empty(nb)
@@ -553,7 +553,7 @@ def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c
             for q in range(4):
                 w[16 + q, b] = roads[i, k, q]
                 w[20 + q, b] = roads[i, k + 1, q]
-        _rk4_block(w, o, f, zs, zsd, ROW_FLOOR, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
+        _rk4_block(w, o, f, zs, zsd, scratch, ROW_FLOOR, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
         _travel_all(w, jb, zs, zsd)
         for b in range(nb):
             acc[b] = f[0, b] / m[b]  # z_p'' at the sample's start
@@ -586,7 +586,7 @@ def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c
         for q in range(4):
             w[16 + q, b] = roads[i, kn, q]
             w[20 + q, b] = 2.0 * roads[i, kn, q] - roads[i, kn - 1, q]  # so the map's road rate is z_now - z_prev
-    _block_readings(w, o, f, zs, zsd, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings)
+    _block_readings(w, o, f, zs, zsd, scratch, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings)
 
 
 def _command(i, action, plant, sensors, cfg):
@@ -774,7 +774,7 @@ def _simulate_block(ids, x0, roads, road_index, p0, ps0_all, mass, nss_all, gt, 
     nb = ids.shape[0]
     n_t = roads.shape[1]
     w, o = np.empty((N_W, nb)), np.empty((N_W, nb))
-    f, zs, zsd = np.empty((4, nb)), np.empty(nb), np.empty(nb)
+    f, zs, zsd, scratch = np.empty((4, nb)), np.empty(nb), np.empty(nb), np.empty((4, nb))  # scratch: _rk4_block's
     p, ps0, m, inv_m = np.empty(nb), np.empty(nb), np.empty(nb), np.empty(nb)
     nss, seat, readings = np.empty(nb, dtype=np.bool_), np.empty((3, nb)), np.empty((nb, 4))
     for b in range(nb):
@@ -791,7 +791,7 @@ def _simulate_block(ids, x0, roads, road_index, p0, ps0_all, mass, nss_all, gt, 
             for q in range(4):
                 w[16 + q, b] = roads[r, k, q]
                 w[20 + q, b] = roads[r, k + 1, q]
-        _rk4_block(w, o, f, zs, zsd, ROW_FLOOR + 1, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
+        _rk4_block(w, o, f, zs, zsd, scratch, ROW_FLOOR + 1, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
         for b in range(nb):
             i = ids[b]
             zs_rec[i, k] = zs[b]
@@ -805,7 +805,7 @@ def _simulate_block(ids, x0, roads, road_index, p0, ps0_all, mass, nss_all, gt, 
         for q in range(4):
             w[16 + q, b] = roads[r, k, q]
             w[20 + q, b] = 2.0 * roads[r, k, q] - roads[r, k - 1, q]
-    _block_readings(w, o, f, zs, zsd, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings)
+    _block_readings(w, o, f, zs, zsd, scratch, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings)
     for b in range(nb):
         i = ids[b]
         zs_rec[i, k], zsd_rec[i, k], acc_rec[i, k], floor_rec[i, k] = readings[b, 0], readings[b, 1], \
