@@ -94,12 +94,16 @@ def sayers_psd(n, c: SayersConstants):
     return c.elevation + c.slope / w**2 + c.acceleration / w**4
 
 
+def _leak_pole(dx: float) -> float:
+    """The leaky integrators' pole a = exp(-2 pi n_c dx) [-], n_c = DRIFT_CUTOFF, at sample spacing dx [m]."""
+    return float(np.exp(-2.0 * np.pi * DRIFT_CUTOFF * dx))
+
+
 def _leaky_integral(u: np.ndarray, dx: float) -> np.ndarray:
-    """y[k+1] = a y[k] + dx u[k] along the last axis, y[0] = 0 (a = exp(-2 pi n_c dx))."""
+    """y[k+1] = a y[k] + dx u[k] along the last axis, y[0] = 0 (a: :func:`_leak_pole`)."""
     from scipy.signal import lfilter
 
-    a = np.exp(-2.0 * np.pi * DRIFT_CUTOFF * dx)
-    y = lfilter([0.0, dx], [1.0, -a], u, axis=-1)
+    y = lfilter([0.0, dx], [1.0, -_leak_pole(dx)], u, axis=-1)
     return y
 
 
@@ -296,7 +300,7 @@ class RoadStream:
         from scipy.signal import lfilter
 
         w = u * scale
-        a = np.exp(-2.0 * np.pi * DRIFT_CUTOFF * self.dx)
+        a = _leak_pole(self.dx)
         stages, zf = [], []
         for q in range(zi.shape[0]):
             w, z = lfilter([0.0, self.dx], [1.0, -a], w, axis=-1, zi=zi[q])
@@ -332,8 +336,7 @@ class RoadStream:
         kept, tracks = [], np.zeros((2, NOISE_BLOCK))
         for k, (scale, _) in enumerate(self.noises):
             if noise_into is not None and self.ring is not None:  # the tracks alone, the integrators' states in place
-                a = np.exp(-2.0 * np.pi * DRIFT_CUTOFF * self.dx)  # _filter's
-                noise_into(rng, float(scale), self.next_zi[k], float(a), float(self.dx), tracks)
+                noise_into(rng, float(scale), self.next_zi[k], _leak_pole(self.dx), float(self.dx), tracks)
                 continue
             states = [[None] * n_pieces for _ in range(2)]
             if self.cache_blocks or self.ring is not None:  # tracks kept: no piece will be regenerated, no state needed
