@@ -81,10 +81,10 @@ MUTATIONS = (
                 "return -params.guide_friction_n * pn.smooth_sign(",
                 "return params.guide_friction_n * pn.smooth_sign(",
             ),
-            (  # the near force's (the one every plant inside its end stops takes)
+            (  # both seats' (_guide_and_stops: every plant's force ends there)
                 "nss_gym/kernel.py",
-                "f -= guide * sgn_v  # the guide's friction (both seats)",
-                "f += guide * sgn_v  # the guide's friction (both seats)",
+                "    f -= guide * sgn_v\n",
+                "    f += guide * sgn_v\n",
             ),
         ),
     ),

@@ -335,15 +335,25 @@ def _seat_force_near(zs, zsd, sgn_v, p0, ps0, m, nss, cs, e2, guide, c, libm):
     seal = (sgn_v if zs > 0.0 else -sgn_v) * e2 * (p0 - pa)
     f_pla = f_pla - seal if zs != 0.0 else f_pla
     f_nss = 2.0 * f_pla * zs * inv_s  # Eq 3
-    f = f_s + f_nss - m * g if nss else -(c[21] * zs + c[22] * zsd)  # -F_r, Eq 11 / the conventional seat
-    f -= guide * sgn_v  # the guide's friction (both seats)
+    f = f_s + f_nss - m * g if nss else _conventional_force(zs, zsd, c)  # -F_r, Eq 11 / the conventional seat
+    return _guide_and_stops(f, zs, zsd, sgn_v, guide, c), (ok_s and ok_p) or not nss
+
+
+def _conventional_force(zs, zsd, c):
+    """The conventional seat's spring and damper on the seat [N]: -(K z_s + C z_s') (pack's c[21], c[22])."""
+    return -(c[21] * zs + c[22] * zsd)
+
+
+def _guide_and_stops(f, zs, zsd, sgn_v, guide, c):
+    """Seat force ``f`` [N] of either seat's suspension plus the guide's friction, -guide sgn_v (both seats), and
+    the end stops past |z_s| = c[17] (sim.seat_force)."""
+    f -= guide * sgn_v
     over = abs(zs) - c[17]
     side = 1.0 if zs > 0 else -1.0
     ramp = over / c[20]
     ramp = 1.0 if ramp > 1.0 else ramp  # min(ramp, 1), as a select (numba's min keeps the loop scalar)
     push = c[18] * over + c[19] * ramp * side * zsd
-    f = f - side * push if over > 0.0 and push > 0.0 else f
-    return f, (ok_s and ok_p) or not nss
+    return f - side * push if over > 0.0 and push > 0.0 else f
 
 
 def _seat_force(zs, zsd, p0, ps0, m, nss, cs, e2, guide, c):
@@ -434,6 +444,13 @@ def _block_forces(f, k, zs, zsd, p, ps0, m, nss, seat, c, tmp):
     v_f = c[26]
     for b in range(nb):
         tmp[0, b] = _tanh(zsd[b] * v_f)
+    any_nss = False
+    for b in range(nb):
+        any_nss |= nss[b]
+    if not any_nss:  # a block of conventional seats (sim.simulate sorts its plants by seat): no pressure ratios
+        for b in range(nb):
+            f[k, b] = _guide_and_stops(_conventional_force(zs[b], zsd[b], c), zs[b], zsd[b], tmp[0, b], seat[2, b], c)
+        return
     far = False
     for b in range(nb):
         f[k, b], ok = _seat_force_near(zs[b], zsd[b], tmp[0, b], p[b], ps0[b], m[b], nss[b], seat[0, b], seat[1, b],
@@ -815,11 +832,18 @@ def _simulate_block(ids, x0, roads, road_index, p0, ps0_all, mass, nss_all, gt, 
             x0[i, q] = w[q, b]
 
 
+def _by_seat(nss):
+    """The plants' indices, the conventional seats' first (each in index order): blocks of one seat, so that a
+    block of conventional seats skips the NSS's pressure ratios (_block_forces). Each plant's arithmetic is its own,
+    whatever its block (tests/test_kernel.py), so the order changes no result."""
+    return np.argsort(nss.astype(np.int64), kind="mergesort")
+
+
 def _simulate_serial(x0, roads, road_index, p0, threads, ps0, mass, nss, gt, gf, gs, jb, c,
                      zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
     """sim.simulate at constant pressures for every plant, a block of plants at a time (_simulate_block); the
     ``threads`` argument is the parallel entry's, unused here."""
-    ids = np.arange(x0.shape[0])
+    ids = _by_seat(nss)
     for b0 in range(0, ids.shape[0], BLOCK):
         _simulate_block(ids[b0 : b0 + BLOCK], x0, roads, road_index, p0, ps0, mass, nss, gt, gf, gs, jb, c,
                         zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec)  # fmt: skip
@@ -828,7 +852,7 @@ def _simulate_serial(x0, roads, road_index, p0, threads, ps0, mass, nss, gt, gf,
 def _simulate_parallel(x0, roads, road_index, p0, threads, ps0, mass, nss, gt, gf, gs, jb, c,
                        zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
     """:func:`_simulate_serial` with blocks spread over ``threads`` threads (``prange``)."""
-    ids = np.arange(x0.shape[0])
+    ids = _by_seat(nss)
     size = max(1, min(BLOCK, (ids.shape[0] + threads - 1) // threads))
     for k in prange((ids.shape[0] + size - 1) // size):
         _simulate_block(ids[k * size : (k + 1) * size], x0, roads, road_index, p0, ps0, mass, nss, gt, gf, gs, jb,
@@ -931,12 +955,12 @@ def jit_enabled() -> bool:
 
 
 #: what :func:`compiled` jits: helpers inlined, inner functions, and the entry points (name: (body, parallel))
-_HELPERS = ("_expm1_reduced", "_log1p_near", "_ratio_near", "_tanh", "_seat_force_near", "_travel",
-            "_command", "_observe", "_reward", "_fc", "_travel_all", "_map_rows", "_map_one", "_interp_ring",
-            "_one_plant_stages")  # fmt: skip
+_HELPERS = ("_expm1_reduced", "_log1p_near", "_ratio_near", "_tanh", "_conventional_force", "_guide_and_stops",
+            "_seat_force_near", "_travel", "_command", "_observe", "_reward", "_fc", "_travel_all", "_map_rows",
+            "_map_one", "_interp_ring", "_one_plant_stages")  # fmt: skip
 #: compiled once and called (the seat force's: inlined at each of their calls, they made the compile minutes long)
-_INNER = ("_seat_force", "_block_forces", "_rk4_block", "_block_readings", "_env_block",
-          "_idle_row", "_env_rows", "_env_check", "_split", "_unpack_constants", "_simulate_block")  # fmt: skip
+_INNER = ("_seat_force", "_block_forces", "_rk4_block", "_block_readings", "_env_block", "_idle_row", "_env_rows",
+          "_env_check", "_split", "_unpack_constants", "_simulate_block", "_by_seat")  # fmt: skip
 _ENTRY = {
     "env_step_serial": ("_env_step_serial", False),
     "env_step_parallel": ("_env_step_parallel", True),

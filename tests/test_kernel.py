@@ -182,7 +182,8 @@ def test_kernel_refuses_to_step_past_the_episode():
 
 def test_compiled_constant_pressure_simulation_equals_the_numpy_loop():
     """sim.simulate at a constant pressure (the study's conventional and passive seats): the compiled loop and the
-    readable one give the same observables at every sample, for both seats, on two roads."""
+    readable one give the same observables at every sample, for both seats, on two roads (the compiled loop
+    sorts the plants by seat: on two threads, a block of the two conventional seats and one of the NSS seats)."""
     from nss_gym import road
     from nss_gym.isolator import optimum_pressure
     from nss_gym.sim import RECORD, PlantParams, make_plant, simulate
@@ -192,7 +193,7 @@ def test_compiled_constant_pressure_simulation_equals_the_numpy_loop():
     roads = np.stack(
         [road.random_road(c, 70.0, 3.0, p.fs_hz, p.car.wheelbase_m, rng) for c in ("C", "E")]
     )  # E: rough enough to reach the end stops
-    plant = make_plant([60.0, 75.0, 90.0, 75.0], [True, True, False, True], p)
+    plant = make_plant([60.0, 75.0, 90.0, 75.0], [True, False, False, True], p)
     p0 = [optimum_pressure(m).p0_pa for m in (60.0, 75.0, 90.0, 75.0)]
     idx = np.array([0, 1, 0, 1])
     fast = simulate(roads, p0, plant, road_index=idx)
@@ -393,7 +394,8 @@ def test_tanh_is_libms_to_a_few_ulps_everywhere():
 def test_a_block_of_seat_forces_is_the_one_plant_force_bit_for_bit():
     """kernel._block_forces (the tanh loop, the vectorised force loop, the fix-up of plants past the near range)
     gives each plant the force kernel._seat_force gives it alone: NSS and conventional seats, at rest, inside
-    and past the end stops, and so far past them that the ratios are libm's."""
+    and past the end stops, and so far past them that the ratios are libm's; and a block of conventional seats
+    alone (its own loop, without the pressure ratios) the same."""
     import numba
 
     env_core = SeatCore(1, EnvConfig(backend="numba"))
@@ -418,9 +420,14 @@ def test_a_block_of_seat_forces_is_the_one_plant_force_bit_for_bit():
     p, ps0 = rng.uniform(3e5, 8e5, nb), rng.uniform(2e5, 6e5, nb)
     m, nss = rng.uniform(55.0, 98.0, nb), rng.uniform(size=nb) < 0.8
     nss[-4:] = True  # the seats far past their stops: their ratios leave the near range
+    nss[0] = False  # (so that the block reversed, below, ends with a conventional seat)
     seat = np.stack([np.full(nb, c[5]), np.full(nb, c[12]), np.full(nb, c[15])]) * rng.uniform(0.5, 1.5, (3, nb))
     got, alone = both(zs, zsd, p, ps0, m, nss, seat, c)
     np.testing.assert_array_equal(got, alone)
+    conventional = np.zeros(nb, dtype=bool)
+    np.testing.assert_array_equal(*both(zs, zsd, p, ps0, m, conventional, seat, c))
+    rev = [np.ascontiguousarray(a[..., ::-1]) for a in (zs, zsd, p, ps0, m, nss, seat)]
+    np.testing.assert_array_equal(both(*rev, c)[0], got[::-1])
     rows = list(zip(zs, zsd, tanhs(zsd * c[26]), p, ps0, m, nss, seat[0], seat[1], seat[2], [c] * nb, strict=True))
     near = [kernel._seat_force_near(*r, False) for r in rows]
     far = np.array([not ok for _, ok in near])
