@@ -8,6 +8,7 @@ sets the NSS seats' PLA pressure; the conventional seats ignore it.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -120,20 +121,10 @@ def run_road_study(
     rows = [(c, m, s, k) for (c, m, s) in cells for k in kinds]
     # one road per (class, seed), shared by masses and seats; shorter roads at lower speeds share the grid
     road_keys = sorted({(c, s) for c, _, s in cells})
-    roads = np.stack(
-        [
-            road.random_road(
-                c,
-                cfg.speeds_kmh[c],
-                cfg.duration_s,
-                p.fs_hz,
-                p.car.wheelbase_m,
-                np.random.default_rng((cfg.base_seed, "ABCDEFGH".index(c), s)),
-                constants=road.iso8608_constants(c, cfg.road_scale.get(c, 1.0)),
-            )
-            for c, s in road_keys
-        ]
-    )
+    roads = _roads(
+        tuple((c, s, float(cfg.speeds_kmh[c]), float(cfg.road_scale.get(c, 1.0))) for c, s in road_keys),
+        float(cfg.duration_s), float(p.fs_hz), float(p.car.wheelbase_m), cfg.base_seed,
+    )  # fmt: skip
     index = np.array([road_keys.index((c, s)) for c, _, s, _ in rows])
     plant = make_plant([m for _, m, _, _ in rows], [k for *_, k in rows], p)
     out = _run(plant, roads, index, controller_factory, progress)
@@ -154,6 +145,24 @@ def run_road_study(
         "road_keys": road_keys,
         "road_index": index,
     }
+
+
+@functools.lru_cache(maxsize=2)
+def _roads(keys: tuple, duration_s: float, fs_hz: float, wheelbase_m: float, base_seed: int) -> np.ndarray:
+    """The road study's wheel inputs (R x T x 4) [m], one road per key (class, seed, speed [km/h], amplitude
+    factor), read-only. The last two sets are kept: a study of the other seat on the same roads (eval.py's, and
+    calibrate's NSS seat after its conventional seat at the same road scales) draws none again."""
+    roads = np.stack(
+        [
+            road.random_road(
+                c, v, duration_s, fs_hz, wheelbase_m, np.random.default_rng((base_seed, "ABCDEFGH".index(c), s)),
+                constants=road.iso8608_constants(c, scale),
+            )
+            for c, s, v, scale in keys
+        ]
+    )  # fmt: skip
+    roads.flags.writeable = False
+    return roads
 
 
 def run_bump_study(

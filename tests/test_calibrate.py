@@ -211,3 +211,25 @@ def test_the_objective_caches_per_plant_figures_not_time_traces():
     assert len(obj._conv) == 1 and full["conv_road"]["out"]["zs_m"].ndim == 2
     np.testing.assert_array_equal(full["conv_road"]["rms"], road["rms"])
     np.testing.assert_array_equal(full["ch2"], first["ch2"])
+
+
+def test_a_study_of_the_other_seat_rides_the_same_roads_drawn_once():
+    """run_road_study keeps its last road sets (read-only): the NSS seat's study after the conventional seat's, at the
+    same road scales, rides the very roads drawn for it; another amplitude factor draws its own, equal to drawing
+    that road directly."""
+    from nss_gym import road
+
+    p, cfg = PlantParams(), study.StudyConfig(duration_s=7.0)
+    factory = controller_factory(get_policy("passive-optimum", p.isolator))
+    conv = study.run_road_study(factory, cfg, p, classes="AB", masses=(75.0,), seats=("conventional",))
+    nss = study.run_road_study(factory, cfg, p, classes="AB", masses=(75.0,), seats=("nss",))
+    assert nss["roads"] is conv["roads"] and not conv["roads"].flags.writeable
+    louder = replace(cfg, road_scale={**cfg.road_scale, "A": 1.5 * cfg.road_scale["A"]})
+    other = study.run_road_study(factory, louder, p, classes="AB", masses=(75.0,), seats=("nss",))
+    assert other["road_keys"] == conv["road_keys"] == [("A", 0), ("B", 0)]
+    consts = road.iso8608_constants("A", louder.road_scale["A"])
+    rng = np.random.default_rng((cfg.base_seed, 0, 0))
+    direct = road.random_road("A", cfg.speeds_kmh["A"], 7.0, p.fs_hz, p.car.wheelbase_m, rng, constants=consts)
+    np.testing.assert_array_equal(other["roads"][0], direct)
+    np.testing.assert_array_equal(other["roads"][1], conv["roads"][1])
+    assert not np.array_equal(other["roads"][0], conv["roads"][0])
