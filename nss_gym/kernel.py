@@ -375,6 +375,27 @@ def _travel(x, jb):
 
 
 BLOCK = 64  #: plants a block (_Block): its map input and output, 2 x 24 x 64 float64 = 24 kB, stay in the L1 cache
+#: A block of at least PAD_FROM plants is stepped PAD_WIDTH lanes at a time, at least PAD_LEAST: the compiler's
+#: vector loops take 16 plants or more, and their remainder a plant at a time, at about the cost of 8 lanes
+#: (measured, one thread, the NSS seat, sim.simulate: 18 plants 3.66 us a sample, 24 plants 3.10; 5 plants
+#: 2.83, 16 plants 2.86).
+PAD_FROM, PAD_WIDTH, PAD_LEAST = 6, 8, 16
+
+
+def _padded(ids):
+    """Block ``ids`` widened by copies of its last plant to a whole number of PAD_WIDTH lanes (PAD_LEAST at least),
+    if it has PAD_FROM plants or more. A copy computes its plant's numbers to the bit (each plant's arithmetic is
+    its own, whatever its lane), so what it writes back is what its plant writes."""
+    n = ids.shape[0]
+    if n < PAD_FROM:
+        return ids
+    wide = max(PAD_LEAST, (n + PAD_WIDTH - 1) // PAD_WIDTH * PAD_WIDTH)
+    if wide == n:
+        return ids
+    out = np.empty(wide, dtype=np.int64)
+    for b in range(wide):
+        out[b] = ids[min(b, n - 1)]
+    return out
 
 
 def _travel_all(w, jb, zs, zsd):
@@ -702,13 +723,15 @@ def _env_rows(ids, action, noise, twin, trace_pos, record, obs, out, x, roads, s
     info row (OUT_FIELDS)."""
     nb = ids.shape[0]
     n_sub = rec.shape[2]
-    cmd, guard_active, k0 = np.empty(nb), np.empty(nb), np.empty(nb, dtype=np.int64)
-    for b in range(nb):
-        i = ids[b]
+    wide = _padded(ids)  # the plant step on whole vectors of lanes; the rest of the step for ids alone
+    nw = wide.shape[0]
+    cmd, guard_active, k0 = np.empty(nw), np.empty(nw), np.empty(nw, dtype=np.int64)
+    for b in range(nw):
+        i = wide[b]
         cmd[b], guard_active[b] = _command(i, action, plant, sensors, cfg)
         k0[b] = steps[i] * n_sub - int(plant[P_BASE, i])  # the step's first road sample, in the plant's road window
-    res, readings = np.empty((4, nb)), np.empty((nb, 4))
-    _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c, rec, record, res, readings)
+    res, readings = np.empty((4, nw)), np.empty((nw, 4))
+    _env_block(wide, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c, rec, record, res, readings)
     for b in range(nb):
         i = ids[b]
         sq, peak, contact, y = res[0, b], res[1, b], res[2, b], res[3, b]
@@ -787,7 +810,8 @@ def _env_step_parallel(action, active, noise, twin, trace_pos, record, obs, out,
 def _simulate_block(ids, x0, roads, road_index, p0, ps0_all, mass, nss_all, gt, gf, gs, jb, c,
                     zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
     """sim.simulate for the block of plants ``ids`` at constant pressures: RK4 over the whole road, observables
-    per sample, structure-of-arrays as _env_block."""
+    per sample, structure-of-arrays as _env_block (on whole vectors of lanes: _padded)."""
+    ids = _padded(ids)
     nb = ids.shape[0]
     n_t = roads.shape[1]
     w, o = np.empty((N_W, nb)), np.empty((N_W, nb))
@@ -960,7 +984,7 @@ _HELPERS = ("_expm1_reduced", "_log1p_near", "_ratio_near", "_tanh", "_conventio
             "_map_one", "_interp_ring", "_one_plant_stages")  # fmt: skip
 #: compiled once and called (the seat force's: inlined at each of their calls, they made the compile minutes long)
 _INNER = ("_seat_force", "_block_forces", "_rk4_block", "_block_readings", "_env_block", "_idle_row", "_env_rows",
-          "_env_check", "_split", "_unpack_constants", "_simulate_block", "_by_seat")  # fmt: skip
+          "_env_check", "_split", "_unpack_constants", "_simulate_block", "_by_seat", "_padded")  # fmt: skip
 _ENTRY = {
     "env_step_serial": ("_env_step_serial", False),
     "env_step_parallel": ("_env_step_parallel", True),

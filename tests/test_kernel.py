@@ -60,24 +60,27 @@ def test_the_threaded_kernel_steps_a_small_batch_bit_for_bit_as_the_serial_one()
 
 def test_a_plant_alone_steps_bit_for_bit_as_in_a_block():
     """A block of one plant (the single env: the map summed eight rows at a time, the stages at index 0) and the
-    same plant in a block of five (the loops across plants) take the same sums in the same order."""
-    alone = SeatCore(1, EnvConfig(backend="numba", episode_s=6.0, sensor_noise=True))
-    block = SeatCore(5, EnvConfig(backend="numba", episode_s=6.0, sensor_noise=True))
-    alone.rngs[0] = np.random.default_rng(102)
-    for i in range(5):
-        block.rngs[i] = np.random.default_rng(100 + i)
-    alone.reset_plants(np.arange(1), {"road_class": "D"})
-    block.reset_plants(np.arange(5), {"road_class": "D"})
-    rng = np.random.default_rng(1)
-    for _ in range(40):
-        a = rng.uniform(-1, 1, (5, 1))
-        one, five = alone.step(a[2:3]), block.step(a)
-        assert np.array_equal(one[0][0], five[0][2]) and one[1][0] == five[1][2]
-        assert all(one[4][k][0] == v[2] for k, v in five[4].items())
-    assert np.array_equal(alone.x[0], block.x[2])
+    same plant in a block of five (the loops across plants) or of nine (widened to 16 lanes by copies of its last
+    plant: kernel._padded) take the same sums in the same order, and a copy changes nothing of its plant's."""
+    for n, i in ((5, 2), (9, 8)):
+        alone = SeatCore(1, EnvConfig(backend="numba", episode_s=6.0, sensor_noise=True))
+        block = SeatCore(n, EnvConfig(backend="numba", episode_s=6.0, sensor_noise=True))
+        alone.rngs[0] = np.random.default_rng(100 + i)
+        for j in range(n):
+            block.rngs[j] = np.random.default_rng(100 + j)
+        alone.reset_plants(np.arange(1), {"road_class": "D"})
+        block.reset_plants(np.arange(n), {"road_class": "D"})
+        rng = np.random.default_rng(1)
+        for _ in range(40):
+            a = rng.uniform(-1, 1, (n, 1))
+            one, many = alone.step(a[i : i + 1]), block.step(a)
+            assert np.array_equal(one[0][0], many[0][i]) and one[1][0] == many[1][i]
+            assert all(one[4][k][0] == v[i] for k, v in many[4].items())
+        assert np.array_equal(alone.x[0], block.x[i]) and alone.steps[0] == block.steps[i] == 40
 
 
-@pytest.mark.parametrize("n", [3, 64])  # the serial kernel, and the threaded one from PARALLEL_FROM plants
+# the serial kernel (13: a block widened to 16 lanes, kernel._padded), and the threaded one from PARALLEL_FROM plants
+@pytest.mark.parametrize("n", [3, 13, 64])
 def test_kernel_equals_numpy_reference_at_every_step(n):
     ref, fast = twin_cores(n, mass_range_kg=(40.0, 150.0), bump_probability=0.5)
     assert not ref.use_kernel and fast.use_kernel
@@ -205,6 +208,25 @@ def test_compiled_constant_pressure_simulation_equals_the_numpy_loop():
             np.testing.assert_allclose(fast[key], ref[key], rtol=1e-9, atol=1e-12 * np.abs(ref[key]).max())
     np.testing.assert_allclose(fast["x_final"], ref["x_final"], rtol=1e-9, atol=1e-15)
     assert ref["end_stop"].any()  # the end-stop branch was exercised
+
+
+def test_a_simulated_plant_is_the_same_in_a_widened_block_as_alone():
+    """sim.simulate's compiled loop steps 13 plants in two blocks of 7 and 6, each widened to 16 lanes by copies of
+    its last plant (kernel._padded): each plant's observables and final state are those of the plant alone."""
+    from nss_gym import road
+    from nss_gym.isolator import optimum_pressure
+    from nss_gym.sim import RECORD, PlantParams, make_plant, simulate
+
+    p = PlantParams()
+    z = road.random_road("D", 70.0, 2.0, p.fs_hz, p.car.wheelbase_m, np.random.default_rng(3))
+    masses = np.linspace(55.0, 100.0, 13)
+    nss = np.arange(13) % 5 != 0
+    p0 = [optimum_pressure(m).p0_pa for m in masses]
+    many = simulate(z, p0, make_plant(masses, nss, p))
+    for i in range(13):
+        one = simulate(z, p0[i], make_plant(masses[i : i + 1], nss[i : i + 1], p))
+        for key in (*RECORD, "x_final"):
+            np.testing.assert_array_equal(many[key][i], one[key][0], err_msg=key)
 
 
 def test_kernel_equals_numpy_reference_with_ensemble_members():
