@@ -761,8 +761,8 @@ def _env_check(action, active, steps, max_steps):
 
 
 def _split(active, x, plant, sensors, obs, out, jb, threads):
-    """The active plants' indices, and the block size that gives each of ``threads`` threads at least one block
-    (at most BLOCK); the idle plants' rows written (_idle_row)."""
+    """The active plants' indices, and their block size (_block_size); the idle plants' rows written
+    (_idle_row)."""
     n = active.shape[0]
     ids = np.empty(n, dtype=np.int64)
     n_act = 0
@@ -772,8 +772,16 @@ def _split(active, x, plant, sensors, obs, out, jb, threads):
             n_act += 1
         else:
             _idle_row(i, obs, out, x, plant, sensors, jb)
-    size = max(1, min(BLOCK, (n_act + threads - 1) // threads))
-    return ids[:n_act], size
+    return ids[:n_act], _block_size(n_act, threads)
+
+
+def _block_size(n, threads):
+    """Plants a block for ``n`` plants on ``threads`` threads: at most BLOCK, and as many blocks for each thread
+    (a thread takes a run of blocks: 132 plants on 2 threads are 4 blocks of 33, not 64, 64 and 4 of which
+    one thread would step 128)."""
+    per_thread = max(1, (n + threads * BLOCK - 1) // (threads * BLOCK))
+    n_blocks = threads * per_thread
+    return max(1, (n + n_blocks - 1) // n_blocks)
 
 
 def _env_step_serial(action, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant, sensors,
@@ -868,8 +876,9 @@ def _simulate_serial(x0, roads, road_index, p0, threads, ps0, mass, nss, gt, gf,
     """sim.simulate at constant pressures for every plant, a block of plants at a time (_simulate_block); the
     ``threads`` argument is the parallel entry's, unused here."""
     ids = _by_seat(nss)
-    for b0 in range(0, ids.shape[0], BLOCK):
-        _simulate_block(ids[b0 : b0 + BLOCK], x0, roads, road_index, p0, ps0, mass, nss, gt, gf, gs, jb, c,
+    size = _block_size(ids.shape[0], 1)
+    for b0 in range(0, ids.shape[0], size):
+        _simulate_block(ids[b0 : b0 + size], x0, roads, road_index, p0, ps0, mass, nss, gt, gf, gs, jb, c,
                         zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec)  # fmt: skip
 
 
@@ -877,7 +886,7 @@ def _simulate_parallel(x0, roads, road_index, p0, threads, ps0, mass, nss, gt, g
                        zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec):  # fmt: skip
     """:func:`_simulate_serial` with blocks spread over ``threads`` threads (``prange``)."""
     ids = _by_seat(nss)
-    size = max(1, min(BLOCK, (ids.shape[0] + threads - 1) // threads))
+    size = _block_size(ids.shape[0], threads)
     for k in prange((ids.shape[0] + size - 1) // size):
         _simulate_block(ids[k * size : (k + 1) * size], x0, roads, road_index, p0, ps0, mass, nss, gt, gf, gs, jb,
                         c, zs_rec, zsd_rec, acc_rec, floor_rec, stop_rec)  # fmt: skip
@@ -984,7 +993,8 @@ _HELPERS = ("_expm1_reduced", "_log1p_near", "_ratio_near", "_tanh", "_conventio
             "_map_one", "_interp_ring", "_one_plant_stages")  # fmt: skip
 #: compiled once and called (the seat force's: inlined at each of their calls, they made the compile minutes long)
 _INNER = ("_seat_force", "_block_forces", "_rk4_block", "_block_readings", "_env_block", "_idle_row", "_env_rows",
-          "_env_check", "_split", "_unpack_constants", "_simulate_block", "_by_seat", "_padded")  # fmt: skip
+          "_env_check", "_split", "_unpack_constants", "_simulate_block", "_by_seat", "_padded",
+          "_block_size")  # fmt: skip
 _ENTRY = {
     "env_step_serial": ("_env_step_serial", False),
     "env_step_parallel": ("_env_step_parallel", True),

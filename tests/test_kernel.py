@@ -458,3 +458,17 @@ def test_a_block_of_seat_forces_is_the_one_plant_force_bit_for_bit():
     np.testing.assert_array_equal(got[far], with_libm[far])  # the fix-up's plants take libm's ratios (NaN where
     # the air spring's volume is gone, z_s = -0.3 m, as before), which some of them need: their near force is off
     assert not np.isclose(np.array([f for f, _ in near])[far], with_libm[far], rtol=1e-6).all()
+
+
+def test_blocks_share_the_plants_evenly_between_the_threads():
+    """kernel._block_size: at most BLOCK plants a block, the same number of blocks for each thread, so that the
+    runs of blocks the threads take (prange's static chunks) differ by a block's plants at most."""
+    for threads in (1, 2, 3, 4):
+        for n in range(1, 2100):
+            size = kernel._block_size(n, threads)
+            blocks = [min(size, n - b0) for b0 in range(0, n, size)]
+            assert 1 <= size <= kernel.BLOCK
+            chunks = np.array_split(np.array(blocks), min(threads, len(blocks)))
+            loads = [int(c.sum()) for c in chunks]
+            assert max(loads) - min(loads) <= size, (n, threads, size, loads)
+    assert kernel._block_size(132, 2) == 33 and kernel._block_size(1024, 2) == kernel.BLOCK
