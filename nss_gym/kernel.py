@@ -957,8 +957,8 @@ def _noise_into(rng, scale, zi, a, dx, tracks):
     n = tracks.shape[1]
     u = rng.standard_normal((2, n))
     na = -a
-    for t in range(2):
-        for j in range(n):
+    for j in range(n):  # both tracks at each sample: two independent chains of the integrators' states in flight
+        for t in range(2):
             w = u[t, j] * scale
             for q in range(zi.shape[0]):
                 y = zi[q, t, 0] + 0.0 * w  # lfilter's z + b0 x, b0 = 0
