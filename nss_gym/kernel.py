@@ -34,7 +34,8 @@ plant (the single env) runs at constant index 0 with the map across its rows, ei
 registers, as its loops of one cost more than their bodies.
 The threaded entry points spread the blocks over the threads (each at least one block).
 :func:`_fill_windows` moves a batch of plants' road windows at once, from the tracks their streams keep in rings;
-:func:`_noise_into` draws a ring's block of noise (numpy's normals and scipy's integrators, bit for bit).
+:func:`_noise_into` draws a ring's block of noise (numpy's normals and scipy's integrators, bit for bit), and
+:func:`_draw_rings` the blocks a batch of plants' rings lack, at once.
 
 **Compiled on first use.** Importing this module imports no numba: the layouts and the pure-Python bodies
 below are all it defines. :func:`compiled` jits them the first time a compiled backend steps (so
@@ -61,6 +62,7 @@ import numpy as np
 HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 #: ``numba.prange`` once :func:`compiled` has run (numba reads this global when it compiles the loops below)
 prange = range
+List = list  # numba.typed.List once compiled (_jit_all), as prange is numba's
 
 N_W = 24  #: inputs of the maps: x (16), z0 at the step's start (4) and end (4)
 #: Rows of the map: x_{k+1} (0-15), stage travel and rate y_2, y_3, y_4 (16-21), floor acceleration (22), unused.
@@ -967,6 +969,50 @@ def _noise_into(rng, scale, zi, a, dx, tracks):
             tracks[t, j] += w
 
 
+def _draw_rings(gens, rows, need, blocks, n_noises, scale, stages, zi, pole, dx, rings, tracks):
+    """The blocks of noise plants ``rows`` lack, drawn into their rings at once, each as its :class:`RoadStream
+    <nss_gym.road.RoadStream>` in ring mode draws it (:func:`_noise_into`, bit for bit), the plants spread over the
+    threads: plant i = rows[k] draws until its blocks[i] blocks hold track samples [0, need[k]), from generator
+    gens[i] (a typed List of every plant's), with its n_noises[i] noises' scale[i] and stages[i] (integrators) and
+    their states zi[i] (noise x stage x track x 1), pole[i] = road._leak_pole(dx[i]). Its blocks[i] and zi[i] are
+    its stream's own (``RoadStream(state=...)``), so the stream goes on from where this leaves it. ``tracks``
+    (threads x 2 x block): working space, a row a thread."""
+    n_block = tracks.shape[2]
+    r = rings.shape[2]
+    n_threads = tracks.shape[0]
+    per = (rows.shape[0] + n_threads - 1) // n_threads
+    for t in prange(n_threads):  # a run of plants a thread, each with its own row of working space
+        buf = tracks[t]
+        for k in range(t * per, min((t + 1) * per, rows.shape[0])):
+            i = rows[k]
+            while blocks[i] * n_block < need[k]:
+                for q in range(2):
+                    for j in range(n_block):
+                        buf[q, j] = 0.0
+                for e in range(n_noises[i]):
+                    _noise_into(gens[i], scale[i, e], zi[i, e, : stages[i, e]], pole[i], dx[i], buf)
+                s0 = blocks[i] * n_block % r
+                for q in range(2):
+                    for j in range(n_block):
+                        rings[i, q, (s0 + j) % r] = buf[q, j]
+                blocks[i] += 1
+
+
+def _generator_list(g, n):
+    """A typed List of ``n`` references to numpy Generator ``g`` (the slots :func:`_draw_rings` reads; a plant's
+    is set to its stream's generator by :func:`_set_generator`)."""
+    out = List()
+    for _ in range(n):
+        out.append(g)
+    return out
+
+
+def _set_generator(gens, i, g):
+    """Slot i of typed List ``gens`` set to numpy Generator ``g`` (from Python, ~12 us; the List's own item
+    assignment from Python took 140-210 us, measured)."""
+    gens[i] = g
+
+
 def threads() -> int:
     """The threads numba's parallel loops use now (1 without numba): how many the parallel entry points split
     their plants' blocks between."""
@@ -994,14 +1040,16 @@ _HELPERS = ("_expm1_reduced", "_log1p_near", "_ratio_near", "_tanh", "_conventio
 #: compiled once and called (the seat force's: inlined at each of their calls, they made the compile minutes long)
 _INNER = ("_seat_force", "_block_forces", "_rk4_block", "_block_readings", "_env_block", "_idle_row", "_env_rows",
           "_env_check", "_split", "_unpack_constants", "_simulate_block", "_by_seat", "_padded",
-          "_block_size")  # fmt: skip
+          "_block_size", "_noise_into")  # fmt: skip
 _ENTRY = {
     "env_step_serial": ("_env_step_serial", False),
     "env_step_parallel": ("_env_step_parallel", True),
     "simulate_serial": ("_simulate_serial", False),
     "simulate_parallel": ("_simulate_parallel", True),
     "fill_windows": ("_fill_windows", True),
-    "noise_into": ("_noise_into", False),
+    "draw_rings": ("_draw_rings", True),
+    "generator_list": ("_generator_list", False),
+    "set_generator": ("_set_generator", False),
 }
 _COMPILED: SimpleNamespace | None = None
 #: why the kernel compiles without a disk cache, if it does (None: it caches)
@@ -1014,6 +1062,7 @@ def _jit_all(cache: bool) -> SimpleNamespace:
     g = globals()
     python = g.setdefault("_PYTHON", {n: g[n] for n in (*_HELPERS, *_INNER, *(v[0] for v in _ENTRY.values()))})
     g["prange"] = numba.prange
+    g["List"] = numba.typed.List
     # error_model "numpy": a float division by zero gives inf/nan instead of raising, so a division (1 / s, the
     # ramp's) leaves a loop over plants vectorisable; no divisor of the kernel is ever 0 (the same results)
     jit = functools.partial(numba.njit, cache=cache, error_model="numpy")

@@ -232,6 +232,8 @@ def bump_road(
 
 #: Samples of a track a :class:`RoadStream` regenerates at a time (a divisor of :data:`NOISE_BLOCK`).
 PIECE = 512
+#: Noises a :class:`RoadStream` draws at most (elevation, slope and acceleration: :func:`iso8608_constants`).
+MAX_NOISES = 3
 
 
 class RoadStream:
@@ -248,8 +250,11 @@ class RoadStream:
     ``ring`` (2 x R float64, R > NOISE_BLOCK): the tracks are kept there instead, sample j at column j % R, each
     block written once when drawn (no states kept, nothing regenerated); a take may then span at most
     R - NOISE_BLOCK track samples (:meth:`track_end`), and the ring's owner can read the tracks in place
-    (a batch of plants' rings, :func:`nss_gym.kernel.fill_windows`). ``flat``: no roughness (the generator
-    is not used). ``bump_at_s``: the front wheels meet the bump then (:func:`bump_road`).
+    (a batch of plants' rings, :func:`nss_gym.kernel.fill_windows`). ``state`` (ring mode): arrays the stream
+    keeps its draw state in, (3 x 2 x 2 x 1) for the integrators' states (noise, stage, track) and (1,) for the
+    blocks drawn, rows of its owner's, so that the owner can draw blocks into the ring itself
+    (:func:`nss_gym.kernel.draw_rings`, with :meth:`noise_rows`). ``flat``: no roughness (the generator is not
+    used). ``bump_at_s``: the front wheels meet the bump then (:func:`bump_road`).
     """
 
     def __init__(
@@ -267,6 +272,7 @@ class RoadStream:
         bump_form: str = "literal",
         cache_blocks: bool = False,
         ring: np.ndarray | None = None,
+        state: tuple[np.ndarray, np.ndarray] | None = None,
     ):
         check_class(road_class)
         self.v = check_speed(speed_kmh) / 3.6
@@ -285,10 +291,18 @@ class RoadStream:
                 raise ValueError(f"ring must be 2 x R with R > {NOISE_BLOCK}, got {ring.shape}")
             if not self.noises:
                 ring[:] = 0.0  # a flat road's tracks, for whoever reads the ring in place
-        #: the next block to draw, and the generator's and the integrators' state (noise, track, stage) at its start
-        self.next_block = 0
-        self.next_state = rng.bit_generator.state
-        self.next_zi = [np.zeros((k, 2, 1)) for _, k in self.noises]
+        if state is not None and ring is None:
+            raise ValueError("state is a ring-mode stream's: give ring too")
+        zi, self._count = state if state is not None else (np.zeros((MAX_NOISES, 2, 2, 1)), np.zeros(1, np.int64))
+        if zi.shape != (MAX_NOISES, 2, 2, 1) or self._count.shape != (1,):
+            want = f"({MAX_NOISES} x 2 x 2 x 1, (1,))"
+            raise ValueError(f"state must be {want} arrays, got {zi.shape}, {self._count.shape}")
+        zi[:] = 0.0
+        self._count[0] = 0
+        #: the generator's state at the next block's start (ring mode: the generator's own, which nothing else draws
+        #: from), and the integrators' states there (noise: stage x track x 1, views of ``state``'s first array)
+        self._next_state = rng.bit_generator.state
+        self.next_zi = [zi[j, :k] for j, (_, k) in enumerate(self.noises)]
         #: drawn blocks still needed: block -> (piece states [noise][track][piece], piece zi, tracks or None)
         self.blocks: dict[int, tuple] = {}
         self.last_a = 0
@@ -314,30 +328,49 @@ class RoadStream:
         return b + int(front_reach(self.wheelbase, self.dx))
 
     @property
+    def next_block(self) -> int:
+        """The next block to draw (the blocks drawn so far)."""
+        return int(self._count[0])
+
+    @property
+    def next_state(self) -> dict:
+        """The generator's state at the next block's start."""
+        return self.rng.bit_generator.state if self.ring is not None else self._next_state
+
+    @property
     def drawn(self) -> int:
         """Track samples drawn so far (whole blocks)."""
         return self.next_block * NOISE_BLOCK
 
-    def draw_until(self, j: int, noise_into=None) -> None:
-        """Draw blocks until track samples [0, j) are drawn (held in the ring, in ring mode). ``noise_into``: the
-        compiled kernel's ``noise_into`` (called as it is), which a ring-mode stream draws its noises with: the
-        same tracks to the bit, numpy's and scipy's calls replaced (the env core passes it where it steps by the
-        kernel)."""
-        while self.noises and self.next_block * NOISE_BLOCK < j:
-            self._draw_block(noise_into)
+    def noise_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each noise's scale sqrt(S / (2 dx)) and integrators (0, 1 or 2), padded to :data:`MAX_NOISES` with
+        unused rows: what :func:`nss_gym.kernel.draw_rings` draws this stream's blocks with."""
+        scale, stages = np.zeros(MAX_NOISES), np.zeros(MAX_NOISES, dtype=np.int64)
+        for j, (sc, k) in enumerate(self.noises):
+            scale[j], stages[j] = sc, k
+        return scale, stages
 
-    def _draw_block(self, noise_into=None) -> None:
+    def relink(self, state: tuple[np.ndarray, np.ndarray]) -> None:
+        """Keep the draw state in ``state`` again (as given at construction), which holds it already: a ring-mode
+        stream unpickled beside its owner's arrays."""
+        zi, self._count = state
+        self.next_zi = [zi[j, :k] for j, (_, k) in enumerate(self.noises)]
+
+    def draw_until(self, j: int) -> None:
+        """Draw blocks until track samples [0, j) are drawn (held in the ring, in ring mode)."""
+        while self.noises and self.next_block * NOISE_BLOCK < j:
+            self._draw_block()
+
+    def _draw_block(self) -> None:
         """Draw the next block once, keeping the generator's state at each piece's start per track, and each
         integrator's state there (and the block's tracks, if caching; only the tracks, into the ring, in ring
-        mode, by ``noise_into`` if given: :meth:`draw_until`)."""
+        mode). :func:`nss_gym.kernel.draw_rings` draws a ring-mode block to the same bits."""
         b, rng = self.next_block, self.rng
-        rng.bit_generator.state = self.next_state
+        if self.ring is None:  # (pieces regenerated since moved the generator on; a ring's draws alone move it)
+            rng.bit_generator.state = self._next_state
         n_pieces = NOISE_BLOCK // PIECE
         kept, tracks = [], np.zeros((2, NOISE_BLOCK))
         for k, (scale, _) in enumerate(self.noises):
-            if noise_into is not None and self.ring is not None:  # the tracks alone, the integrators' states in place
-                noise_into(rng, float(scale), self.next_zi[k], _leak_pole(self.dx), float(self.dx), tracks)
-                continue
             states = [[None] * n_pieces for _ in range(2)]
             if self.cache_blocks or self.ring is not None:  # tracks kept: no piece will be regenerated, no state needed
                 u = rng.standard_normal((2, NOISE_BLOCK))  # _white_noise's order: track 0's block, then track 1's
@@ -353,7 +386,8 @@ class RoadStream:
                 starts = [np.concatenate([zi[q][:, :, None], y[:, PIECE::PIECE, None]], axis=1) for q, y in
                           enumerate(stages)]  # fmt: skip
                 kept.append((states, np.stack(starts) if starts else np.zeros((0, 2, n_pieces, 1))))
-            self.next_zi[k] = np.stack(zf) if zf else zi
+            if zf:  # in place: the states may be rows of the owner's arrays (``state``)
+                self.next_zi[k][...] = np.stack(zf)
             tracks += w
         if self.ring is not None:  # columns (b NOISE_BLOCK + j) % R, as two slices where it wraps
             r = self.ring.shape[1]
@@ -363,7 +397,8 @@ class RoadStream:
             self.ring[:, : NOISE_BLOCK - first] = tracks[:, first:]
         else:
             self.blocks[b] = (kept, tracks if self.cache_blocks else None)
-        self.next_block, self.next_state = b + 1, rng.bit_generator.state
+            self._next_state = rng.bit_generator.state
+        self._count[0] = b + 1
 
     def _run(self, b: int, p0: int, p1: int) -> np.ndarray:
         """Pieces p0 .. p1 of block ``b``, both tracks (2 x (p1 - p0) PIECE), regenerated from the kept states."""

@@ -282,6 +282,27 @@ def test_road_windows_step_as_whole_roads(backend):
     assert windowed.road_base.min() > 1500 and np.array_equal(windowed.twin.road_base, windowed.road_base)
 
 
+def test_a_plant_reset_after_the_compiled_draws_began_rides_its_new_road():
+    """A windowed core's plants draw their blocks of noise by the kernel (kernel.draw_rings), from the generators
+    of their streams, held in a typed List made at the first draw; a plant reset after that draws its new
+    episode's road from its new stream's generator: the same rewards and states as a plant on whole roads, bit for
+    bit, across both episodes."""
+    cores = []
+    for window in (None, 256):
+        core = SeatCore(2, EnvConfig(backend="numba", episode_s=12.0, road_classes="D"), road_window=window)
+        for i in range(2):
+            core.rngs[i] = np.random.default_rng(60 + i)
+        core.reset_plants(np.arange(2))
+        cores.append(core)
+    whole, windowed = cores
+    _ride_alike(whole, windowed, 5, steps=200)  # 4000 samples: each plant draws its second block
+    assert windowed._gens is not None and (windowed._ring_blocks >= 2).all()
+    for c in cores:
+        c.reset_plants(np.arange(1))
+    _ride_alike(whole, windowed, 6, steps=220)  # plant 0's new episode, past its second block
+    assert windowed._ring_blocks[0] >= 2 and windowed.steps[0] == 220
+
+
 def _ride_alike(whole, windowed, seed: int, steps: int = 150) -> None:
     """Two cores of the same plants, one on whole roads and one on windows, driven by the same random actions:
     the same rewards and states at every step, bit for bit."""
@@ -334,11 +355,12 @@ def test_table3_episodes_keep_their_ring_and_ride_their_whole_road():
 def test_a_windowed_core_pickled_or_deep_copied_moves_its_windows_as_the_original():
     """A clone of a core whose plants keep their road tracks in rings (rows of the core's array, which the compiled
     window move reads) rides on as the original across the moves its windows make after the copy: its streams
-    fill its own rings, not copies of them."""
+    fill its own rings, not copies of them, and keep their draw state in its arrays (which the compiled draw moves
+    on), so that the road past the window, which a copy of the stream draws, is the original's too."""
     import copy
     import pickle
 
-    core = SeatCore(2, EnvConfig(episode_s=6.0, road_classes="D"), road_window=256)
+    core = SeatCore(2, EnvConfig(episode_s=12.0, road_classes="D"), road_window=256)
     for i in range(2):
         core.rngs[i] = np.random.default_rng(80 + i)
     core.reset_plants(np.arange(2))
@@ -348,9 +370,17 @@ def test_a_windowed_core_pickled_or_deep_copied_moves_its_windows_as_the_origina
     for copier in (lambda c: pickle.loads(pickle.dumps(c)), copy.deepcopy):
         clone = copier(core)
         assert all(clone.streams[i].ring.base is clone._rings for i in range(2))
-        for _ in range(60):  # 1200 samples: four window moves, a new block of noise
+        assert all(clone.streams[i]._count.base is clone._ring_blocks for i in range(2))
+        drawn = clone._ring_blocks.copy()
+        for _ in range(210):  # 4200 samples: window moves, and a new block of noise drawn by the kernel
             np.testing.assert_array_equal(clone.step(a)[0], core.step(a)[0])
         np.testing.assert_array_equal(clone.roads, core.roads)
+        assert (clone._ring_blocks > drawn).all()
+        k0 = int(core.steps[0]) * core.cfg.samples_per_step
+        for i in range(2):
+            ahead = core.road_ahead(i, k0, 3000)  # past the window: from a copy of the stream, drawn in Python
+            np.testing.assert_array_equal(clone.road_ahead(i, k0, 3000), ahead)
+            assert ahead.shape == (3000, 4)
         core = clone
 
 

@@ -1,4 +1,3 @@
-import functools
 import itertools
 
 import numpy as np
@@ -129,23 +128,48 @@ def test_a_road_stream_with_a_ring_is_the_whole_road_taken_in_pieces(ring_len):
     [road.iso8608_constants("D"), road.SayersConstants(elevation=1e-7, slope=2e-6, acceleration=5e-7)],
     ids=["class D (the slope noise alone)", "all three noises (0, 1 and 2 integrators)"],
 )
-def test_a_ring_drawn_by_the_compiled_kernel_is_the_ring_drawn_by_numpy_and_scipy(constants):
-    """kernel.noise_into, which a windowed env core draws its plants' blocks of noise with, gives the tracks,
-    the integrators' states and the generator's state of numpy's normals through scipy's lfilter, bit for bit."""
+def test_rings_drawn_by_the_compiled_kernel_are_the_rings_drawn_by_numpy_and_scipy(constants):
+    """kernel.draw_rings, which a windowed env core draws its plants' blocks of noise with (a batch of plants, over
+    the threads), gives each plant the tracks, the integrators' states and the generator's state of numpy's
+    normals through scipy's lfilter, bit for bit, as its stream would draw them; the stream, whose draw state
+    the kernel moved on (RoadStream's ``state``), goes on from there as the other does."""
     from nss_gym import kernel
 
     if not kernel.HAVE_NUMBA:
         pytest.skip("numba not installed")
-    noise_into = functools.partial(kernel.call, kernel.compiled().noise_into)
-    rings = [np.full((2, 4096 + 700), np.nan) for _ in range(2)]
-    streams = [road.RoadStream("D", 45.0, 10**6, 1000.0, 2.6, np.random.default_rng(11), constants=constants,
-                               ring=r) for r in rings]  # fmt: skip
-    for _ in range(3):
-        streams[0].draw_until(streams[0].drawn + 1)
-        streams[1].draw_until(streams[1].drawn + 1, noise_into)
-        np.testing.assert_array_equal(rings[1], rings[0])
-        assert streams[1].next_state == streams[0].next_state
-        for z1, z0 in zip(streams[1].next_zi, streams[0].next_zi, strict=True):
-            np.testing.assert_array_equal(z1, z0)
-    assert not np.isnan(rings[1]).any()  # three blocks filled the ring
-    assert sorted(k for _, k in streams[0].noises) == ([1] if constants.elevation == 0 else [0, 1, 2])
+    k = kernel.compiled()
+    n, r = 3, 4096 + 700
+    zi, blocks, rings = np.zeros((n, road.MAX_NOISES, 2, 2, 1)), np.zeros(n, dtype=np.int64), np.full((n, 2, r), np.nan)
+    speeds = (45.0, 60.0, 50.0)
+    batch = [road.RoadStream("D", v, 10**6, 1000.0, 2.6, np.random.default_rng(11 + i), constants=constants,
+                             ring=rings[i], state=(zi[i], blocks[i : i + 1]))
+             for i, v in enumerate(speeds)]  # fmt: skip
+    alone = [road.RoadStream("D", v, 10**6, 1000.0, 2.6, np.random.default_rng(11 + i), constants=constants,
+                             ring=np.full((2, r), np.nan)) for i, v in enumerate(speeds)]  # fmt: skip
+    scale, stages = (np.stack(x) for x in zip(*(s.noise_rows() for s in batch), strict=True))
+    n_noises = np.array([len(s.noises) for s in batch])
+    dx = np.array([s.dx for s in batch])
+    pole = np.array([road._leak_pole(d) for d in dx])
+    gens = kernel.call(k.generator_list, np.random.default_rng(0), n)
+    for i, s in enumerate(batch):
+        kernel.call(k.set_generator, gens, i, s.rng)
+    space = np.empty((2, 2, road.NOISE_BLOCK))  # two threads' rows, whatever numba runs
+    for rows, blocks_more in (([0, 2], [1, 2]), ([1, 2], [3, 1])):  # plant 2 draws two blocks, then one
+        rows = np.array(rows)
+        need = np.array(
+            [batch[i].drawn + (m - 1) * road.NOISE_BLOCK + 1 for i, m in zip(rows, blocks_more, strict=True)]
+        )
+        kernel.call(k.draw_rings, gens, rows, need, blocks, n_noises, scale, stages, zi, pole, dx, rings, space)
+        for i, j in zip(rows, need, strict=True):
+            alone[i].draw_until(int(j))
+        for i in range(n):
+            np.testing.assert_array_equal(rings[i], alone[i].ring)
+            assert batch[i].drawn == alone[i].drawn and batch[i].next_state == alone[i].next_state
+            for z1, z0 in zip(batch[i].next_zi, alone[i].next_zi, strict=True):
+                np.testing.assert_array_equal(z1, z0)
+    assert [s.drawn // road.NOISE_BLOCK for s in batch] == [1, 3, 3] and not np.isnan(rings[1:]).any()
+    for s in (*batch, *alone):  # on in Python from where the kernel left them
+        s.draw_until(s.drawn + 1)
+    for i in range(n):
+        np.testing.assert_array_equal(rings[i], alone[i].ring)
+    assert sorted(k for _, k in alone[0].noises) == ([1] if constants.elevation == 0 else [0, 1, 2])

@@ -190,13 +190,16 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         self.plant = Plant(params=self.cfg.plant, batch=batch, car=self._car)
 
     def __getstate__(self) -> dict:
-        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+        state = {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+        state["_gens"] = None  # a typed List does not pickle: made again from the streams when needed
+        return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._link_views()
-        for i in np.flatnonzero(self._in_ring):  # the streams' rings: rows of the core's again (as copied, equal)
-            self.streams[i].ring = self._rings[i]
+        for i in np.flatnonzero(self._in_ring):  # the streams' rings and draw states: rows of the core's again
+            self.streams[i].ring = self._rings[i]  # (as copied, equal)
+            self.streams[i].relink(self._ring_state(i))
 
     @property
     def p_opt(self) -> np.ndarray:
@@ -224,7 +227,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
             sc = self.draw_scenario(rng, opts)
             self._sensor_noise.start(i, rng)  # the episode's noise: one draw of the plant's generator, if on
             self._look_ahead_noise.start(i, rng)
-            self._start(i, sc, self.road_stream(sc, self._ring_for(i, sc)))
+            self._start(i, sc, self.road_stream(sc, *self._ring_for(i, sc)))
         self._started(idx)
         if self.twin is not None:  # the passive twin starts the same episode on the same road
             self.twin.start_like(self, idx)
@@ -258,7 +261,8 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         if stream is not None:
             self.roads[i] = stream.take(0, self.road_len)
             self._dx[i] = stream.dx
-            self._drawn[i] = stream.drawn if stream.noises else np.iinfo(np.int64).max
+            if self._in_ring[i]:
+                self._ring_started(i, stream)
             if self.road_len < self.n_samples:
                 self._refill_at[i] = self._refill_step(0)
         self.x[i] = static_state(self.roads[i, :1], self.plant.car)[0]  # at rest on the road under it

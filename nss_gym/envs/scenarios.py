@@ -4,7 +4,6 @@ own generator at reset, and its road, whole or a window moved on as it drives (:
 from __future__ import annotations
 
 import copy
-import functools
 
 import numpy as np
 
@@ -93,26 +92,35 @@ class Scenarios:
         self.roads = np.zeros((self.n, self.road_len, 4)) if roads is None else roads
         self.streams: list[road.RoadStream | None] = [None] * self.n
         #: with road windows, each plant's ring of road tracks (N x 2 x ring_length), which its stream fills and
-        #: the compiled window move reads; per plant, whether its stream uses it, its road's sample spacing [m]
-        #: and the track samples its stream has drawn
+        #: the compiled window move reads; per plant, whether its stream uses it and its road's sample spacing [m]
         self._rings = np.zeros((self.n, 2, ring_len)) if ring_len else None
         self._in_ring = np.zeros(self.n, dtype=bool)
         self._dx = np.ones(self.n)
-        self._drawn = np.zeros(self.n, dtype=np.int64)
+        #: what the compiled draw (kernel.draw_rings) draws a ring's blocks of noise with, per plant: its stream's
+        #: draw state (the integrators' states and the blocks drawn: the stream keeps them here, RoadStream's
+        #: ``state``), its noises (how many, their scales and integrators) and its integrators' pole; and the
+        #: streams' generators in a typed List (made when first needed: _generators)
+        m = road.MAX_NOISES if ring_len else 0
+        self._ring_zi, self._ring_blocks = np.zeros((self.n, m, 2, 2, 1)), np.zeros(self.n, dtype=np.int64)
+        self._n_noises, self._pole = np.zeros(self.n, dtype=np.int64), np.zeros(self.n)
+        self._noise_scale, self._noise_stages = np.zeros((self.n, m)), np.zeros((self.n, m), dtype=np.int64)
+        self._gens = None
+        self._draw_space = None  # the compiled draw's working space, a block of both tracks a thread
         #: the control step at which each plant's window must move on (never, for a core holding whole roads)
         self._refill_at = np.full(self.n, np.iinfo(np.int64).max)
         self._calm = 0  # calls of _move_windows left before it must look (each moves a plant one step at most)
 
-    def road_stream(self, sc: dict, ring: np.ndarray | None = None) -> road.RoadStream:
+    def road_stream(self, sc: dict, ring: np.ndarray | None = None, state=None) -> road.RoadStream:
         """Scenario ``sc``'s road as a stream: the ISO 8608 profile of its seed (or flat), plus its bump; its tracks
-        kept in ``ring`` if given (a row of the core's rings)."""
+        kept in ``ring`` if given (a row of the core's rings), its draw state in ``state`` (rows of the core's:
+        :meth:`_ring_for`)."""
         cfg, p = self.cfg, self.cfg.plant
         c = sc["road_class"]
         consts = road.iso8608_constants(c, {**road.PAPER_ROAD_SCALE, **(cfg.road_scale or {})}.get(c, 1.0))
         return road.RoadStream(
             c, sc["speed_kmh"], self.n_samples, p.fs_hz, p.car.wheelbase_m, np.random.default_rng(sc["road_seed"]),
             constants=consts, flat=sc["flat_road"], bump_at_s=sc["bump_at_s"] if sc["bump"] else None,
-            cache_blocks=self.n <= CACHE_BLOCKS_UP_TO, ring=ring,
+            cache_blocks=self.n <= CACHE_BLOCKS_UP_TO, ring=ring, state=state,
         )  # fmt: skip
 
     def ring_length(self) -> int:
@@ -127,13 +135,40 @@ class Scenarios:
             v = min(v, min(road.BUMP_SPEEDS_KMH) / 3.6)
         return road.NOISE_BLOCK + self.road_len + int(road.front_reach(p.car.wheelbase_m, v / p.fs_hz))
 
-    def _ring_for(self, i: int, sc: dict) -> np.ndarray | None:
-        """Plant ``i``'s ring for scenario ``sc``, if it fits it (see :meth:`ring_length`)."""
+    def _ring_for(self, i: int, sc: dict) -> tuple:
+        """Plant ``i``'s ring for scenario ``sc`` and its stream's draw state (its rows of the core's arrays), if
+        the ring fits it (see :meth:`ring_length`); else (None, None)."""
         if self._rings is None:
-            return None
+            return None, None
         p = self.cfg.plant
         need = self.road_len + int(road.front_reach(p.car.wheelbase_m, sc["speed_kmh"] / 3.6 / p.fs_hz))
-        return self._rings[i] if need <= self._rings.shape[2] - road.NOISE_BLOCK else None
+        if need > self._rings.shape[2] - road.NOISE_BLOCK:
+            return None, None
+        return self._rings[i], self._ring_state(i)
+
+    def _ring_state(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """Plant ``i``'s rows of the draw state its ring-mode stream keeps in the core (RoadStream's ``state``)."""
+        return self._ring_zi[i], self._ring_blocks[i : i + 1]
+
+    def _ring_started(self, i: int, stream: road.RoadStream) -> None:
+        """Plant ``i``'s row of what the compiled draw needs, for its new ring-mode ``stream``."""
+        self._n_noises[i] = len(stream.noises)
+        self._noise_scale[i], self._noise_stages[i] = stream.noise_rows()
+        self._pole[i] = road._leak_pole(stream.dx)
+        if self._gens is not None and stream.noises:
+            kernel.call(kernel.compiled().set_generator, self._gens, i, stream.rng)
+
+    def _generators(self):
+        """The typed List of the plants' generators (their ring-mode streams'), made on first need (after a
+        pickle too: a typed List does not pickle)."""
+        if self._gens is None:
+            k = kernel.compiled()
+            gens = kernel.call(k.generator_list, np.random.default_rng(0), self.n)  # a placeholder in every slot
+            for i in np.flatnonzero(self._in_ring):
+                if self.streams[i].noises:
+                    kernel.call(k.set_generator, gens, int(i), self.streams[i].rng)
+            self._gens = gens
+        return self._gens
 
     def make_road(self, sc: dict) -> np.ndarray:
         """Scenario ``sc``'s whole road (n_samples x 4) [m] at once (what the plants' windows hold, piece by piece)."""
@@ -179,18 +214,21 @@ class Scenarios:
         self.roads[i, end - new :] = self.roads[i, end - new - 1]  # past the episode's end: never read
 
     def _move_in_rings(self, due: np.ndarray, new: np.ndarray, end: np.ndarray) -> None:
-        """The windows of plants ``due`` (with rings) moved on at once: the blocks of noise they lack drawn (a
-        plant's generator at a time), the wheel inputs made in the compiled fill_windows, then any bump added."""
+        """The windows of plants ``due`` (with rings) moved on at once: the blocks of noise they lack drawn in one
+        compiled call (kernel.draw_rings: the tracks their streams would draw, bit for bit), the wheel inputs made
+        in the compiled fill_windows, then any bump added."""
         old = self.road_base[due].astype(np.int64)
         wheelbase = self.cfg.plant.car.wheelbase_m
         reach = road.front_reach(wheelbase, self._dx[due])
         need = end + reach  # RoadStream.track_end
-        lack = self._drawn[due] < need
+        lack = (self._n_noises[due] > 0) & (self._ring_blocks[due] * road.NOISE_BLOCK < need)
         compiled = kernel.compiled()
-        noise_into = functools.partial(kernel.call, compiled.noise_into)  # the draws, compiled (the same tracks)
-        for i, j in zip(due[lack], need[lack], strict=True):
-            self.streams[i].draw_until(int(j), noise_into)
-            self._drawn[i] = self.streams[i].drawn
+        if lack.any():
+            if self._draw_space is None or self._draw_space.shape[0] != kernel.threads():
+                self._draw_space = np.empty((kernel.threads(), 2, road.NOISE_BLOCK))
+            kernel.call(compiled.draw_rings, self._generators(), due[lack], need[lack], self._ring_blocks,
+                        self._n_noises, self._noise_scale, self._noise_stages, self._ring_zi, self._pole, self._dx,
+                        self._rings, self._draw_space)  # fmt: skip
         fill = compiled.fill_windows
         kernel.call(fill, self.roads, due, old, new, end, self._rings, self._dx, wheelbase, reach)
         L = self.road_len
