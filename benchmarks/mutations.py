@@ -170,8 +170,8 @@ MUTATIONS = (
             ),
             (
                 "nss_gym/kernel.py",
-                "vals[4] = plant[P_PRESSURE, i] / 1e5",
-                "vals[4] = (plant[P_PRESSURE, i] - 1.01325e5) / 1e5",
+                "vals[4] = pressure_pa / 1e5",
+                "vals[4] = (pressure_pa - 1.01325e5) / 1e5",
             ),
         ),
     ),
