@@ -299,10 +299,10 @@ class RoadStream:
             raise ValueError(f"state must be {want} arrays, got {zi.shape}, {self._count.shape}")
         zi[:] = 0.0
         self._count[0] = 0
-        #: the generator's state at the next block's start (ring mode: the generator's own, which nothing else draws
-        #: from), and the integrators' states there (noise: stage x track x 1, views of ``state``'s first array)
-        self._next_state = rng.bit_generator.state
-        self.next_zi = [zi[j, :k] for j, (_, k) in enumerate(self.noises)]
+        #: the generator's state at the next block's start (none kept in ring mode: the generator's own is it, as
+        #: nothing else draws from it), and the integrators' states there (next_zi: :meth:`relink`)
+        self._next_state = rng.bit_generator.state if ring is None else None
+        self.relink((zi, self._count))
         #: drawn blocks still needed: block -> (piece states [noise][track][piece], piece zi, tracks or None)
         self.blocks: dict[int, tuple] = {}
         self.last_a = 0
@@ -342,19 +342,20 @@ class RoadStream:
         """Track samples drawn so far (whole blocks)."""
         return self.next_block * NOISE_BLOCK
 
-    def noise_rows(self) -> tuple[np.ndarray, np.ndarray]:
+    def noise_rows(self) -> tuple[np.ndarray, np.ndarray, float]:
         """Each noise's scale sqrt(S / (2 dx)) and integrators (0, 1 or 2), padded to :data:`MAX_NOISES` with
-        unused rows: what :func:`nss_gym.kernel.draw_rings` draws this stream's blocks with."""
+        unused rows, and the integrators' pole: what :func:`nss_gym.kernel.draw_rings` draws this stream's blocks
+        with."""
         scale, stages = np.zeros(MAX_NOISES), np.zeros(MAX_NOISES, dtype=np.int64)
         for j, (sc, k) in enumerate(self.noises):
             scale[j], stages[j] = sc, k
-        return scale, stages
+        return scale, stages, _leak_pole(self.dx)
 
     def relink(self, state: tuple[np.ndarray, np.ndarray]) -> None:
-        """Keep the draw state in ``state`` again (as given at construction), which holds it already: a ring-mode
-        stream unpickled beside its owner's arrays."""
+        """Keep the draw state in ``state`` ((MAX_NOISES x 2 x 2 x 1) integrators' states, (1,) blocks drawn): at
+        construction, and again for a ring-mode stream unpickled beside its owner's arrays, which hold it."""
         zi, self._count = state
-        self.next_zi = [zi[j, :k] for j, (_, k) in enumerate(self.noises)]
+        self.next_zi = [zi[j, :k] for j, (_, k) in enumerate(self.noises)]  # noise j: stage x track x 1
 
     def draw_until(self, j: int) -> None:
         """Draw blocks until track samples [0, j) are drawn (held in the ring, in ring mode)."""

@@ -146,10 +146,9 @@ def test_rings_drawn_by_the_compiled_kernel_are_the_rings_drawn_by_numpy_and_sci
              for i, v in enumerate(speeds)]  # fmt: skip
     alone = [road.RoadStream("D", v, 10**6, 1000.0, 2.6, np.random.default_rng(11 + i), constants=constants,
                              ring=np.full((2, r), np.nan)) for i, v in enumerate(speeds)]  # fmt: skip
-    scale, stages = (np.stack(x) for x in zip(*(s.noise_rows() for s in batch), strict=True))
+    scale, stages, pole = (np.stack(x) for x in zip(*(s.noise_rows() for s in batch), strict=True))
     n_noises = np.array([len(s.noises) for s in batch])
     dx = np.array([s.dx for s in batch])
-    pole = np.array([road._leak_pole(d) for d in dx])
     gens = kernel.call(k.generator_list, np.random.default_rng(0), n)
     for i, s in enumerate(batch):
         kernel.call(k.set_generator, gens, i, s.rng)

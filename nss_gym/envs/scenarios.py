@@ -153,8 +153,7 @@ class Scenarios:
     def _ring_started(self, i: int, stream: road.RoadStream) -> None:
         """Plant ``i``'s row of what the compiled draw needs, for its new ring-mode ``stream``."""
         self._n_noises[i] = len(stream.noises)
-        self._noise_scale[i], self._noise_stages[i] = stream.noise_rows()
-        self._pole[i] = road._leak_pole(stream.dx)
+        self._noise_scale[i], self._noise_stages[i], self._pole[i] = stream.noise_rows()
         if self._gens is not None and stream.noises:
             kernel.call(kernel.compiled().set_generator, self._gens, i, stream.rng)
 
