@@ -30,6 +30,7 @@ last elevation seen (the rear wheels, a wheelbase behind, are known that much lo
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import replace
 
@@ -219,14 +220,13 @@ class PreviewMPC(Policy):
         cost = np.zeros(flat.shape[0])
         m = planner.cfg.samples_per_step
         planner.record = residuals
-        res = np.empty((flat.shape[0], self.h * m)) if residuals else None
-        for j in range(self.h):
-            cost -= planner.step(planner.action_from_pressure(flat[:, j]))[1]
-            if residuals:
-                res[:, j * m : (j + 1) * m] = planner.samples["aw_m_s2"]
+        _, out, rec = planner.rollout(planner.action_from_pressure(flat))
+        for j in range(self.h):  # summed step by step, as the env's episode return is
+            cost -= out[j, :, 0]
         cost = cost.reshape(plans.shape[:2])
         if not residuals:
             return cost
+        res = rec[:, 1].transpose(1, 0, 2).reshape(flat.shape[0], self.h * m)  # (plans x samples), a_w
         res /= (planner.a_ref * math.sqrt(m))[:, None]
         return cost, res.reshape(*plans.shape[:2], -1)
 
@@ -245,18 +245,21 @@ class PreviewMPC(Policy):
         cost = np.zeros(n * q)
         res = np.empty((n * q, self.h * m))
         planner.record = True
-        for j in range(self.h):
-            branching = np.flatnonzero(start == j)
-            if j > 0 and branching.size:
+        actions = planner.action_from_pressure(flat)
+        ends = np.append(np.unique(start), self.h)  # the plans branch at these steps; in between, one rollout
+        for j0, j1 in itertools.pairwise(ends):
+            branching = np.flatnonzero(start == j0)
+            if j0 > 0:
                 dst = (centre[:, None] + branching[None, :]).ravel()
                 src = np.repeat(centre, branching.size)
                 planner.copy_state(src, dst)
                 cost[dst] = cost[src]
-                res[dst, : j * m] = res[src, : j * m]
-            active = np.tile(start <= j, n)
-            reward = planner.step(planner.action_from_pressure(flat[:, j]), active)[1]
-            cost[active] -= reward[active]
-            res[active, j * m : (j + 1) * m] = planner.samples["aw_m_s2"][active]
+                res[dst, : j0 * m] = res[src, : j0 * m]
+            active = np.tile(start <= j0, n)
+            _, out, rec = planner.rollout(actions[:, j0:j1], active)
+            for j in range(j0, j1):
+                cost[active] -= out[j - j0, active, 0]
+                res[active, j * m : (j + 1) * m] = rec[j - j0, 1, active]
         res /= (planner.a_ref * math.sqrt(m))[:, None]
         return cost.reshape(n, q), res.reshape(n, q, -1)
 

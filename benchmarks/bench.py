@@ -95,6 +95,7 @@ def _with_kernel_before(core) -> None:
     for c in (core, core.twin) if core.twin is not None else (core,):
         fn, fixed = c._kernel_call
         c._kernel_call = (kb.env_step_parallel if fn is k.env_step_parallel else kb.env_step_serial, fixed)
+        c._rollout_fn = None  # rollout then takes its steps one at a time, with the kernel before
 
 
 def _vector_env(n: int, before: bool):

@@ -502,3 +502,74 @@ def test_blocks_share_the_plants_evenly_between_the_threads():
             loads = [int(c.sum()) for c in chunks]
             assert max(loads) - min(loads) <= size, (n, threads, size, loads)
     assert kernel._block_size(132, 2) == 33 and kernel._block_size(1024, 2) == kernel.BLOCK
+
+
+def _rollout_pair(n, threaded=None, **kw):
+    cores = []
+    for _ in range(2):
+        core = SeatCore(n, EnvConfig(backend="numba", episode_s=6.0, **kw), threaded=threaded)
+        for i in range(n):
+            core.rngs[i] = np.random.default_rng(100 + i)
+        core.reset_plants(np.arange(n), {"road_class": "D"})
+        core.record = True
+        cores.append(core)
+    return cores
+
+
+# the compiled H-step call, serial and threaded (5 plants of which one idle; 13: a block widened to 16 lanes), and
+# the step-by-step path a core with Python between its steps takes (sensor noise, a passive twin, history)
+@pytest.mark.parametrize(
+    "n, threaded, kw",
+    [(5, False, {}), (5, True, {"guard": True, "action_mode": "residual"}), (13, None, {}),
+     (5, None, {"sensor_noise": True, "reward_baseline": "passive", "history_steps": 2})],
+)  # fmt: skip
+def test_a_rollout_is_its_steps_taken_one_at_a_time(n, threaded, kw):
+    """SeatCore.rollout of H steps gives what H calls of step give, to the bit: every step's rows, samples and
+    observation, and the state the plants are left in."""
+    stepped, rolled = _rollout_pair(n, threaded, **kw)
+    assert rolled.rolls_in_one_call == (not kw.get("sensor_noise"))
+    rng = np.random.default_rng(3)
+    active = np.ones(n, dtype=bool)
+    active[1] = False
+    for h in (1, 7, 30):
+        actions = rng.uniform(-1, 1, (n, h))
+        rows, samples = [], []
+        for j in range(h):
+            obs, out = stepped._advance(actions[:, j], active)
+            rows.append(out)
+            samples.append(stepped._recorded.copy())
+        obs_r, out_r, rec_r = rolled.rollout(actions, active)
+        assert np.array_equal(out_r, np.stack(rows)) and np.array_equal(rec_r, np.stack(samples))
+        assert np.array_equal(obs_r, obs) and np.array_equal(rolled.observe(), stepped.observe())
+        for name in ("x", "steps", "_plant_values", "_sensors", "_trace", "_recorded", "_past"):
+            assert np.array_equal(getattr(rolled, name), getattr(stepped, name)), name
+        assert np.array_equal(rolled.filter.state, stepped.filter.state) and rolled._trace_pos == stepped._trace_pos
+    assert rolled.steps[0] == 38 and rolled.steps[1] == 0
+
+
+def test_a_rollout_refuses_bad_actions_and_steps_past_the_episode_before_taking_any():
+    (core,) = _rollout_pair(3)[:1]
+    x = core.x.copy()
+    with pytest.raises(ValueError, match="actions must be real numbers, 3 rows"):
+        core.rollout(np.zeros((2, 4)))
+    with pytest.raises(ValueError, match="actions must be finite"):
+        core.rollout(np.array([[0.0, 0.0], [0.0, np.nan], [0.0, 0.0]]))
+    with pytest.raises(ValueError, match="active must be 3 booleans"):
+        core.rollout(np.zeros((3, 2)), np.ones(2, dtype=bool))
+    with pytest.raises(RuntimeError, match="past the end of its episode"):
+        core.rollout(np.zeros((3, core.cfg.max_episode_steps + 1)))
+    assert np.array_equal(core.x, x) and not core.steps.any()
+    core.rollout(np.zeros((3, core.cfg.max_episode_steps)))  # the whole episode, to its last step
+    assert (core.steps == core.cfg.max_episode_steps).all()
+
+
+@pytest.mark.parametrize("mode", ["absolute", "residual"])
+def test_a_plan_of_pressures_gives_each_steps_actions(mode):
+    """action_from_pressure of an N x H plan (rollout's actions) is its H columns' actions, each clipped alike."""
+    core = SeatCore(3, EnvConfig(action_mode=mode, episode_s=6.0))
+    core.p_opt[:] = [4e5, 5e5, 6e5]
+    plan = np.random.default_rng(0).uniform(0.5e5, 9e5, (3, 5))
+    actions = core.action_from_pressure(plan)
+    assert actions.shape == (3, 5)
+    for j in range(5):
+        assert np.array_equal(actions[:, j : j + 1], core.action_from_pressure(plan[:, j]))

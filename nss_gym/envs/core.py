@@ -165,6 +165,8 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         consts = kernel.env_constants(self._packed, values, self.filter.sos, self._obs_lo, self._obs_hi,
                                       kernel.threads() if threaded else 1)  # fmt: skip
         fn = k.env_step_parallel if threaded else k.env_step_serial
+        #: the compiled H-step call :meth:`rollout` takes where it can (None: it steps one step at a time)
+        self._rollout_fn = k.env_rollout_parallel if threaded else k.env_rollout_serial
         fixed = (self.x, self.roads, self.steps, self.filter.state, self._plant_values, self._sensors, self._trace,
                  self._recorded, consts)  # fmt: skip
         return fn, fixed
@@ -330,13 +332,17 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
 
     def action_from_pressure(self, pressure_pa) -> np.ndarray:
         """The action (N x 1) whose command is ``pressure_pa``, clipped to what the action can reach
-        ([ambient, max_pressure_bar]; in residual mode also the optimum +- residual_range_bar)."""
-        p = np.clip(np.asarray(pressure_pa, dtype=float).reshape(self.n), self.pa, self.pmax)
+        ([ambient, max_pressure_bar]; in residual mode also the optimum +- residual_range_bar). A plan of H
+        pressures per plant (N x H, :meth:`rollout`'s) gives its N x H actions."""
+        p = np.asarray(pressure_pa, dtype=float)
+        plan = p.ndim == 2 and p.shape[0] == self.n
+        p = np.clip(p if plan else p.reshape(self.n), self.pa, self.pmax)
         if self.cfg.action_mode == "residual":
-            a = np.clip((p - self.p_opt) / (self.cfg.residual_range_bar * BAR), -1.0, 1.0)
+            p_opt = self.p_opt[:, None] if plan else self.p_opt
+            a = np.clip((p - p_opt) / (self.cfg.residual_range_bar * BAR), -1.0, 1.0)
         else:
             a = 2.0 * (p - self.pa) / (self.pmax - self.pa) - 1.0
-        return a.reshape(self.n, 1)
+        return a if plan else a.reshape(self.n, 1)
 
     def step(self, action, active=None):
         """Advance the plants one control step. Returns obs (float32), reward, terminated, truncated, info.
@@ -360,6 +366,64 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         obs, out = self._advance(action, None)
         reward, term, trunc, info = info_from_row(out[0].tolist())
         return obs[0], reward, term, trunc, info
+
+    @property
+    def rolls_in_one_call(self) -> bool:
+        """:meth:`rollout` takes its steps in one compiled call (else one at a time: see there)."""
+        cfg = self.cfg
+        return (
+            self.use_kernel and self._rollout_fn is not None and self.twin is None and not cfg.sensor_noise
+            and self.road_len == self.n_samples and not cfg.history_steps and not self._look_ahead_noise.on
+        )  # fmt: skip
+
+    def rollout(self, actions, active=None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """``actions`` (N x H, each in [-1, 1]): H control steps, bit for bit those of H calls of :meth:`step` with
+        actions[:, j] and the same ``active`` (``tests/test_kernel.py``), in one compiled call where the core
+        allows (no passive twin, sensor noise, road windows, ``history_steps`` or look-ahead noise: what would
+        need Python between the steps), else in H of them. A planner's rollouts are most of its time in Python
+        between steps otherwise. Every step is checked before any is taken.
+
+        Returns the observation after the last step (N x obs_dim, float32), each step's rows of
+        ``kernel.OUT_FIELDS`` (H x N x fields: reward first) and, with ``record``, each step's ``samples`` (H x 2 x
+        N x samples_per_step: seat acceleration, then a_w [m/s^2]; else None); ``samples`` holds the last step's.
+        """
+        raw = np.asarray(actions)
+        if raw.dtype.kind not in "iuf" or raw.ndim != 2 or raw.shape[0] != self.n or raw.shape[1] < 1:
+            raise ValueError(
+                f"actions must be real numbers, {self.n} rows (one per plant) of at least one step each in [-1, 1], "
+                f"got {type(actions).__name__} of shape {raw.shape} and {raw.dtype}"
+            )
+        a = np.ascontiguousarray(raw.T, dtype=np.float64)  # (H x N): step j's actions contiguous
+        h = a.shape[0]
+        act = self._all if active is None else np.asarray(active, dtype=bool)
+        if act.shape != (self.n,):
+            raise ValueError(f"active must be {self.n} booleans, one per plant, got shape {act.shape}")
+        finite = np.isfinite(a[:, act]).all()
+        if not finite:
+            raise ValueError(f"actions must be finite, got {actions!r}")
+        if (act & (self.steps + h > self._max_steps)).any():
+            raise RuntimeError(f"a plant would step past the end of its episode within these {h} steps; reset it first")
+        # an idle plant's samples stay as they were, as step leaves them
+        rec = np.repeat(self._recorded[None], h, axis=0) if self.record else None
+        if not self.rolls_in_one_call:
+            out = np.empty((h, *self._out_shape))
+            for j in range(h):
+                obs, out[j] = self._advance(a[j], act)
+                if rec is not None:
+                    rec[j] = self._recorded
+            return obs, out, rec
+        readings = np.empty(self._obs_shape, dtype=np.float32)
+        out = np.empty((h, *self._out_shape))
+        fixed = self._kernel_call[1]
+        rows = self._recorded[None] if rec is None else rec
+        if kernel.call(self._rollout_fn, a, act, self._no_noise, self._no_twin, self._trace_pos, self.record,
+                       readings, out, *fixed[:-2], rows, fixed[-1]):  # fmt: skip
+            raise RuntimeError("the compiled rollout refused an action rollout's checks passed: a kernel bug")
+        if rec is not None:
+            self._recorded[:] = rec[-1]
+        self._trace_pos = (self._trace_pos + h) % 250
+        self._look(act)
+        return self._full_observation(readings), out, rec
 
     def _advance(self, action, active) -> tuple[np.ndarray, np.ndarray]:
         """One control step of the plants ``active`` (all if None): (obs (N x d, float32), out (N x OUT_FIELDS))."""
