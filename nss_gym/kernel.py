@@ -819,30 +819,18 @@ def _env_step_parallel(action, active, noise, twin, trace_pos, record, obs, out,
 
 def _env_rollout(actions, active, noise, twin, trace_pos, record, obs, out, x, roads, steps, fst, plant, sensors,
                  trace, rec, consts):  # fmt: skip
-    """H = actions.shape[0] calls of :func:`_env_step_serial` (``_parallel``) in one: step j's actions are
-    actions[j], its rows out[j] and, with ``record``, its samples rec[j]; the threads share each step's blocks as
-    in the one-step call (each thread stepping its own blocks through all H steps ran 1.5x slower than H one-step
-    calls at 48 plants on 2 threads, cause not found; this loop 0.91x their time). Returns _env_check's status for
-    any of the steps, and steps nothing unless 0. Each plant's arithmetic is the one-step call's, so the two give
-    the same numbers to the bit (tests/test_kernel.py)."""
-    gt, gf, gs, jb, c, cfg, sos, lo, hi, threads = _unpack_constants(consts, fst.shape[0], obs.shape[1])
-    h = actions.shape[0]
-    for j in range(h):  # step j finds each plant j steps on
-        status = _env_check(actions[j], active, steps, cfg[C_MAX_STEPS] - j)
+    """H = actions.shape[0] calls of :func:`_env_step_serial` (``_parallel`` where ``consts`` gives more than one
+    thread) in one: step j's actions are actions[j], its rows out[j] and, with ``record``, its samples rec[j].
+    Returns the first refused step's status (_env_check's), the steps before it taken. (A parallel loop over the
+    blocks inside the loop over steps, or the other way round, ran the same steps 1.5-1.8x slower than the calls
+    of the threaded step, at 32-128 plants on 2 threads: the cause was not found.)"""
+    threaded = _unpack_constants(consts, fst.shape[0], obs.shape[1])[9] > 1
+    for j in range(actions.shape[0]):
+        args = (actions[j], active, noise, twin, (trace_pos + j) % 250, record, obs, out[j], x, roads, steps, fst,
+                plant, sensors, trace, rec[j if record else 0], consts)  # fmt: skip
+        status = _env_step_parallel(*args) if threaded else _env_step_serial(*args)
         if status:
             return status
-    ids, size = _split(active, x, plant, sensors, obs, out[0], jb, threads)
-    for i in range(active.shape[0]):
-        if not active[i]:  # an idle plant's row is the same at every step: it does not move
-            for j in range(1, h):
-                for k in range(out.shape[2]):
-                    out[j, i, k] = out[0, i, k]
-    n_blocks = (ids.shape[0] + size - 1) // size
-    for j in range(h):
-        for kb in prange(n_blocks):
-            block = ids[kb * size : (kb + 1) * size]
-            _env_rows(block, actions[j], noise, twin, (trace_pos + j) % 250, record, obs, out[j], x, roads, steps, fst,
-                      plant, sensors, trace, rec[j if record else 0], gt, gf, gs, jb, c, cfg, sos, lo, hi)  # fmt: skip
     return 0
 
 
@@ -1073,8 +1061,7 @@ _INNER = ("_seat_force", "_block_forces", "_rk4_block", "_block_readings", "_env
 _ENTRY = {
     "env_step_serial": ("_env_step_serial", False),
     "env_step_parallel": ("_env_step_parallel", True),
-    "env_rollout_serial": ("_env_rollout", False),
-    "env_rollout_parallel": ("_env_rollout", True),
+    "env_rollout": ("_env_rollout", False),
     "simulate_serial": ("_simulate_serial", False),
     "simulate_parallel": ("_simulate_parallel", True),
     "fill_windows": ("_fill_windows", True),
@@ -1101,7 +1088,9 @@ def _jit_all(cache: bool) -> SimpleNamespace:
         g[name] = jit(inline="always")(python[name])
     for name in _INNER:
         g[name] = jit()(python[name])
-    return SimpleNamespace(**{k: jit(parallel=par)(python[src]) for k, (src, par) in _ENTRY.items()})
+    entries = SimpleNamespace(**{k: jit(parallel=par)(python[src]) for k, (src, par) in _ENTRY.items()})
+    g["_env_step_serial"], g["_env_step_parallel"] = entries.env_step_serial, entries.env_step_parallel  # (rollout's)
+    return entries
 
 
 def compiled() -> SimpleNamespace:

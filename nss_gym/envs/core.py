@@ -166,7 +166,7 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
                                       kernel.threads() if threaded else 1)  # fmt: skip
         fn = k.env_step_parallel if threaded else k.env_step_serial
         #: the compiled H-step call :meth:`rollout` takes where it can (None: it steps one step at a time)
-        self._rollout_fn = k.env_rollout_parallel if threaded else k.env_rollout_serial
+        self._rollout_fn = k.env_rollout
         fixed = (self.x, self.roads, self.steps, self.filter.state, self._plant_values, self._sensors, self._trace,
                  self._recorded, consts)  # fmt: skip
         return fn, fixed
