@@ -260,6 +260,20 @@ ROWS = {
         {**STOPS60_PB, "peak_penalty": 150.0},
         NO_GUARD,
     ),
+    # narrow-e3-512-cs with VecNormalize's clip at 100 standard deviations, not 10: on Table 3's bump the shipped
+    # look-ahead agent's normalised readings reached the clip in 2-3 of its 5 entries, so the bump's size and
+    # distance ahead were cut off in what the policy read (with --base agents/hyperparams/ppo_preview.yml)
+    "narrow-e3-512-cs-clip100": (
+        {
+            **YML,
+            **FAST,
+            **NARROW_512,
+            "critic_state": True,
+            "normalize": {"norm_obs": True, "norm_reward": True, "clip_obs": 100.0},
+        },
+        STOPS60_PB,
+        NO_GUARD,
+    ),
     # CrossQ (an ALGO_ROWS row) with what made SAC learn: sac.yml's n-step critic targets, log_std_init -1.0
     "crossq-nstep": (
         {"n_steps": 10, "policy_kwargs": "dict(net_arch=[128, 128], log_std_init=-1.0)"},
