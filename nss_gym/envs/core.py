@@ -380,8 +380,8 @@ class SeatCore(Scenarios, StateCopies, ReferenceStep, LookAhead):
         """``actions`` (N x H, each in [-1, 1]): H control steps, bit for bit those of H calls of :meth:`step` with
         actions[:, j] and the same ``active`` (``tests/test_kernel.py``), in one compiled call where the core
         allows (no passive twin, sensor noise, road windows, ``history_steps`` or look-ahead noise: what would
-        need Python between the steps), else in H of them. A planner's rollouts are most of its time in Python
-        between steps otherwise. Every step is checked before any is taken.
+        need Python between the steps), else in H of them: a planner's rollouts, which otherwise pay step's checks,
+        action mapping and info dict at every step. Every step is checked before any is taken.
 
         Returns the observation after the last step (N x obs_dim, float32), each step's rows of
         ``kernel.OUT_FIELDS`` (H x N x fields: reward first) and, with ``record``, each step's ``samples`` (H x 2 x
