@@ -202,8 +202,7 @@ class PreviewMPC(Policy):
         core = self.core
         planner = self.planner if planner is None else planner
         k = planner.n // core.n
-        for i in range(core.n):
-            planner.clone_from(core, i, np.arange(i * k, (i + 1) * k), steps_ahead=self.h, generators=False)
+        planner.clone_each(core, k, steps_ahead=self.h, generators=False)
         if self.preview_s is None:
             return
         n_road = self.h * core.cfg.samples_per_step + 1

@@ -76,6 +76,29 @@ def test_clone_copies_only_the_road_asked_for_and_holds_the_last_sample_past_the
     assert dst.steps[1] == 0
 
 
+def test_clone_each_is_a_clone_from_of_every_plant():
+    """clone_each(src, k): plant i into rows i k .. (i + 1) k - 1, every array of the state, the twin's, the road
+    and the generators as src.n calls of clone_from give them, to the bit."""
+    src = _core(3, "numpy", road_window=256)
+    rng = np.random.default_rng(7)
+    for _ in range(17):
+        src.step(rng.uniform(-1, 1, 3))
+    each, one = (_core(6, "numpy", seed0=100, road_window=None) for _ in range(2))
+    each.clone_each(src, 2, steps_ahead=40)
+    for i in range(3):
+        one.clone_from(src, i, [2 * i, 2 * i + 1], steps_ahead=40)
+    for core in (lambda c: c, lambda c: c.twin):
+        a, b = core(each), core(one)
+        for name in ("_plant_values", "_p_opt_stale", "x", "_sensors", "_past", "_ahead_now", "roads", "road_base",
+                     "_refill_at", "steps", "_trace"):  # fmt: skip
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+        assert np.array_equal(a.filter.state, b.filter.state) and a.scenario == b.scenario
+    assert [g.bit_generator.state for g in each.rngs] == [g.bit_generator.state for g in one.rngs]
+    assert np.array_equal(each.step(np.zeros(6))[1], one.step(np.zeros(6))[1])
+    with pytest.raises(ValueError, match="k must be the rows a plant, 6 / 3"):
+        each.clone_each(src, 3)
+
+
 @pytest.mark.parametrize(
     "call, message",
     [

@@ -18,7 +18,6 @@ class StateCopies:
         *,
         steps_ahead: int | None = None,
         generators: bool = True,
-        _road: bool = True,
     ) -> None:
         """Put plant ``src_row`` of core ``src``, as it stands, into this core's plants ``rows``: its plant state,
         valve (pressure and lag), Wk filter, passenger, seat parameters, last observation, generator and the road
@@ -39,6 +38,22 @@ class StateCopies:
             raise ValueError(f"src must be a SeatCore, got {type(src).__name__}")
         if not (isinstance(src_row, int | np.integer) and 0 <= src_row < src.n):
             raise ValueError(f"src_row must be an integer within [0, {src.n - 1}], got {src_row!r}")
+        n_road = self._clone_check(src, steps_ahead)
+        self._clone_rows(src, np.full(rows.size, int(src_row)), rows, n_road, generators, True)
+
+    def clone_each(self, src: StateCopies, k: int, *, steps_ahead: int | None = None, generators: bool = True) -> None:
+        """:meth:`clone_from` of every plant i of ``src`` into this core's rows i k .. (i + 1) k - 1 (a planner's
+        layout: k rows a plant), in one pass over the arrays: the same rows, to the bit, as ``src.n`` calls of
+        clone_from (``tests/test_mpc.py``). This core must have ``src.n * k`` plants."""
+        if not isinstance(src, StateCopies):
+            raise ValueError(f"src must be a SeatCore, got {type(src).__name__}")
+        if not (isinstance(k, int | np.integer) and k >= 1 and src.n * k == self.n):
+            raise ValueError(f"k must be the rows a plant, {self.n} / {src.n} plants of src, got {k!r}")
+        n_road = self._clone_check(src, steps_ahead)
+        self._clone_rows(src, np.repeat(np.arange(src.n), int(k)), np.arange(self.n), n_road, generators, True)
+
+    def _clone_check(self, src: StateCopies, steps_ahead: int | None) -> int:
+        """ValueError unless ``src``'s plants can be cloned into this core; the road samples a clone copies."""
         a, b = self.cfg, src.cfg
         same_obs = a.obs_dim == b.obs_dim and a.preview_dim == b.preview_dim
         if a.plant != b.plant or a.samples_per_step != b.samples_per_step or not same_obs:
@@ -52,36 +67,40 @@ class StateCopies:
                     f"steps_ahead must be an integer within [1, {self.cfg.max_episode_steps}], got {steps_ahead!r}"
                 )
             n_road = int(steps_ahead) * self.cfg.samples_per_step + 1
-        i = int(src_row)
-        self._plant_values[:, rows] = src._plant_values[:, i : i + 1]
-        self._p_opt_stale[rows] = src._p_opt_stale[i]
-        self.x[rows] = src.x[i]
-        self.filter.state[:, :, rows] = src.filter.state[:, :, i : i + 1]
-        self._sensors[rows] = src._sensors[i]
-        self._past[rows] = src._past[i]
-        self._ahead_now[rows] = src._ahead_now[i]
         if n_road > self.road_len:
             raise ValueError(f"clone_from needs a core holding its whole road (road_window=None): {n_road} samples")
-        if _road:  # (a twin's road is its core's, copied there)
-            k0 = int(src.steps[i]) * src.cfg.samples_per_step
-            ahead = src.road_ahead(i, k0, n_road)
-            self.roads[rows, : ahead.shape[0]] = ahead
-            self.roads[rows, ahead.shape[0] : n_road] = ahead[-1]
+        return n_road
+
+    def _clone_rows(self, src, srcs: np.ndarray, rows: np.ndarray, n_road: int, generators: bool, road: bool) -> None:
+        """Plant srcs[j] of ``src`` into row rows[j], for every j (checked by the caller)."""
+        self._plant_values[:, rows] = src._plant_values[:, srcs]
+        self._p_opt_stale[rows] = src._p_opt_stale[srcs]
+        self.x[rows] = src.x[srcs]
+        self.filter.state[:, :, rows] = src.filter.state[:, :, srcs]
+        self._sensors[rows] = src._sensors[srcs]
+        self._past[rows] = src._past[srcs]
+        self._ahead_now[rows] = src._ahead_now[srcs]
+        if road:  # (a twin's road is its core's, copied there)
+            for i in np.unique(srcs):
+                mine = rows[srcs == i]
+                k0 = int(src.steps[i]) * src.cfg.samples_per_step
+                ahead = src.road_ahead(int(i), k0, n_road)
+                self.roads[mine, : ahead.shape[0]] = ahead
+                self.roads[mine, ahead.shape[0] : n_road] = ahead[-1]
         self.road_base[rows] = 0.0
         self._calm = 0
         self._refill_at[rows] = np.iinfo(np.int64).max
-        for r in rows:
-            self.streams[r] = None
         self.steps[rows] = 0
         self._trace[rows] = 0.0
-        for r in rows:
+        for r, i in zip(rows.tolist(), srcs.tolist(), strict=True):
+            self.streams[r] = None
             self.scenario[r] = dict(src.scenario[i])
             if generators:
                 self.rngs[r] = None if src.rngs[i] is None else copy.deepcopy(src.rngs[i])
                 self._sensor_noise.copy_row(src._sensor_noise, i, r)  # and the noise it has still to give
                 self._look_ahead_noise.copy_row(src._look_ahead_noise, i, r)
         if self.twin is not None:
-            self.twin.clone_from(src.twin, i, rows, steps_ahead=steps_ahead, generators=generators, _road=False)
+            self.twin._clone_rows(src.twin, srcs, rows, n_road, generators, False)
 
     def copy_state(self, src_rows, dst_rows) -> None:
         """Put the state of this core's plants ``src_rows`` (plant, valve pressure and lag, Wk filter, passenger,
