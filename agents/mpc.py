@@ -67,6 +67,12 @@ def knot_count(h: int, knot_steps: int) -> int:
     return max(2, math.ceil((h - 1) / knot_steps) + 1)
 
 
+def less_rewards(cost: np.ndarray, rewards: np.ndarray) -> np.ndarray:
+    """``cost`` (n) minus each row of ``rewards`` (H x n) in turn: summed step by step, as an episode's return is
+    (a reduction over the rows, which numpy takes in order)."""
+    return np.subtract.reduce(np.concatenate([cost[None], rewards]), axis=0)
+
+
 class PreviewMPC(Policy):
     """The sampling-based preview MPC (see the module docstring). Binds to the core it drives (``bind``).
 
@@ -220,9 +226,7 @@ class PreviewMPC(Policy):
         m = planner.cfg.samples_per_step
         planner.record = residuals
         _, out, rec = planner.rollout(planner.action_from_pressure(flat))
-        for j in range(self.h):  # summed step by step, as the env's episode return is
-            cost -= out[j, :, 0]
-        cost = cost.reshape(plans.shape[:2])
+        cost = less_rewards(cost, out[:, :, 0]).reshape(plans.shape[:2])
         if not residuals:
             return cost
         res = rec[:, 1].transpose(1, 0, 2).reshape(flat.shape[0], self.h * m)  # (plans x samples), a_w
@@ -256,9 +260,9 @@ class PreviewMPC(Policy):
                 res[dst, : j0 * m] = res[src, : j0 * m]
             active = np.tile(start <= j0, n)
             _, out, rec = planner.rollout(actions[:, j0:j1], active)
-            for j in range(j0, j1):
-                cost[active] -= out[j - j0, active, 0]
-                res[active, j * m : (j + 1) * m] = rec[j - j0, 1, active]
+            rows = np.flatnonzero(active)
+            cost[rows] = less_rewards(cost[rows], out[:, rows, 0])
+            res[rows, j0 * m : j1 * m] = rec[:, 1, rows].transpose(1, 0, 2).reshape(rows.size, -1)
         res /= (planner.a_ref * math.sqrt(m))[:, None]
         return cost.reshape(n, q), res.reshape(n, q, -1)
 

@@ -412,3 +412,16 @@ def test_a_plants_plan_does_not_depend_on_the_other_plants_in_the_core(optimizer
             cmd = planner.act(core.observe())
             assert cmd[0] == together[i], (i, cmd[0] - together[i])
             core.step(core.action_from_pressure(cmd))
+
+
+def test_a_plans_cost_is_its_rewards_taken_off_step_by_step():
+    """less_rewards takes the rewards off in step order, as the loop over steps it replaced did (the bound's
+    numbers are that order's, to the bit)."""
+    from agents.mpc import less_rewards
+
+    rng = np.random.default_rng(0)
+    cost, rewards = rng.normal(size=100), rng.normal(size=(50, 100)) * 10.0 ** rng.integers(-3, 4, (50, 100))
+    expected = cost.copy()
+    for row in rewards:
+        expected -= row
+    assert np.array_equal(less_rewards(cost, rewards), expected)
