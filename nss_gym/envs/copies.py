@@ -73,13 +73,7 @@ class StateCopies:
 
     def _clone_rows(self, src, srcs: np.ndarray, rows: np.ndarray, n_road: int, generators: bool, road: bool) -> None:
         """Plant srcs[j] of ``src`` into row rows[j], for every j (checked by the caller)."""
-        self._plant_values[:, rows] = src._plant_values[:, srcs]
-        self._p_opt_stale[rows] = src._p_opt_stale[srcs]
-        self.x[rows] = src.x[srcs]
-        self.filter.state[:, :, rows] = src.filter.state[:, :, srcs]
-        self._sensors[rows] = src._sensors[srcs]
-        self._past[rows] = src._past[srcs]
-        self._ahead_now[rows] = src._ahead_now[srcs]
+        self._copy_plants(src, srcs, rows)
         if road:  # (a twin's road is its core's, copied there)
             for i in np.unique(srcs):
                 mine = rows[srcs == i]
@@ -113,15 +107,20 @@ class StateCopies:
             raise ValueError(f"src_rows and dst_rows must pair up, got {src.size} and {dst.size} rows")
         if self.twin is not None:
             raise ValueError("copy_state does not copy a passive twin's rows: use clone_from")
-        self._plant_values[:, dst] = self._plant_values[:, src]
-        self._p_opt_stale[dst] = self._p_opt_stale[src]
-        self.x[dst] = self.x[src]
-        self.filter.state[:, :, dst] = self.filter.state[:, :, src]
-        self._sensors[dst] = self._sensors[src]
-        self._past[dst] = self._past[src]
-        self._ahead_now[dst] = self._ahead_now[src]
+        self._copy_plants(self, src, dst)
         self.steps[dst] = self.steps[src]
         self._calm = 0
+
+    def _copy_plants(self, src: StateCopies, srcs: np.ndarray, rows: np.ndarray) -> None:
+        """Plant srcs[j] of ``src`` (this core or another) into row rows[j]: plant state, valve, Wk filter, passenger,
+        seat parameters, episode peak, last observation (what clone_from and copy_state both copy)."""
+        self._plant_values[:, rows] = src._plant_values[:, srcs]
+        self._p_opt_stale[rows] = src._p_opt_stale[srcs]
+        self.x[rows] = src.x[srcs]
+        self.filter.state[:, :, rows] = src.filter.state[:, :, srcs]
+        self._sensors[rows] = src._sensors[srcs]
+        self._past[rows] = src._past[srcs]
+        self._ahead_now[rows] = src._ahead_now[srcs]
 
     def _check_rows(self, rows) -> np.ndarray:
         """``rows`` as an integer index array of this core's plants; ValueError if it is not one."""
