@@ -108,6 +108,8 @@ def test_clone_each_is_a_clone_from_of_every_plant():
         (lambda d, s: d.clone_from(s, 0, [True]), "rows must be a non-empty"),
         (lambda d, s: d.clone_from(s, 0, [0], steps_ahead=0), "steps_ahead must be an integer"),
         (lambda d, s: d.clone_from("core", 0, [0]), "src must be a SeatCore"),
+        (lambda d, s: d.clone_each("core", 2), "src must be a SeatCore"),
+        (lambda d, s: d.clone_each(s, 2, steps_ahead=0), "steps_ahead must be an integer"),
         (lambda d, s: d.clone_from(SeatCore(1, EnvConfig(control_hz=100.0)), 0, [0]), "same plant parameters"),
     ],
 )

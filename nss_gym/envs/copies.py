@@ -34,8 +34,7 @@ class StateCopies:
         resets does not draw from them).
         """
         rows = self._check_rows(rows)
-        if not isinstance(src, StateCopies):  # a SeatCore (the class this is a part of)
-            raise ValueError(f"src must be a SeatCore, got {type(src).__name__}")
+        self._check_src(src)
         if not (isinstance(src_row, int | np.integer) and 0 <= src_row < src.n):
             raise ValueError(f"src_row must be an integer within [0, {src.n - 1}], got {src_row!r}")
         n_road = self._clone_check(src, steps_ahead)
@@ -45,12 +44,16 @@ class StateCopies:
         """:meth:`clone_from` of every plant i of ``src`` into this core's rows i k .. (i + 1) k - 1 (a planner's
         layout: k rows a plant), in one pass over the arrays: the same rows, to the bit, as ``src.n`` calls of
         clone_from (``tests/test_mpc.py``). This core must have ``src.n * k`` plants."""
-        if not isinstance(src, StateCopies):
-            raise ValueError(f"src must be a SeatCore, got {type(src).__name__}")
+        self._check_src(src)
         if not (isinstance(k, int | np.integer) and k >= 1 and src.n * k == self.n):
             raise ValueError(f"k must be the rows a plant, {self.n} / {src.n} plants of src, got {k!r}")
         n_road = self._clone_check(src, steps_ahead)
         self._clone_rows(src, np.repeat(np.arange(src.n), int(k)), np.arange(self.n), n_road, generators, True)
+
+    @staticmethod
+    def _check_src(src) -> None:
+        if not isinstance(src, StateCopies):  # a SeatCore (the class this is a part of)
+            raise ValueError(f"src must be a SeatCore, got {type(src).__name__}")
 
     def _clone_check(self, src: StateCopies, steps_ahead: int | None) -> int:
         """ValueError unless ``src``'s plants can be cloned into this core; the road samples a clone copies."""
