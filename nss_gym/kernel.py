@@ -459,7 +459,8 @@ def _block_forces(f, k, zs, zsd, p, ps0, m, nss, seat, c, tmp):
     """f[k, b] = the seat force of each plant b of a block at travel zs[b], rate zsd[b] (seat: rows cs, e2, guide),
     as :func:`_seat_force` takes it: the tanh of every plant (into tmp[0], scratch), then the rest (each loop
     vectorised across plants; tmp[1] = 1.0 where the ratios held), then the rare plant whose ratios leave the near
-    range. Compiled once, not inlined: a vectorised copy at each of its five calls made numba's compile minutes long."""
+    range. Inlined at its two calls (_rk4_block's four stages take it at one call, in a loop over the stages): a copy
+    at each of five calls made numba's compile minutes long; called, not inlined, the step was 14-29 % slower."""
     nb = zs.shape[0]
     if nb == 1:  # a block of one (the single env): at index 0, as its loop of one costs more than the force
         f[k, 0] = _seat_force(zs[0], zsd[0], p[0], ps0[0], m[0], nss[0], seat[0, 0], seat[1, 0], seat[2, 0], c)
@@ -511,26 +512,36 @@ def _rk4_block(w, o, f, zs, zsd, scratch, n_rows, gt, gf, gs, jb, c, p, ps0, m, 
     _map_rows(gt, w, o, n_rows)
     _travel_all(w, jb, zs, zsd)
     sgn, y, yd = scratch[:2], scratch[2], scratch[3]  # _block_forces' scratch, the stages' travel and rate
-    _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c, sgn)
     if nb == 1:  # one plant (the single env): at index 0, since its loops of one cost more than their bodies
+        _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c, sgn)
         _one_plant_stages(w, o, f, gf, gs, inv_m[0], p, ps0, m, nss, seat, c)
         return
-    for b in range(nb):
-        f1 = f[0, b]
-        y[b] = o[16, b] + _fc(gf, gs, 0, 16, inv_m[b]) * f1
-        yd[b] = o[17, b] + _fc(gf, gs, 0, 17, inv_m[b]) * f1
-    _block_forces(f, 1, y, yd, p, ps0, m, nss, seat, c, sgn)
-    for b in range(nb):
-        f1, f2 = f[0, b], f[1, b]
-        y[b] = o[18, b] + _fc(gf, gs, 0, 18, inv_m[b]) * f1 + _fc(gf, gs, 1, 18, inv_m[b]) * f2
-        yd[b] = o[19, b] + _fc(gf, gs, 0, 19, inv_m[b]) * f1 + _fc(gf, gs, 1, 19, inv_m[b]) * f2
-    _block_forces(f, 2, y, yd, p, ps0, m, nss, seat, c, sgn)
-    for b in range(nb):
-        f1, f2, f3 = f[0, b], f[1, b], f[2, b]
-        im = inv_m[b]
-        y[b] = o[20, b] + _fc(gf, gs, 0, 20, im) * f1 + _fc(gf, gs, 1, 20, im) * f2 + _fc(gf, gs, 2, 20, im) * f3
-        yd[b] = o[21, b] + _fc(gf, gs, 0, 21, im) * f1 + _fc(gf, gs, 1, 21, im) * f2 + _fc(gf, gs, 2, 21, im) * f3
-    _block_forces(f, 3, y, yd, p, ps0, m, nss, seat, c, sgn)
+    # the four stage forces at one call of _block_forces (inlined): 14-28 % faster a step than a call at each
+    # stage (16-64 plants, measured), and one copy of its code to compile
+    for k in range(4):
+        if k == 0:
+            for b in range(nb):
+                y[b] = zs[b]
+                yd[b] = zsd[b]
+        elif k == 1:
+            for b in range(nb):
+                f1 = f[0, b]
+                y[b] = o[16, b] + _fc(gf, gs, 0, 16, inv_m[b]) * f1
+                yd[b] = o[17, b] + _fc(gf, gs, 0, 17, inv_m[b]) * f1
+        elif k == 2:
+            for b in range(nb):
+                f1, f2 = f[0, b], f[1, b]
+                y[b] = o[18, b] + _fc(gf, gs, 0, 18, inv_m[b]) * f1 + _fc(gf, gs, 1, 18, inv_m[b]) * f2
+                yd[b] = o[19, b] + _fc(gf, gs, 0, 19, inv_m[b]) * f1 + _fc(gf, gs, 1, 19, inv_m[b]) * f2
+        else:
+            for b in range(nb):
+                f1, f2, f3 = f[0, b], f[1, b], f[2, b]
+                im = inv_m[b]
+                y[b] = (o[20, b] + _fc(gf, gs, 0, 20, im) * f1 + _fc(gf, gs, 1, 20, im) * f2
+                        + _fc(gf, gs, 2, 20, im) * f3)  # fmt: skip
+                yd[b] = (o[21, b] + _fc(gf, gs, 0, 21, im) * f1 + _fc(gf, gs, 1, 21, im) * f2
+                         + _fc(gf, gs, 2, 21, im) * f3)  # fmt: skip
+        _block_forces(f, k, y, yd, p, ps0, m, nss, seat, c, sgn)
     for r in range(16):
         for b in range(nb):
             im = inv_m[b]
@@ -1053,9 +1064,9 @@ def jit_enabled() -> bool:
 #: what :func:`compiled` jits: helpers inlined, inner functions, and the entry points (name: (body, parallel))
 _HELPERS = ("_expm1_reduced", "_log1p_near", "_ratio_near", "_tanh", "_conventional_force", "_guide_and_stops",
             "_seat_force_near", "_travel", "_command", "_observe", "_reward", "_fc", "_travel_all", "_map_rows",
-            "_map_one", "_interp_ring", "_one_plant_stages")  # fmt: skip
+            "_map_one", "_interp_ring", "_one_plant_stages", "_block_forces")  # fmt: skip
 #: compiled once and called (the seat force's: inlined at each of their calls, they made the compile minutes long)
-_INNER = ("_seat_force", "_block_forces", "_rk4_block", "_block_readings", "_env_block", "_idle_row", "_env_rows",
+_INNER = ("_seat_force", "_rk4_block", "_block_readings", "_env_block", "_idle_row", "_env_rows",
           "_env_check", "_split", "_unpack_constants", "_simulate_block", "_by_seat", "_padded",
           "_block_size", "_noise_into")  # fmt: skip
 _ENTRY = {
