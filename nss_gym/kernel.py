@@ -549,9 +549,9 @@ def _rk4_block(w, o, f, zs, zsd, scratch, n_rows, gt, gf, gs, jb, c, p, ps0, m, 
                        + _fc(gf, gs, 2, r, im) * f[2, b] + _fc(gf, gs, 3, r, im) * f[3, b])  # fmt: skip
 
 
-def _block_readings(w, o, f, zs, zsd, scratch, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings):
-    """What the sensors read at the block's states w[:16] on the road rows w[16:] (the rate from the sample before,
-    as 2 z_now - z_prev in w[20:]): readings[b] = z_s, z_s', z_p'', floor acceleration (sim.outputs)."""
+def _floor_row(gt, w, o):
+    """o[ROW_FLOOR] = the map's floor row of every plant's w (column b), plants innermost: the sum in _map_rows'
+    order, so the same to the bit."""
     nb = w.shape[1]
     for b in range(nb):
         o[ROW_FLOOR, b] = 0.0
@@ -559,6 +559,13 @@ def _block_readings(w, o, f, zs, zsd, scratch, gt, gf, gs, jb, c, p, ps0, m, inv
         g = gt[q, ROW_FLOOR]
         for b in range(nb):
             o[ROW_FLOOR, b] += g * w[q, b]
+
+
+def _block_readings(w, o, f, zs, zsd, scratch, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat, readings):
+    """What the sensors read at the block's states w[:16] on the road rows w[16:] (the rate from the sample before,
+    as 2 z_now - z_prev in w[20:]): readings[b] = z_s, z_s', z_p'', floor acceleration (sim.outputs)."""
+    nb = w.shape[1]
+    _floor_row(gt, w, o)
     _travel_all(w, jb, zs, zsd)
     _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c, scratch[:2])
     for b in range(nb):
@@ -870,7 +877,10 @@ def _simulate_block(ids, x0, roads, road_index, p0, ps0_all, mass, nss_all, gt, 
             for q in range(4):
                 w[16 + q, b] = roads[r, k, q]
                 w[20 + q, b] = roads[r, k + 1, q]
-        _rk4_block(w, o, f, zs, zsd, scratch, ROW_FLOOR + 1, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
+        # the floor row apart, so that _rk4_block is called with the env's n_rows (one compile of it: numba types
+        # the env's ROW_FLOOR as a literal, and ROW_FLOOR + 1 as an int64, and compiled it, seat force and all, twice)
+        _floor_row(gt, w, o)
+        _rk4_block(w, o, f, zs, zsd, scratch, ROW_FLOOR, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
         for b in range(nb):
             i = ids[b]
             zs_rec[i, k] = zs[b]
@@ -1064,7 +1074,7 @@ def jit_enabled() -> bool:
 #: what :func:`compiled` jits: helpers inlined, inner functions, and the entry points (name: (body, parallel))
 _HELPERS = ("_expm1_reduced", "_log1p_near", "_ratio_near", "_tanh", "_conventional_force", "_guide_and_stops",
             "_seat_force_near", "_travel", "_command", "_observe", "_reward", "_fc", "_travel_all", "_map_rows",
-            "_map_one", "_interp_ring", "_one_plant_stages", "_block_forces")  # fmt: skip
+            "_map_one", "_interp_ring", "_one_plant_stages", "_block_forces", "_floor_row")  # fmt: skip
 #: compiled once and called (the seat force's: inlined at each of their calls, they made the compile minutes long)
 _INNER = ("_seat_force", "_rk4_block", "_block_readings", "_env_block", "_idle_row", "_env_rows",
           "_env_check", "_split", "_unpack_constants", "_simulate_block", "_by_seat", "_padded",
