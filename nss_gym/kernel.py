@@ -460,7 +460,7 @@ def _block_forces(f, k, zs, zsd, p, ps0, m, nss, seat, c, tmp):
     as :func:`_seat_force` takes it: the tanh of every plant (into tmp[0], scratch), then the rest (each loop
     vectorised across plants; tmp[1] = 1.0 where the ratios held), then the rare plant whose ratios leave the near
     range. Inlined at its two calls (_rk4_block's four stages take it at one call, in a loop over the stages): a copy
-    at each of five calls made numba's compile minutes long; called, not inlined, the step was 14-29 % slower."""
+    at each of five calls made numba's compile minutes long; called, not inlined, an RK4 step was 14-28 % slower."""
     nb = zs.shape[0]
     if nb == 1:  # a block of one (the single env): at index 0, as its loop of one costs more than the force
         f[k, 0] = _seat_force(zs[0], zsd[0], p[0], ps0[0], m[0], nss[0], seat[0, 0], seat[1, 0], seat[2, 0], c)
@@ -503,20 +503,20 @@ def _one_plant_stages(w, o, f, gf, gs, im, p, ps0, m, nss, seat, c):
                    + _fc(gf, gs, 3, r, im) * f4)  # fmt: skip
 
 
-def _rk4_block(w, o, f, zs, zsd, scratch, n_rows, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat):
+def _rk4_block(w, o, f, zs, zsd, scratch, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat):
     """One RK4 step of a block of plants by the maps (column b is a plant): ``w`` = [x, z0_k, z0_k+1] in, x_{k+1}
     written to w[:16]. f[0] gets f_1, the seat force at the step's start, and zs, zsd the travel there; o holds
-    the map's first ``n_rows`` rows (o[ROW_FLOOR] + fc(0, ROW_FLOOR) f_1 is the floor acceleration, if computed).
+    the map's rows before ROW_FLOOR (the floor row, which the sensors and sim.simulate read, is :func:`_floor_row`'s).
     ``scratch`` (4 x nb) is working space, allocated once by the caller, not at every sample."""
     nb = w.shape[1]
-    _map_rows(gt, w, o, n_rows)
+    _map_rows(gt, w, o, ROW_FLOOR)
     _travel_all(w, jb, zs, zsd)
     sgn, y, yd = scratch[:2], scratch[2], scratch[3]  # _block_forces' scratch, the stages' travel and rate
     if nb == 1:  # one plant (the single env): at index 0, since its loops of one cost more than their bodies
         _block_forces(f, 0, zs, zsd, p, ps0, m, nss, seat, c, sgn)
         _one_plant_stages(w, o, f, gf, gs, inv_m[0], p, ps0, m, nss, seat, c)
         return
-    # the four stage forces at one call of _block_forces (inlined): 14-28 % faster a step than a call at each
+    # the four stage forces at one call of _block_forces (inlined): 14-28 % faster an RK4 step than a call at each
     # stage (16-64 plants, measured), and one copy of its code to compile
     for k in range(4):
         if k == 0:
@@ -611,7 +611,7 @@ def _env_block(ids, k0, cmd, x, roads, n_sub, plant, sos, fst, gt, gf, gs, jb, c
             for q in range(4):
                 w[16 + q, b] = roads[i, k, q]
                 w[20 + q, b] = roads[i, k + 1, q]
-        _rk4_block(w, o, f, zs, zsd, scratch, ROW_FLOOR, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
+        _rk4_block(w, o, f, zs, zsd, scratch, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
         _travel_all(w, jb, zs, zsd)
         for b in range(nb):
             acc[b] = f[0, b] / m[b]  # z_p'' at the sample's start
@@ -877,10 +877,10 @@ def _simulate_block(ids, x0, roads, road_index, p0, ps0_all, mass, nss_all, gt, 
             for q in range(4):
                 w[16 + q, b] = roads[r, k, q]
                 w[20 + q, b] = roads[r, k + 1, q]
-        # the floor row apart, so that _rk4_block is called with the env's n_rows (one compile of it: numba types
-        # the env's ROW_FLOOR as a literal, and ROW_FLOOR + 1 as an int64, and compiled it, seat force and all, twice)
+        # the floor row apart from _rk4_block's map (when the two callers asked it for different rows, numba compiled
+        # _rk4_block, seat force and all, twice)
         _floor_row(gt, w, o)
-        _rk4_block(w, o, f, zs, zsd, scratch, ROW_FLOOR, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
+        _rk4_block(w, o, f, zs, zsd, scratch, gt, gf, gs, jb, c, p, ps0, m, inv_m, nss, seat)
         for b in range(nb):
             i = ids[b]
             zs_rec[i, k] = zs[b]
