@@ -178,13 +178,17 @@ class PreviewMPC(Policy):
         self._interp = np.zeros((n_knots, self.h))  # knots -> steps, linear
         self._interp[lo, np.arange(self.h)] = 1.0 - (t - lo)
         self._interp[lo + 1, np.arange(self.h)] = t - lo
+        # the planner's cost is its own (no twin, no penalty against one), and its plants read nothing noisy: the
+        # clones carry no generators, and their look-ahead readings are not what the planner's road is
         cfg = replace(
             core.cfg,
             reward_baseline="none",
+            penalty_baseline="none",
             peak_penalty=0.0,
             travel_penalty=0.0,
             end_stop_penalty=END_STOP_PENALTY,
             sensor_noise=False,
+            preview_noise_m=0.0,
             guard=False,
             episode_s=max(6.0, 2.0 * self.horizon_s),
         )

@@ -427,3 +427,25 @@ def test_a_plans_cost_is_its_rewards_taken_off_step_by_step():
     for row in rewards:
         expected -= row
     assert np.array_equal(less_rewards(cost, rewards), expected)
+
+
+def test_the_mpc_plans_alike_on_a_core_with_a_penalty_twin_and_a_noisy_look_ahead():
+    """Neither the source's penalty against its twin nor its look-ahead's noise is part of the planner's cost, so
+    the plans on such a core are the plans on one without them (the planner's core once refused the first, and
+    drew the second's noise from a clone's missing generator)."""
+    from agents import PreviewMPC
+
+    base = dict(plant="nominal", action_mode="absolute", guard=False, peak_penalty=0.0, preview_s=0.1)
+    cores = [
+        _core(2, "numpy", **base, reward_baseline="passive", penalty_baseline="passive", preview_noise_m=1e-3),
+        _core(2, "numpy", **base, reward_baseline="none"),
+    ]
+    plans = []
+    for core in cores:
+        mpc = PreviewMPC(horizon_s=0.2, samples=6, iterations=1, preview_s=0.1)
+        mpc.bind(core)
+        for _ in range(3):
+            core.step(core.action_from_pressure(mpc.act(core.observe())))
+        plans.append(mpc.plan)
+    np.testing.assert_array_equal(plans[0], plans[1])
+    assert np.ptp(plans[0]) > 0.0  # the planner moved off the constant optimum
