@@ -274,6 +274,14 @@ ROWS = {
         STOPS60_PB,
         NO_GUARD,
     ),
+    # narrow-e3-512 with the residual action's range +-4 bar about the optimum, not +-2 (residual_range_bar): the
+    # 0.1 s look-ahead MPC (docs/bound.md) commands beyond +-2 bar at about 40 % of its steps, and confined to +-2
+    # bar it gains -22.23 % against its -24.47 % on the bound's roads (+-3 bar -24.10 %, +-4 bar -24.87 %)
+    "narrow-e3-512-r4": (
+        {**YML, **FAST, **NARROW_512},
+        {**STOPS60_PB, "residual_range_bar": 4.0},
+        NO_GUARD,
+    ),
     # CrossQ (an ALGO_ROWS row) with what made SAC learn: sac.yml's n-step critic targets, log_std_init -1.0
     "crossq-nstep": (
         {"n_steps": 10, "policy_kwargs": "dict(net_arch=[128, 128], log_std_init=-1.0)"},
