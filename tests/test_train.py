@@ -391,13 +391,14 @@ def test_hyperparams_files_have_rl_zoo_layout():
         train.resolve(merged, getattr(sb3, algo.upper()))  # raises on a key the algorithm does not take
 
 
-def test_the_look_ahead_yml_is_ppo_yml_with_the_look_ahead_alone():
+def test_the_look_ahead_yml_is_ppo_yml_with_the_look_ahead_and_a_wider_residual_range_alone():
     """agents/hyperparams/ppo_preview.yml (the shipped ppo-preview) trains as ppo.yml does but for the look-ahead's
-    arguments, so that the two agents' comparison is of the sensor alone; and the judge reads it clean."""
+    arguments and the residual range of +-4 bar, so that its comparison with ppo.yml at that range (ablation row
+    narrow-e3-512-r4) is of the sensor alone; and the judge reads it clean."""
     ppo = train.load_hyperparams(train.HYPERPARAMS["ppo"], "ppo", trained.ENV_ID)
     path = train.HYPERPARAMS["ppo"].with_name("ppo_preview.yml")
     preview = train.load_hyperparams(path, "ppo", trained.ENV_ID)
-    look = {"preview_s": 0.1, "preview_points": 5, "preview_noise_m": 0.0005}
+    look = {"preview_s": 0.1, "preview_points": 5, "preview_noise_m": 0.0005, "residual_range_bar": 4.0}
     assert preview["env_kwargs"] == {**ppo["env_kwargs"], **look}
     assert {k: v for k, v in preview.items() if k != "env_kwargs"} == {
         k: v for k, v in ppo.items() if k != "env_kwargs"

@@ -1,10 +1,15 @@
 # PPO with the road look-ahead sensor (issue: a road look-ahead sensor): ppo.yml's hyperparameters and env
-# arguments, and a look-ahead of 0.1 s (preview_s), 5 points, with 0.5 mm of sensor noise (preview_noise_m).
+# arguments, a look-ahead of 0.1 s (preview_s), 5 points, with 0.5 mm of sensor noise (preview_noise_m), and the
+# residual action's range +-4 bar about the optimum (residual_range_bar), not ppo.yml's +-2.
 #   python train.py --algo ppo --hyperparams-file agents/hyperparams/ppo_preview.yml --out runs/ppo-preview
 # Why 0.1 s: the preview MPC gains -24.49 % with 0.1 s of look-ahead against -18.35 % with none (docs/bound.md),
 # the largest step of its gains; 5 points, one every 20 ms (the control period). Why 0.5 mm: chosen, the order of
 # a laser road profiler's height resolution, under class A's change of elevation over the points (1.1-2.4 mm
-# std at 120 km/h, measured with this env). Everything else, and why: ppo.yml.
+# std at 120 km/h, measured with this env). Why +-4 bar: that MPC commands beyond +-2 bar at about 40 % of its
+# steps and, confined to +-2 bar, gains 2.2 points less on its roads (+-4 bar: all of it); with the look-ahead,
+# +-4 bar trained a seed-base-2020 IQM of -22.59 % over 3 seeds against -20.59 % at +-2 bar, and without it
+# -19.40 % against ppo.yml's -20.34 % (ablation row narrow-e3-512-r4, docs/training.md), so ppo.yml keeps +-2.
+# Everything else, and why: ppo.yml.
 NSSSeat-v0:
   n_envs: 512
   n_timesteps: 6000000
@@ -29,6 +34,7 @@ NSSSeat-v0:
     preview_s: 0.1
     preview_points: 5
     preview_noise_m: 0.0005
+    residual_range_bar: 4.0
   # Why these (benchmarks/ablation.py, from scratch, docs/training.md): a faster rate and a wider exploration
   # noise (std 0.61, log_std_init -0.5) each learned faster; a narrower noise (0.08), gSDE, a window of past
   # observations (history_steps 4 or 10) and an LSTM (ppo_lstm.yml, RecurrentPPO) did not. 512 envs of 32-step
