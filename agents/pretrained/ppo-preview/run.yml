@@ -1,13 +1,14 @@
 env_id: NSSSeat-v0
 algo: ppo
 seed: 0
-n_envs: 128
-total_timesteps: 3000000
+n_envs: 512
+total_timesteps: 6000000
 env_kwargs:
   action_mode: residual
   weighted_obs: true
   reward_per_road: true
   reward_baseline: passive
+  penalty_baseline: passive
   end_stop_penalty: 60.0
   travel_penalty: 60.0
   travel_soft_limit_mm: 25.0
@@ -23,6 +24,7 @@ env_kwargs:
   preview_s: 0.1
   preview_points: 5
   preview_noise_m: 0.0005
+  residual_range_bar: 4.0
 deploy_env_kwargs:
   guard: false
   guard_shock: false
@@ -32,8 +34,8 @@ normalize:
   norm_obs: true
   norm_reward: true
 hyperparams:
-  n_envs: 128
-  n_timesteps: 3000000
+  n_envs: 512
+  n_timesteps: 6000000
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -43,6 +45,7 @@ hyperparams:
     weighted_obs: true
     reward_per_road: true
     reward_baseline: passive
+    penalty_baseline: passive
     end_stop_penalty: 60.0
     travel_penalty: 60.0
     travel_soft_limit_mm: 25.0
@@ -58,16 +61,17 @@ hyperparams:
     preview_s: 0.1
     preview_points: 5
     preview_noise_m: 0.0005
-  n_steps: 64
-  batch_size: 2048
-  n_epochs: 5
+    residual_range_bar: 4.0
+  n_steps: 32
+  batch_size: 4096
+  n_epochs: 3
   gamma: 0.99
   gae_lambda: 0.95
   learning_rate: lin_1.5e-3
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
-  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-0.5, activation_fn=nn.Tanh)
+  policy_kwargs: dict(net_arch=[32, 32], log_std_init=-0.5, activation_fn=nn.Tanh)
   deploy_env_kwargs:
     guard: false
     guard_shock: false
@@ -77,7 +81,7 @@ init_from: null
 validation:
   seed: 8608
   episode_s: 20.0
-  passive_return: -9.500018549178654
+  passive_return: -1.8549191276744848e-05
 freqs:
   eval_freq: 50000
   checkpoint_freq: 100000
@@ -86,14 +90,14 @@ versions:
   sb3_contrib: 2.9.2
   torch: 2.13.0+cpu
 result:
-  steps: 3006464
-  steps_this_segment: 3006464
-  wall_s: 621.4
-  steps_per_s: 4838.6
+  steps: 6012928
+  steps_this_segment: 6012928
+  wall_s: 158.5
+  steps_per_s: 37934.4
   interrupted: false
   saved: final_model.zip
-  passive_return: -9.500018549178654
-  best_return: 337.0199279785156
-  best_at_steps: 2795520
-  judged_change_pct: -18.17
-  best_model_judged_change_pct: -18.89
+  passive_return: -1.8549191276744848e-05
+  best_return: 401.0644226074219
+  best_at_steps: 3029504
+  judged_change_pct: -20.15
+  best_model_judged_change_pct: -22.4
