@@ -26,6 +26,11 @@ candidate is scored by the true cost; the Gauss-Newton model only proposes. (Set
 ``preview_s=None`` knows the whole horizon's road: the clairvoyant bound. A finite ``preview_s`` is a
 look-ahead sensor P seconds ahead of the front wheels: beyond what it has seen the planner's road holds the
 last elevation seen (the rear wheels, a wheelbase behind, are known that much longer).
+
+``residual_range_bar=R`` confines the commands to the passive optimum +- R bar, a residual-mode agent's
+(``action_mode="residual"``): the planner then drives a residual-mode core (:attr:`env_kwargs`, which eval.py's
+core reads as it reads a trained agent's) and every plan it tries is clipped there by the core's own action
+mapping. None (the default): the valve's whole range, ambient to ``max_pressure_bar``.
 """
 
 from __future__ import annotations
@@ -78,6 +83,7 @@ class PreviewMPC(Policy):
 
     Arguments: ``horizon_s`` planning horizon [s]; ``samples`` candidate plans per plant and round;
     ``iterations`` rounds per control step; ``preview_s`` look-ahead [s] (None: the whole horizon, the bound);
+    ``residual_range_bar`` the commands' range about the passive optimum [bar] (None: the valve's whole range);
     ``knot_s`` spacing of the plan's knots [s]; ``sigma_bar`` spread of the first round's random perturbations
     [bar]; ``seed`` the sampler's generators (plant i of the core draws from ``default_rng((seed, row_ids[i]))``,
     see :meth:`bind`); ``optimizer`` "gauss-newton" or "mppi"; ``fd_bar`` the Gauss-Newton finite difference
@@ -101,6 +107,7 @@ class PreviewMPC(Policy):
         optimizer: str = "gauss-newton",
         fd_bar: float = 0.05,
         temperature: float | None = 0.1,
+        residual_range_bar: float | None = None,
     ):
         self.params = params or IsolatorParams()
         if not (isinstance(horizon_s, int | float) and 0.04 <= horizon_s <= 5.0):
@@ -124,6 +131,22 @@ class PreviewMPC(Policy):
             raise ValueError(f"fd_bar must be within [1e-4, 1] bar, got {fd_bar!r}")
         if temperature is not None and not (isinstance(temperature, int | float) and 0.0 < temperature <= 10.0):
             raise ValueError(f"temperature must be within (0, 10] (or None: the best plan), got {temperature!r}")
+        if residual_range_bar is not None and not (
+            isinstance(residual_range_bar, int | float)
+            and not isinstance(residual_range_bar, bool)
+            and 0.05 <= residual_range_bar <= 10.0
+        ):
+            raise ValueError(
+                f"residual_range_bar must be within [0.05, 10] bar (or None: the valve's whole range), "
+                f"got {residual_range_bar!r}"
+            )
+        self.residual_range_bar = None if residual_range_bar is None else float(residual_range_bar)
+        #: the env arguments of the core it plans for (rollout.env_config reads them): a residual-mode core
+        self.env_kwargs = (
+            {}
+            if self.residual_range_bar is None
+            else {"action_mode": "residual", "residual_range_bar": self.residual_range_bar}
+        )
         self.horizon_s, self.samples, self.iterations = float(horizon_s), samples, iterations
         self.preview_s = None if preview_s is None else float(preview_s)
         self.knot_s, self.sigma_pa, self.seed = float(knot_s), float(sigma_bar) * BAR, int(seed)
@@ -157,6 +180,8 @@ class PreviewMPC(Policy):
             out.update(fd_bar=self.fd_pa / BAR, damping=list(DAMPING))
         else:
             out["temperature"] = self.temperature
+        if self.residual_range_bar is not None:  # recorded only when set: the runs before it are unchanged
+            out["residual_range_bar"] = self.residual_range_bar
         return out
 
     def bind(self, core, row_ids=None) -> None:
@@ -165,8 +190,15 @@ class PreviewMPC(Policy):
         each part its plants' numbers in the whole, and each plant plans as it would have in the whole."""
         from nss_gym.envs.core import SeatCore
 
-        if core.cfg.action_mode != "absolute":
+        if self.residual_range_bar is None and core.cfg.action_mode != "absolute":
             raise ValueError("preview-mpc commands absolute pressures: the core needs action_mode='absolute'")
+        if self.residual_range_bar is not None and (
+            core.cfg.action_mode != "residual" or core.cfg.residual_range_bar != self.residual_range_bar
+        ):
+            raise ValueError(
+                f"preview-mpc with residual_range_bar={self.residual_range_bar:g} commands the optimum +- that: the "
+                f"core needs action_mode='residual' and residual_range_bar={self.residual_range_bar:g} (its env_kwargs)"
+            )
         self.core = core
         self.row_ids = np.arange(core.n) if row_ids is None else np.asarray(row_ids, dtype=int)
         if self.row_ids.shape != (core.n,):

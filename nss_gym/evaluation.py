@@ -143,6 +143,12 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
         help="look-ahead sensor range ahead of the front wheels [s], 0-5 (default: the whole horizon is known, "
         "the clairvoyant bound)",
     )
+    mpc.add_argument(
+        "--residual-range-bar",
+        type=float,
+        help="confine the commands to the passive optimum +- this [bar], 0.05-10, a residual-mode agent's range "
+        "(default: the valve's whole range)",
+    )
     ap.add_argument(
         "--bound",
         type=Path,
@@ -189,6 +195,8 @@ def check_arguments(ap: argparse.ArgumentParser, args) -> None:
     mpc_flags = [f"--{k.replace('_', '-')}" for k in MPC_DEFAULTS if getattr(args, k) is not None]
     if args.preview_s is not None:
         mpc_flags.append("--preview-s")
+    if args.residual_range_bar is not None:
+        mpc_flags.append("--residual-range-bar")
     if mpc_flags and args.policy != "preview-mpc":
         ap.error(f"{', '.join(mpc_flags)} set the preview MPC: they need --policy preview-mpc")
     if args.policy == "preview-mpc" and args.engine != "env":
@@ -859,7 +867,12 @@ def make_policy(args, params: PlantParams):
     if is_model_path(args.policy):
         policy = trained_policy(args.policy, allow_pickle=args.allow_pickle)
     elif args.policy == "preview-mpc":
-        policy = PreviewMPC(params.isolator, preview_s=args.preview_s, **mpc_settings(args))
+        policy = PreviewMPC(
+            params.isolator,
+            preview_s=args.preview_s,
+            residual_range_bar=getattr(args, "residual_range_bar", None),
+            **mpc_settings(args),
+        )
     else:
         policy = get_policy(args.policy, params.isolator)
     if args.no_guard or args.guard:

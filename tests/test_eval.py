@@ -82,6 +82,7 @@ def test_csv_and_figures_are_written(quick_run):
         (["--policy", "no-nss", "--samples", "8"], "--samples set the preview MPC: they need --policy preview-mpc"),
         (["--policy", "no-nss", "--preview-s", "0.1"], "--preview-s set the preview MPC"),
         (["--policy", "no-nss", "--knot-s", "0.2"], "--knot-s set the preview MPC"),
+        (["--policy", "no-nss", "--residual-range-bar", "2"], "--residual-range-bar set the preview MPC"),
         (["--policy", "preview-mpc", "--engine", "direct"], "preview-mpc plans in the env core"),
         (["--policy", "no-nss", "--bound", "x.json"], "--bound is for a trained agent"),
         (["--policy", "no-nss", "--guard"], "--guard is for a trained agent"),

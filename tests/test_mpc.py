@@ -288,6 +288,9 @@ def test_preview_limits_what_the_planner_knows_of_the_road():
         ({"horizon_s": 0.55}, "horizon_s must be a whole number of control steps"),
         ({"sigma_bar": float("nan")}, "sigma_bar must be within"),
         ({"temperature": 0.0}, "temperature must be within"),
+        ({"residual_range_bar": 0.0}, r"residual_range_bar must be within \[0.05, 10\] bar"),
+        ({"residual_range_bar": True}, "residual_range_bar must be within"),
+        ({"residual_range_bar": float("inf")}, "residual_range_bar must be within"),
     ],
 )
 def test_preview_mpc_refuses_bad_settings(kwargs, message):
@@ -449,3 +452,36 @@ def test_the_mpc_plans_alike_on_a_core_with_a_penalty_twin_and_a_noisy_look_ahea
         plans.append(mpc.plan)
     np.testing.assert_array_equal(plans[0], plans[1])
     assert np.ptp(plans[0]) > 0.0  # the planner moved off the constant optimum
+
+
+def test_a_residual_range_mpc_commands_the_optimum_plus_minus_its_range_and_binds_to_such_a_core_alone():
+    """``residual_range_bar`` confines the planner to a residual-mode agent's commands: eval.py's core for it is a
+    residual-mode core of that range (its env_kwargs), the PLA pressure stays within the optimum +- the range once
+    the vented PLAs have filled, where the unconfined planner leaves that band on the same road, and it still
+    controls. A core of another mode or range is refused."""
+    from agents import PreviewMPC
+    from nss_gym import rollout
+    from nss_gym.isolator import optimum_pressure_pa
+    from nss_gym.params import BAR
+    from nss_gym.sim import PlantParams
+
+    cfg, classes = _short_study("B")
+    params = PlantParams()
+    p_opt_bar = optimum_pressure_pa(75.0, params.isolator) / BAR
+    kw = dict(horizon_s=0.2, samples=8, iterations=1)
+    band = {}
+    for r in (0.3, None):
+        mpc = PreviewMPC(**kw, residual_range_bar=r)
+        out = rollout.run_road_study(mpc, cfg, params, masses=(75.0,), classes=classes)
+        band[r] = out["out"]["pla_pressure_bar"][:, 50:] - p_opt_bar  # from 1 s on: the PLAs filled
+        if r is not None:  # and its candidates are scored as the core would command them
+            assert (mpc.planner.cfg.action_mode, mpc.planner.cfg.residual_range_bar) == ("residual", r)
+    assert np.abs(band[0.3]).max() <= 0.3 + 1e-9, np.abs(band[0.3]).max()
+    assert np.ptp(band[0.3]) > 0.3  # it does control within the band
+    assert np.abs(band[None]).max() > 0.3  # the band is a constraint on this road: unconfined, it leaves it
+    for core_kw, mpc_r in (
+        (dict(action_mode="absolute"), 0.3),
+        (dict(action_mode="residual", residual_range_bar=2.0), 0.3),
+    ):
+        with pytest.raises(ValueError, match=r"the core needs action_mode=.residual. and residual_range_bar=0\.3"):
+            PreviewMPC(**kw, residual_range_bar=mpc_r).bind(_core(1, "numpy", plant="nominal", guard=False, **core_kw))
