@@ -41,6 +41,8 @@ from dataclasses import replace
 
 import numpy as np
 
+from nss_gym.envs.checks import real
+from nss_gym.envs.config import RESIDUAL_RANGE_BAR
 from nss_gym.params import BAR, IsolatorParams
 
 from .base import Policy
@@ -131,22 +133,9 @@ class PreviewMPC(Policy):
             raise ValueError(f"fd_bar must be within [1e-4, 1] bar, got {fd_bar!r}")
         if temperature is not None and not (isinstance(temperature, int | float) and 0.0 < temperature <= 10.0):
             raise ValueError(f"temperature must be within (0, 10] (or None: the best plan), got {temperature!r}")
-        if residual_range_bar is not None and not (
-            isinstance(residual_range_bar, int | float)
-            and not isinstance(residual_range_bar, bool)
-            and 0.05 <= residual_range_bar <= 10.0
-        ):
-            raise ValueError(
-                f"residual_range_bar must be within [0.05, 10] bar (or None: the valve's whole range), "
-                f"got {residual_range_bar!r}"
-            )
-        self.residual_range_bar = None if residual_range_bar is None else float(residual_range_bar)
-        #: the env arguments of the core it plans for (rollout.env_config reads them): a residual-mode core
-        self.env_kwargs = (
-            {}
-            if self.residual_range_bar is None
-            else {"action_mode": "residual", "residual_range_bar": self.residual_range_bar}
-        )
+        if residual_range_bar is not None:  # None: the valve's whole range
+            residual_range_bar = real("residual_range_bar", residual_range_bar, *RESIDUAL_RANGE_BAR, unit="bar")
+        self.residual_range_bar = residual_range_bar
         self.horizon_s, self.samples, self.iterations = float(horizon_s), samples, iterations
         self.preview_s = None if preview_s is None else float(preview_s)
         self.knot_s, self.sigma_pa, self.seed = float(knot_s), float(sigma_bar) * BAR, int(seed)
@@ -156,6 +145,14 @@ class PreviewMPC(Policy):
         from nss_gym.envs.core import EnvConfig
 
         self.plan_steps(EnvConfig.control_hz)  # the env's rate, so eval.py refuses a bad value before any run
+
+    @property
+    def env_kwargs(self) -> dict:
+        """The env arguments of the core it plans for (``rollout.env_config`` reads them, as a trained agent's):
+        with ``residual_range_bar``, a residual-mode core of that range."""
+        if self.residual_range_bar is None:
+            return {}
+        return {"action_mode": "residual", "residual_range_bar": self.residual_range_bar}
 
     def plan_steps(self, control_hz: float) -> tuple[int, int]:
         """The horizon and the knot spacing in control steps at ``control_hz`` [Hz]; ValueError unless both are

@@ -75,6 +75,9 @@ MAX_PREVIEW_POINTS = 50
 #: Largest look-ahead sensor noise ``preview_noise_m`` takes [m] (chosen: 5 cm, beyond which the sensor reads
 #: less than class D's roughness over a metre).
 MAX_PREVIEW_NOISE_M = 0.05
+#: The range ``residual_range_bar`` takes [bar] (the env's and the preview MPC's, which confines its commands to
+#: an agent's range with it).
+RESIDUAL_RANGE_BAR = (0.05, 10.0)
 #: Bounds of the look-ahead elevations in the observation [mm] (chosen: beyond any ISO 8608 road's change over
 #: 1 s of travel, as the other bounds lie beyond what the plant reaches; no road makes the plant "fail").
 PREVIEW_BOUND_MM = 1000.0
@@ -272,7 +275,8 @@ class EnvConfig:
     def _check_action_and_backend(self) -> None:
         set_, lim_mm = object.__setattr__, self._travel_limit_mm
         choice("action_mode", self.action_mode, ACTION_MODES)
-        set_(self, "residual_range_bar", real("residual_range_bar", self.residual_range_bar, 0.05, 10.0, unit="bar"))
+        residual = real("residual_range_bar", self.residual_range_bar, *RESIDUAL_RANGE_BAR, unit="bar")
+        set_(self, "residual_range_bar", residual)
         if self.guard and self.action_mode != "residual":
             raise ValueError("guard=True needs action_mode='residual' (it acts about the fixed optimum)")
         set_(
